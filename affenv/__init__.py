@@ -1,0 +1,42 @@
+"""affenv: target-impedance tracking of a two-link arm in physical contact (pymunk + Gymnasium).
+
+``import affenv`` registers the environments; :data:`ENV_IDS` lists them::
+
+    import gymnasium as gym
+    import affenv
+
+    env = gym.make("affenv/ArmWall-v0")
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from affenv.impedance import TargetImpedance
+from affenv.model import ArmParameters
+from affenv.observation import OBSERVATION_FIELDS, Observation, unpack_observation
+
+__version__ = "0.1.0"
+
+# Registered variants: ID -> entry point. Every test over environments is parametrised
+# over ENV_IDS, so a new variant is tested by adding it here.
+_VARIANTS: dict[str, str] = {
+    "affenv/ArmWall-v0": "affenv.envs.arm_wall:ArmWallEnv",
+    "affenv/ArmFree-v0": "affenv.envs.arm_free:ArmFreeEnv",
+    "affenv/ArmHuman-v0": "affenv.envs.arm_human:ArmHumanEnv",
+}
+
+ENV_IDS: list[str] = []
+for _env_id, _entry_point in _VARIANTS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_entry_point)
+    ENV_IDS.append(_env_id)
+
+__all__ = [
+    "ENV_IDS",
+    "OBSERVATION_FIELDS",
+    "ArmParameters",
+    "Observation",
+    "TargetImpedance",
+    "unpack_observation",
+]

@@ -1,0 +1,425 @@
+"""The shared environment class: a pymunk arm (robot), a contact partner and the task.
+
+:class:`ArmContactEnv` joins :class:`affenv.world.ArmWorld` (the simulator), the analytic
+kinematics of :mod:`affenv.model` (what encoders and a force sensor would report) and the
+target-impedance task of :mod:`affenv.impedance`. The registered environments are thin
+subclasses, one per file: :mod:`affenv.envs.arm_wall`, :mod:`affenv.envs.arm_free` and
+:mod:`affenv.envs.arm_human`, whose docstrings hold the tables of observation, action,
+reward, start state and episode end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from affenv.human import HumanProfile
+from affenv.impedance import ImpedanceReference, TargetImpedance
+from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
+from affenv.observation import OBSERVATION_SIZE
+from affenv.trajectories import Trajectory, make_trajectory
+from affenv.world import ArmWorld, WallParameters
+
+ACTION_MODES = ("cartesian_force", "joint_torque")
+# Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
+_SINGULAR_DET = 1e-9
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    ok = value >= 0 if allow_zero else value > 0
+    if not (math.isfinite(value) and ok):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound} and finite, got {value}")
+    return value
+
+
+class ArmContactEnv(gym.Env):
+    """Target-impedance tracking with a two-link arm (see the subclasses' docstrings).
+
+    Args:
+        arm_params: the arm's true physical parameters, as :class:`ArmParameters` or a dict
+            of its fields (default: the paper's arm).
+        payload_mass: kg at the end-effector; overrides ``arm_params.payload_mass``.
+        wall: ``"rigid"``, ``"compliant"`` or ``None`` (free space).
+        wall_x: x position of the wall surface in m; must lie inside the arm's reach.
+        wall_stiffness: N/m, compliant wall only.
+        wall_damping: N s/m, compliant wall only.
+        wall_friction: Coulomb friction coefficient along the wall.
+        dt: physics time step in s (default 1e-3, the paper's 1 kHz).
+        frame_skip: physics steps per environment step (the action is held).
+        duration: episode length in s before truncation (default 10, the paper's).
+        trajectory: ``"circle"`` (the paper's), ``"figure_eight"``, ``"fixed_point"`` or a
+            callable ``t -> (x_d, xdot_d, xddot_d)`` (see :mod:`affenv.trajectories`).
+        target_mass, target_damping, target_stiffness: the target impedance ``M_d``
+            (kg), ``B_d`` (N s/m), ``K_d`` (N/m): scalars, diagonal pairs or 2x2 matrices.
+        action_mode: ``"cartesian_force"`` (N at the end-effector, mapped with ``J^T``) or
+            ``"joint_torque"`` (N m at the joints).
+        max_force: bound of the Cartesian force action per axis, N.
+        torque_limit: actuator limit per joint, N m; torques beyond it are clipped and
+            ``info["saturated"]`` is set.
+        tracking_weight: reward weight on ``|x - x_r|^2`` (per m^2).
+        effort_weight: reward weight on ``|tau|^2`` (per N^2).
+        start_position: the end-effector start (m), reached by inverse kinematics.
+        elbow_sign: the inverse-kinematics branch, sign of ``q2`` (-1: the paper's).
+        start_noise: half-width (m) of a uniform, seeded perturbation of the start position.
+        ee_radius: radius of the end-effector's contact circle in m (rigid wall).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        *,
+        arm_params: ArmParameters | dict[str, Any] | None = None,
+        payload_mass: float | None = None,
+        wall: str | None = "rigid",
+        wall_x: float = 0.8,
+        wall_stiffness: float = 5000.0,
+        wall_damping: float = 50.0,
+        wall_friction: float = 0.0,
+        dt: float = 1e-3,
+        frame_skip: int = 1,
+        duration: float = 10.0,
+        trajectory: str | Trajectory = "circle",
+        target_mass: Any = (1.0, 1.0),
+        target_damping: Any = (15.0, 15.0),
+        target_stiffness: Any = (60.0, 60.0),
+        action_mode: str = "cartesian_force",
+        max_force: float = 1000.0,
+        torque_limit: float = 1000.0,
+        tracking_weight: float = 1000.0,
+        effort_weight: float = 1e-5,
+        start_position: tuple[float, float] = (0.4, 1.0),
+        elbow_sign: int = -1,
+        start_noise: float = 0.0,
+        ee_radius: float = 0.02,
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__()
+        if arm_params is None:
+            arm_params = ArmParameters()
+        elif isinstance(arm_params, dict):
+            arm_params = ArmParameters(**arm_params)
+        elif not isinstance(arm_params, ArmParameters):
+            raise ValueError(f"arm_params must be ArmParameters, a dict or None, "
+                             f"got {type(arm_params).__name__}")
+        if payload_mass is not None:
+            arm_params = replace(arm_params, payload_mass=payload_mass)
+        self.arm_params: ArmParameters = arm_params
+
+        self.dt_physics = _positive("dt", dt)
+        if self.dt_physics > 0.02:
+            raise ValueError(f"dt must be in (0, 0.02] s for a stable contact simulation, got {dt}")
+        if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        self.frame_skip = int(frame_skip)
+        self.duration = _positive("duration", duration)
+        self.max_force = _positive("max_force", max_force)
+        self.torque_limit = _positive("torque_limit", torque_limit)
+        self.tracking_weight = _positive("tracking_weight", tracking_weight, allow_zero=True)
+        self.effort_weight = _positive("effort_weight", effort_weight, allow_zero=True)
+        self.start_noise = _positive("start_noise", start_noise, allow_zero=True)
+        self.ee_radius = _positive("ee_radius", ee_radius)
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+        self.action_mode = action_mode
+        if elbow_sign not in (-1, 1):
+            raise ValueError(f"elbow_sign must be -1 or +1, got {elbow_sign!r}")
+        self.elbow_sign = elbow_sign
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
+        self.render_mode = render_mode
+
+        reach = arm_params.reach
+        if wall is None:
+            self.wall = None
+        else:
+            self.wall = WallParameters(position=float(wall_x), model=wall,
+                                       stiffness=float(wall_stiffness),
+                                       damping=float(wall_damping),
+                                       friction=float(wall_friction))
+            if not (-reach < self.wall.position < reach):
+                raise ValueError(f"wall_x must lie within the arm's reach, in "
+                                 f"({-reach}, {reach}) m, got {wall_x}")
+        self.start_position = (float(start_position[0]), float(start_position[1]))
+        self._start_q = self._start_joint_angles(self.start_position)
+
+        self.trajectory = make_trajectory(trajectory)
+        self.target_impedance = TargetImpedance(target_mass, target_damping, target_stiffness)
+        self._reference = ImpedanceReference(self.target_impedance)
+        self._human: HumanProfile | None = None
+
+        if action_mode == "cartesian_force":
+            bound = self.max_force
+        else:
+            bound = self.torque_limit
+        self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBSERVATION_SIZE,),
+                                            dtype=np.float32)
+        self._world = ArmWorld(arm_params, self.wall, self.dt_physics, self.ee_radius)
+        self._renderer = None
+        self._reset_state(self._start_q, (0.0, 0.0))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dt(self) -> float:
+        """Duration of one environment step in s (``dt * frame_skip``)."""
+        return self.dt_physics * self.frame_skip
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset, in s."""
+        return self._step_count * self.dt_physics
+
+    def config(self) -> dict[str, Any]:
+        """The environment's configuration as plain data (for logs and reports)."""
+        return {
+            "arm_params": {k: v for k, v in asdict(self.arm_params).items() if k != "_derived"},
+            "wall": None if self.wall is None else asdict(self.wall),
+            "dt": self.dt_physics,
+            "frame_skip": self.frame_skip,
+            "duration": self.duration,
+            "trajectory": repr(self.trajectory),
+            "target_impedance": {
+                "mass": self.target_impedance.mass.tolist(),
+                "damping": self.target_impedance.damping.tolist(),
+                "stiffness": self.target_impedance.stiffness.tolist(),
+            },
+            "action_mode": self.action_mode,
+            "max_force": self.max_force,
+            "torque_limit": self.torque_limit,
+            "start_position": self.start_position,
+            "elbow_sign": self.elbow_sign,
+        }
+
+    # ------------------------------------------------------------------ helpers
+    def _start_joint_angles(self, position: tuple[float, float]) -> tuple[float, float]:
+        if self.wall is not None and not position[0] < self.wall.position:
+            raise ValueError(f"start_position x must lie on the free side of the wall, "
+                             f"< wall_x = {self.wall.position} m, got {position[0]}")
+        q = inverse_kinematics(position, self.arm_params, self.elbow_sign)
+        return float(q[0]), float(q[1])
+
+    def _reset_state(self, q: tuple[float, float], dq: tuple[float, float]) -> None:
+        self._world.set_joint_state(q, dq)
+        self._reference.reset()
+        self._step_count = 0
+        self._tau_e = (0.0, 0.0)
+        self._human_force = (0.0, 0.0)
+        self._tau = (0.0, 0.0)
+        self._torque = (0.0, 0.0)
+        self._saturated = False
+        self._in_contact = False
+        self._failure: str | None = None
+        self._read_state()
+        self._last_obs = self._observation()
+
+    def _read_state(self) -> None:
+        q1, q2, dq1, dq2 = self._world.joint_state()
+        l1, l2 = self.arm_params.link_lengths
+        self._q = (q1, q2)
+        self._dq = (dq1, dq2)
+        x, y, vx, vy, j11, j12, j21, j22 = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
+        self._x = (x, y)
+        self._xdot = (vx, vy)
+        self._jac = (j11, j12, j21, j22)
+        self._desired = self.trajectory(self.time)
+        self._ref = self._reference.reference(*self._desired)
+
+    def _observation(self) -> np.ndarray:
+        x_d, xdot_d, xddot_d = self._desired
+        x_r, xdot_r, xddot_r = self._ref
+        return np.array(
+            (*self._x, *self._xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d,
+             *self._tau_e, *self._q, *self._dq),
+            dtype=np.float32,
+        )
+
+    def _info(self) -> dict[str, Any]:
+        x_d, xdot_d, xddot_d = self._desired
+        x_r, xdot_r, xddot_r = self._ref
+        return {
+            "t": self.time,
+            "q": np.array(self._q),
+            "dq": np.array(self._dq),
+            "x": np.array(self._x),
+            "xdot": np.array(self._xdot),
+            "x_r": np.array(x_r),
+            "xdot_r": np.array(xdot_r),
+            "xddot_r": np.array(xddot_r),
+            "x_d": np.array(x_d),
+            "xdot_d": np.array(xdot_d),
+            "xddot_d": np.array(xddot_d),
+            "tau_e": np.array(self._tau_e),
+            "tau": np.array(self._tau),
+            "torque": np.array(self._torque),
+            "in_contact": self._in_contact,
+            "saturated": self._saturated,
+            "failure": self._failure,
+        }
+
+    def _external_force(self, t: float) -> tuple[float, float]:
+        """Force (N) applied to the end-effector by something other than the wall."""
+        return (0.0, 0.0)
+
+    def _validate_action(self, action: Any) -> tuple[float, float]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite (no NaN or inf), got {a.tolist()}")
+        return float(a[0]), float(a[1])
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset to the start state; ``options`` may set ``"q"`` and ``"dq"`` (rad, rad/s)
+        or ``"start_position"`` (m)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        if "q" in options:
+            q = np.asarray(options.pop("q"), dtype=float)
+            if q.shape != (2,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"options['q'] must be two finite angles in rad, got {q}")
+            q0 = (float(q[0]), float(q[1]))
+        else:
+            position = options.pop("start_position", self.start_position)
+            if self.start_noise > 0:
+                noise = self.np_random.uniform(-self.start_noise, self.start_noise, size=2)
+                position = (position[0] + noise[0], position[1] + noise[1])
+            q0 = (self._start_q if position == self.start_position
+                  else self._start_joint_angles(tuple(position)))
+        dq = np.asarray(options.pop("dq", (0.0, 0.0)), dtype=float)
+        if dq.shape != (2,) or not np.all(np.isfinite(dq)):
+            raise ValueError(f"options['dq'] must be two finite joint rates in rad/s, got {dq}")
+        self._reset_options(options)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; valid: 'q', 'dq', "
+                             f"'start_position'{self._extra_option_names()}")
+        self._reset_state(q0, (float(dq[0]), float(dq[1])))
+        if self._renderer is not None:
+            self._renderer.clear_traces()
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), self._info()
+
+    def _reset_options(self, options: dict[str, Any]) -> None:
+        """Hook for subclasses: consume their own reset options and draw randomness."""
+
+    def _extra_option_names(self) -> str:
+        return ""
+
+    def step(self, action: Any):
+        a0, a1 = self._validate_action(action)
+        if self._failure is not None:
+            raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
+                               f"call reset()")
+        world = self._world
+        cartesian = self.action_mode == "cartesian_force"
+        limit = self.torque_limit
+        dt = self.dt_physics
+        saturated = False
+        if cartesian:
+            bound = self.max_force
+            f0 = min(max(a0, -bound), bound)
+            f1 = min(max(a1, -bound), bound)
+            saturated = f0 != a0 or f1 != a1
+        for _ in range(self.frame_skip):
+            j11, j12, j21, j22 = self._jac
+            if cartesian:
+                t1 = j11 * f0 + j21 * f1
+                t2 = j12 * f0 + j22 * f1
+            else:
+                t1, t2 = a0, a1
+            c1 = min(max(t1, -limit), limit)
+            c2 = min(max(t2, -limit), limit)
+            if c1 != t1 or c2 != t2:
+                saturated = True
+            external = self._external_force(self.time)
+            world.step(c1, c2, external)
+            self._step_count += 1
+            cx, cy = world.contact_force
+            # tau_e: force the end-effector exerts on its surroundings (reaction to what
+            # the wall and the human apply to it), the sign of the paper's eq. (1).
+            self._tau_e = (-(cx + external[0]), -(cy + external[1]))
+            self._in_contact = world.in_contact or external != (0.0, 0.0)
+            self._reference.step(self._tau_e, dt)
+            self._read_state()
+            failure = world.diverged()
+            if failure is not None:
+                self._failure = failure
+                break
+        self._torque = (c1, c2)
+        self._saturated = saturated
+        if cartesian and c1 == t1 and c2 == t2:
+            self._tau = (f0, f1)
+        else:
+            # Report the Cartesian force equivalent to the applied joint torques.
+            det = j11 * j22 - j12 * j21
+            if abs(det) > _SINGULAR_DET:
+                self._tau = ((j22 * c1 - j21 * c2) / det, (-j12 * c1 + j11 * c2) / det)
+            else:
+                self._tau = (0.0, 0.0)
+
+        terminated = self._failure is not None
+        if not terminated:
+            obs = self._observation()
+            if not np.all(np.isfinite(obs)):
+                self._failure = "non-finite observation"
+                terminated = True
+            else:
+                self._last_obs = obs
+        ex = self._x[0] - self._ref[0][0]
+        ey = self._x[1] - self._ref[0][1]
+        tracking = -self.tracking_weight * (ex * ex + ey * ey)
+        effort = -self.effort_weight * (self._tau[0] ** 2 + self._tau[1] ** 2)
+        reward = tracking + effort
+        if terminated or not math.isfinite(reward):
+            reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
+            terminated = True
+        truncated = (not terminated) and self.time >= self.duration - 0.5 * dt
+        info = self._info() if not terminated else self._failure_info()
+        info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
+        info["reward_effort"] = effort if math.isfinite(effort) else 0.0
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), float(reward), bool(terminated), bool(truncated), info
+
+    def _failure_info(self) -> dict[str, Any]:
+        info = self._info()
+        for key, value in info.items():
+            if isinstance(value, np.ndarray):
+                info[key] = np.nan_to_num(value, nan=0.0, posinf=0.0, neginf=0.0)
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to gym.make")
+            return None
+        if self._renderer is None:
+            from affenv.rendering import ArmRenderer
+
+            self._renderer = ArmRenderer(self, human=self.render_mode == "human")
+        return self._renderer.render(self)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle; a new one draws on demand
+        return state

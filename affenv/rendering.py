@@ -1,0 +1,116 @@
+"""pygame drawing of the arm, the wall, the x_d and x_r traces and the contact force.
+
+One off-screen Surface serves both render modes: ``rgb_array`` reads its pixels and
+``human`` blits it to a window. Without a display (no ``DISPLAY``/``WAYLAND_DISPLAY``)
+SDL's dummy video driver is used, so ``human`` mode runs headless (nothing is shown).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from affenv.envs.arm_env import ArmContactEnv
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+import pygame  # noqa: E402
+
+from affenv.model import elbow_position  # noqa: E402
+
+SCREEN_SIZE = 500
+# Visible world window (m): x from -1.2 to 1.4, y from -0.6 to 2.0.
+_VIEW_X0, _VIEW_Y0, _VIEW_SPAN = -1.2, -0.6, 2.6
+_PIXELS_PER_M = SCREEN_SIZE / _VIEW_SPAN
+# Contact-force arrow length per newton (m/N).
+_ARROW_M_PER_N = 0.01
+_TRACE_LENGTH = 2000
+
+_BACKGROUND = (250, 250, 250)
+_LINK = (60, 60, 70)
+_JOINT = (200, 80, 40)
+_WALL = (120, 120, 120)
+_DESIRED = (40, 110, 220)
+_REFERENCE = (40, 170, 80)
+_FORCE = (220, 30, 30)
+
+
+def _to_screen(x: float, y: float) -> tuple[int, int]:
+    return (int(round((x - _VIEW_X0) * _PIXELS_PER_M)),
+            int(round(SCREEN_SIZE - (y - _VIEW_Y0) * _PIXELS_PER_M)))
+
+
+class ArmRenderer:
+    """Draws an :class:`ArmContactEnv`; keeps the last ``x_d`` and ``x_r`` points as traces."""
+
+    def __init__(self, env: ArmContactEnv, human: bool) -> None:
+        self.human = human
+        self.traces_desired: deque[tuple[int, int]] = deque(maxlen=_TRACE_LENGTH)
+        self.traces_reference: deque[tuple[int, int]] = deque(maxlen=_TRACE_LENGTH)
+        self.surface = pygame.Surface((SCREEN_SIZE, SCREEN_SIZE))
+        self.window = None
+        self.clock = None
+        if human:
+            if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+            pygame.display.init()
+            self.window = pygame.display.set_mode((SCREEN_SIZE, SCREEN_SIZE))
+            pygame.display.set_caption("affenv")
+            self.clock = pygame.time.Clock()
+            self.fps = env.metadata["render_fps"]
+
+    def clear_traces(self) -> None:
+        self.traces_desired.clear()
+        self.traces_reference.clear()
+
+    def render(self, env: ArmContactEnv) -> np.ndarray | None:
+        surf = self.surface
+        surf.fill(_BACKGROUND)
+        if env.wall is not None:
+            wx, _ = _to_screen(env.wall.position, 0.0)
+            pygame.draw.rect(surf, _WALL, pygame.Rect(wx, 0, SCREEN_SIZE - wx, SCREEN_SIZE))
+        # Base plate.
+        bx, by = _to_screen(0.0, 0.0)
+        pygame.draw.rect(surf, _LINK, pygame.Rect(bx - 15, by, 30, 8))
+
+        x_d = env._desired[0]
+        x_r = env._ref[0]
+        self.traces_desired.append(_to_screen(*x_d))
+        self.traces_reference.append(_to_screen(*x_r))
+        if len(self.traces_desired) > 1:
+            pygame.draw.lines(surf, _DESIRED, False, list(self.traces_desired), 2)
+            pygame.draw.lines(surf, _REFERENCE, False, list(self.traces_reference), 2)
+
+        elbow = elbow_position(env._q, env.arm_params)
+        points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*env._x)]
+        pygame.draw.lines(surf, _LINK, False, points, 8)
+        for p in points[:2]:
+            pygame.draw.circle(surf, _JOINT, p, 7)
+        radius_px = max(3, int(env.ee_radius * _PIXELS_PER_M))
+        pygame.draw.circle(surf, _LINK, points[2], radius_px)
+        pygame.draw.circle(surf, _DESIRED, _to_screen(*x_d), 5)
+        pygame.draw.circle(surf, _REFERENCE, _to_screen(*x_r), 4)
+
+        # The force the surroundings apply to the end-effector: -tau_e.
+        fx, fy = env._tau_e
+        if fx or fy:
+            tip = env._x
+            end = _to_screen(tip[0] - _ARROW_M_PER_N * fx, tip[1] - _ARROW_M_PER_N * fy)
+            pygame.draw.line(surf, _FORCE, points[2], end, 4)
+            pygame.draw.circle(surf, _FORCE, end, 5)
+
+        if self.human:
+            pygame.event.pump()
+            self.window.blit(surf, (0, 0))
+            pygame.display.flip()
+            self.clock.tick(self.fps)
+            return None
+        return np.transpose(pygame.surfarray.array3d(surf), (1, 0, 2)).copy()
+
+    def close(self) -> None:
+        if self.window is not None:
+            pygame.display.quit()
+            self.window = None

@@ -1,0 +1,282 @@
+"""The pymunk simulator: a two-link arm, an optional wall and the end-effector force sensor.
+
+This is the plant's truth. Controllers never read it; the environment reads it and
+reports what a force sensor and joint encoders would measure.
+
+Bodies and frames: each link is a pymunk body whose origin sits on its proximal joint and
+whose local +x axis points along the link, so ``body.angle`` is the absolute link angle.
+Joints are ``PivotJoint``s with ``error_bias = 0`` (the default is tuned for 60 Hz games
+and lets the pivots open by millimetres at 1 kHz; see ``../shared/notes/pymunk.md``).
+
+Contact (only the end-effector touches the wall; the links pass through it):
+
+- ``"rigid"``: pymunk's own contact between a circle of radius ``ee_radius`` at the tip
+  and a static segment placed ``ee_radius`` beyond ``wall_x``, so contact starts when the
+  tip point reaches ``wall_x``. The sensor reads the contact impulse of each step
+  (``arbiter.total_impulse / dt``); a rigid impact delivers its impulse in one step, so the
+  reading at the impact step is of order ``m_eff v / dt``.
+- ``"compliant"``: a massless penalty contact ``f = k p + d pdot`` (never pulling) on the
+  penetration ``p = x_tip - wall_x``, applied to link 2 at the tip inside pymunk's step.
+  Its peak force does not depend on ``dt``; a pymunk plate on a spring would add the
+  plate's mass to every impact and ring (``../shared/notes/pymunk.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pymunk
+
+from affenv.model import ArmParameters
+
+EE_COLLISION_TYPE = 1
+WALL_COLLISION_TYPE = 2
+_ARM_GROUP = 1
+_CAT_ARM = 0b01
+_CAT_WALL = 0b10
+# Separation (m) pymunk allows before pushing bodies apart; its default (0.1) is for pixels.
+_COLLISION_SLOP = 1e-4
+# Signs of divergence: a pivot that opened by more than this (m) or joint speeds above
+# this (rad/s) mean the integration has blown up.
+MAX_PIVOT_GAP = 0.01
+MAX_JOINT_SPEED = 200.0
+
+WALL_MODELS = ("rigid", "compliant")
+
+
+@dataclass(frozen=True)
+class WallParameters:
+    """A vertical wall at ``x = position`` (m); the arm's free side is ``x < position``.
+
+    Attributes:
+        position: x coordinate of the wall surface in m.
+        model: ``"rigid"`` (pymunk contact) or ``"compliant"`` (penalty spring-damper).
+        stiffness: N/m, compliant model only.
+        damping: N s/m, compliant model only.
+        friction: Coulomb coefficient along the wall (0: frictionless, as in the paper).
+    """
+
+    position: float = 0.8
+    model: str = "rigid"
+    stiffness: float = 5000.0
+    damping: float = 50.0
+    friction: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.model not in WALL_MODELS:
+            raise ValueError(f"wall must be one of {WALL_MODELS} or None, got {self.model!r}")
+        if not math.isfinite(self.position):
+            raise ValueError(f"wall_x must be finite, got {self.position}")
+        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
+            raise ValueError(f"wall_stiffness must be > 0 N/m and finite, got {self.stiffness}")
+        if not (math.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"wall_damping must be >= 0 N s/m and finite, got {self.damping}")
+        if not (math.isfinite(self.friction) and self.friction >= 0):
+            raise ValueError(f"wall_friction must be >= 0 and finite, got {self.friction}")
+
+
+class _ImpulseSensor:
+    """Collision callback that sums the contact impulses on the end-effector in a step.
+
+    A module-level class rather than a closure so the space stays picklable.
+    """
+
+    def __init__(self) -> None:
+        self.impulse_x = 0.0
+        self.impulse_y = 0.0
+        self.touching = False
+
+    def __call__(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: dict) -> None:
+        j = arbiter.total_impulse
+        self.impulse_x += j.x
+        self.impulse_y += j.y
+        self.touching = True
+
+
+class ArmWorld:
+    """A pymunk space holding the arm and, optionally, a wall.
+
+    Args:
+        params: the arm's true physical parameters.
+        wall: the wall, or ``None`` for free space.
+        dt: physics time step in s.
+        ee_radius: radius of the end-effector's contact circle in m (rigid wall).
+    """
+
+    def __init__(self, params: ArmParameters, wall: WallParameters | None, dt: float,
+                 ee_radius: float = 0.02) -> None:
+        self.params = params
+        self.wall = wall
+        self.dt = dt
+        self.ee_radius = ee_radius
+        self._build()
+
+    # ------------------------------------------------------------------ construction
+    def _build(self) -> None:
+        p = self.params
+        l1, l2 = p.link_lengths
+        space = pymunk.Space()
+        space.gravity = (0.0, -p.gravity)
+        space.collision_slop = _COLLISION_SLOP
+        self.space = space
+
+        link1 = pymunk.Body(p.link_masses[0], p.link_inertias[0])
+        link1.center_of_gravity = (p.link_centroids[0], 0.0)
+        m2, lc2, inertia2 = p.link2_effective
+        link2 = pymunk.Body(m2, inertia2)
+        link2.center_of_gravity = (lc2, 0.0)
+        self.link1, self.link2 = link1, link2
+
+        arm_filter = pymunk.ShapeFilter(group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_WALL)
+        tip = pymunk.Circle(link2, self.ee_radius, offset=(l2, 0.0))
+        tip.collision_type = EE_COLLISION_TYPE
+        tip.filter = arm_filter
+        tip.friction = 1.0
+        tip.elasticity = 0.0
+        # The tip shape has no density: the bodies' mass and moment are set above.
+        space.add(link1, link2, tip)
+
+        base_pivot = pymunk.PivotJoint(space.static_body, link1, (0.0, 0.0), (0.0, 0.0))
+        elbow_pivot = pymunk.PivotJoint(link1, link2, (l1, 0.0), (0.0, 0.0))
+        for joint in (base_pivot, elbow_pivot):
+            joint.error_bias = 0.0
+            joint.collide_bodies = False
+        self.pivots = (base_pivot, elbow_pivot)
+        space.add(base_pivot, elbow_pivot)
+
+        f1, f2 = p.joint_coulomb_friction
+        for body_a, body_b, limit in ((space.static_body, link1, f1), (link1, link2, f2)):
+            if limit > 0:
+                # A zero-rate motor with bounded torque is dry friction (a velocity constraint).
+                motor = pymunk.SimpleMotor(body_a, body_b, 0.0)
+                motor.max_force = limit
+                space.add(motor)
+
+        self.sensor = _ImpulseSensor()
+        if self.wall is not None and self.wall.model == "rigid":
+            x_surface = self.wall.position + self.ee_radius
+            segment = pymunk.Segment(space.static_body, (x_surface, -10.0), (x_surface, 10.0),
+                                     0.0)
+            segment.collision_type = WALL_COLLISION_TYPE
+            segment.filter = pymunk.ShapeFilter(categories=_CAT_WALL, mask=_CAT_ARM)
+            segment.friction = self.wall.friction
+            segment.elasticity = 0.0
+            space.add(segment)
+            space.on_collision(EE_COLLISION_TYPE, WALL_COLLISION_TYPE, post_solve=self.sensor)
+        self.contact_force = (0.0, 0.0)
+        self.in_contact = False
+
+    # ------------------------------------------------------------------ state
+    def set_joint_state(self, q: tuple[float, float], dq: tuple[float, float]) -> None:
+        """Place the arm at joint angles ``q`` (rad) with joint rates ``dq`` (rad/s).
+
+        Rebuilds the space so that no contact or joint warm-start state survives.
+        """
+        self._build()
+        q1, q2 = float(q[0]), float(q[1])
+        w1, w2 = float(dq[0]), float(dq[0]) + float(dq[1])
+        l1 = self.params.link_lengths[0]
+        self.link1.angle = q1
+        self.link1.position = (0.0, 0.0)
+        self.link1.angular_velocity = w1
+        elbow = (l1 * math.cos(q1), l1 * math.sin(q1))
+        self.link2.angle = q1 + q2
+        self.link2.position = elbow
+        self.link2.angular_velocity = w2
+        # pymunk's body velocity is that of the centre of gravity.
+        lc1 = self.params.link_centroids[0]
+        lc2 = self.params.link2_effective[1]
+        q12 = q1 + q2
+        self.link1.velocity = (-lc1 * math.sin(q1) * w1, lc1 * math.cos(q1) * w1)
+        elbow_v = (-l1 * math.sin(q1) * w1, l1 * math.cos(q1) * w1)
+        self.link2.velocity = (elbow_v[0] - lc2 * math.sin(q12) * w2,
+                               elbow_v[1] + lc2 * math.cos(q12) * w2)
+        self.space.reindex_shapes_for_body(self.link2)
+        self.contact_force = (0.0, 0.0)
+        self.in_contact = False
+
+    def joint_state(self) -> tuple[float, float, float, float]:
+        """``(q1, q2, dq1, dq2)`` in rad and rad/s, as joint encoders would read them."""
+        a1 = self.link1.angle
+        w1 = self.link1.angular_velocity
+        return a1, self.link2.angle - a1, w1, self.link2.angular_velocity - w1
+
+    def tip_state(self) -> tuple[float, float, float, float]:
+        """True tip position (m) and velocity (m/s) of link 2's distal end."""
+        local = (self.params.link_lengths[1], 0.0)
+        pos = self.link2.local_to_world(local)
+        vel = self.link2.velocity_at_local_point(local)
+        return pos.x, pos.y, vel.x, vel.y
+
+    def pivot_gap(self) -> float:
+        """Largest opening of the two pivots, in m (0 for an ideal chain)."""
+        l1 = self.params.link_lengths[0]
+        base = self.link1.position.length
+        elbow = (self.link1.local_to_world((l1, 0.0)) - self.link2.position).length
+        return max(base, elbow)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, torque1: float, torque2: float, external_force: tuple[float, float] =
+             (0.0, 0.0)) -> None:
+        """Advance one physics step of ``dt`` seconds.
+
+        Args:
+            torque1, torque2: joint motor torques in N m (joint 2 acts between the links).
+            external_force: force (N, base frame) applied *to* the end-effector by
+                something other than the wall, e.g. the simulated human.
+
+        Afterwards ``contact_force`` holds the wall's force on the end-effector during
+        the step (N, base frame) and ``in_contact`` whether the tip touched the wall.
+        """
+        link1, link2 = self.link1, self.link2
+        b1, b2 = self.params.joint_viscous_friction
+        if b1 or b2:
+            w1 = link1.angular_velocity
+            dw = link2.angular_velocity - w1
+            torque1 -= b1 * w1
+            torque2 -= b2 * dw
+        # Chipmunk clears body force and torque inside each step: set them every step.
+        link1.torque = torque1 - torque2
+        link2.torque = torque2
+        fx, fy = external_force
+        wall = self.wall
+        penalty = (0.0, 0.0)
+        if wall is not None and wall.model == "compliant":
+            tx, ty, vx, vy = self.tip_state()
+            penetration = tx - wall.position
+            if penetration > 0.0:
+                normal = max(0.0, wall.stiffness * penetration + wall.damping * vx)
+                # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter.
+                tangential = -wall.friction * normal * math.tanh(vy / 1e-3)
+                penalty = (-normal, tangential)
+            fx += penalty[0]
+            fy += penalty[1]
+        if fx or fy:
+            link2.apply_force_at_world_point((fx, fy), link2.local_to_world(
+                (self.params.link_lengths[1], 0.0)))
+        sensor = self.sensor
+        sensor.impulse_x = sensor.impulse_y = 0.0
+        sensor.touching = False
+        self.space.step(self.dt)
+        if wall is None:
+            self.contact_force = (0.0, 0.0)
+            self.in_contact = False
+        elif wall.model == "rigid":
+            self.contact_force = (sensor.impulse_x / self.dt, sensor.impulse_y / self.dt)
+            self.in_contact = sensor.touching
+        else:
+            self.contact_force = penalty
+            self.in_contact = penalty[0] != 0.0
+
+    def diverged(self) -> str | None:
+        """A reason string if the simulation has blown up, else ``None``."""
+        q1, q2, dq1, dq2 = self.joint_state()
+        if not all(math.isfinite(v) for v in (q1, q2, dq1, dq2)):
+            return "non-finite joint state"
+        if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
+            return f"joint speed above {MAX_JOINT_SPEED} rad/s"
+        gap = self.pivot_gap()
+        if not gap < MAX_PIVOT_GAP:
+            return f"pivot opened by {gap:.3g} m (> {MAX_PIVOT_GAP} m)"
+        return None
