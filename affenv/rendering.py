@@ -8,7 +8,6 @@ SDL's dummy video driver is used, so ``human`` mode runs headless (nothing is sh
 from __future__ import annotations
 
 import os
-from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,18 +21,18 @@ import pygame  # noqa: E402
 from affenv.model import elbow_position  # noqa: E402
 
 SCREEN_SIZE = 500
-# Visible world window (m): x from -1.2 to 1.4, y from -0.6 to 2.0.
-_VIEW_X0, _VIEW_Y0, _VIEW_SPAN = -1.2, -0.6, 2.6
+# Visible world window (m): x from -1.0 to 1.2, y from -0.3 to 1.9.
+_VIEW_X0, _VIEW_Y0, _VIEW_SPAN = -1.0, -0.3, 2.2
 _PIXELS_PER_M = SCREEN_SIZE / _VIEW_SPAN
 # Contact-force arrow length per newton (m/N).
-_ARROW_M_PER_N = 0.01
-_TRACE_LENGTH = 2000
+_ARROW_M_PER_N = 0.02
+_ARROW_MAX_M = 0.6
 
 _BACKGROUND = (250, 250, 250)
 _LINK = (60, 60, 70)
 _JOINT = (200, 80, 40)
 _WALL = (120, 120, 120)
-_DESIRED = (40, 110, 220)
+_DESIRED = (150, 190, 240)
 _REFERENCE = (40, 170, 80)
 _FORCE = (220, 30, 30)
 
@@ -48,8 +47,6 @@ class ArmRenderer:
 
     def __init__(self, env: ArmContactEnv, human: bool) -> None:
         self.human = human
-        self.traces_desired: deque[tuple[int, int]] = deque(maxlen=_TRACE_LENGTH)
-        self.traces_reference: deque[tuple[int, int]] = deque(maxlen=_TRACE_LENGTH)
         self.surface = pygame.Surface((SCREEN_SIZE, SCREEN_SIZE))
         self.window = None
         self.clock = None
@@ -61,10 +58,6 @@ class ArmRenderer:
             pygame.display.set_caption("affenv")
             self.clock = pygame.time.Clock()
             self.fps = env.metadata["render_fps"]
-
-    def clear_traces(self) -> None:
-        self.traces_desired.clear()
-        self.traces_reference.clear()
 
     def render(self, env: ArmContactEnv) -> np.ndarray | None:
         surf = self.surface
@@ -78,11 +71,10 @@ class ArmRenderer:
 
         x_d = env._desired[0]
         x_r = env._ref[0]
-        self.traces_desired.append(_to_screen(*x_d))
-        self.traces_reference.append(_to_screen(*x_r))
-        if len(self.traces_desired) > 1:
-            pygame.draw.lines(surf, _DESIRED, False, list(self.traces_desired), 2)
-            pygame.draw.lines(surf, _REFERENCE, False, list(self.traces_reference), 2)
+        # x_d wide underneath, x_r narrow on top: where they coincide both stay visible.
+        for trace, color, width in zip(env.traces, (_DESIRED, _REFERENCE), (6, 2), strict=True):
+            if len(trace) > 1:
+                pygame.draw.lines(surf, color, False, [_to_screen(*p) for p in trace], width)
 
         elbow = elbow_position(env._q, env.arm_params)
         points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*env._x)]
@@ -96,9 +88,12 @@ class ArmRenderer:
 
         # The force the surroundings apply to the end-effector: -tau_e.
         fx, fy = env._tau_e
-        if fx or fy:
+        magnitude = (fx * fx + fy * fy) ** 0.5
+        if magnitude > 0:
             tip = env._x
-            end = _to_screen(tip[0] - _ARROW_M_PER_N * fx, tip[1] - _ARROW_M_PER_N * fy)
+            # Long arrows (impacts of hundreds of N) are capped at _ARROW_MAX_M.
+            scale = min(_ARROW_M_PER_N, _ARROW_MAX_M / magnitude)
+            end = _to_screen(tip[0] - scale * fx, tip[1] - scale * fy)
             pygame.draw.line(surf, _FORCE, points[2], end, 4)
             pygame.draw.circle(surf, _FORCE, end, 5)
 

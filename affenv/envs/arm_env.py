@@ -11,6 +11,7 @@ reward, start state and episode end.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -28,6 +29,7 @@ from affenv.world import ArmWorld, WallParameters
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
 _SINGULAR_DET = 1e-9
+_TRACE_LENGTH = 1000
 
 
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -169,6 +171,10 @@ class ArmContactEnv(gym.Env):
                                             dtype=np.float32)
         self._world = ArmWorld(arm_params, self.wall, self.dt_physics, self.ee_radius)
         self._renderer = None
+        # x_d and x_r traces for rendering, sampled every 10 ms of simulated time.
+        self._trace_every = max(1, round(0.01 / self.dt))
+        self.traces: tuple[deque, deque] = (deque(maxlen=_TRACE_LENGTH),
+                                             deque(maxlen=_TRACE_LENGTH))
         self._reset_state(self._start_q, (0.0, 0.0))
 
     # ------------------------------------------------------------------ properties
@@ -208,7 +214,10 @@ class ArmContactEnv(gym.Env):
         if self.wall is not None and not position[0] < self.wall.position:
             raise ValueError(f"start_position x must lie on the free side of the wall, "
                              f"< wall_x = {self.wall.position} m, got {position[0]}")
-        q = inverse_kinematics(position, self.arm_params, self.elbow_sign)
+        try:
+            q = inverse_kinematics(position, self.arm_params, self.elbow_sign)
+        except ValueError as err:
+            raise ValueError(f"start_position {position}: {err}") from None
         return float(q[0]), float(q[1])
 
     def _reset_state(self, q: tuple[float, float], dq: tuple[float, float]) -> None:
@@ -307,8 +316,9 @@ class ArmContactEnv(gym.Env):
             raise ValueError(f"unknown reset options {sorted(options)}; valid: 'q', 'dq', "
                              f"'start_position'{self._extra_option_names()}")
         self._reset_state(q0, (float(dq[0]), float(dq[1])))
-        if self._renderer is not None:
-            self._renderer.clear_traces()
+        for trace in self.traces:
+            trace.clear()
+        self._record_traces()
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), self._info()
@@ -391,6 +401,8 @@ class ArmContactEnv(gym.Env):
         info = self._info() if not terminated else self._failure_info()
         info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
         info["reward_effort"] = effort if math.isfinite(effort) else 0.0
+        if self.render_mode is not None and self._step_count % self._trace_every == 0:
+            self._record_traces()
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), float(reward), bool(terminated), bool(truncated), info
@@ -403,6 +415,11 @@ class ArmContactEnv(gym.Env):
         return info
 
     # ------------------------------------------------------------------ rendering
+    def _record_traces(self) -> None:
+        if self.render_mode is not None:
+            self.traces[0].append(self._desired[0])
+            self.traces[1].append(self._ref[0])
+
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode="

@@ -1,0 +1,115 @@
+"""Run a policy for one episode and record what happened.
+
+Any object with the stable-baselines3 signature
+``predict(observation, state=None, episode_start=None, deterministic=True)`` works: the
+baselines, a trained SB3 model, or a wrapper. :func:`run_episode` records the
+environment's float64 ``info`` quantities at every step, plus the internal signals a
+policy exposes in an optional ``last`` dict of arrays of shape ``(n_envs, k)`` (for example
+the AFFTCFIC's virtual control ``alpha`` and filtered ``x_1c``); the first row is kept.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+# Per-step info entries recorded (float64 arrays of shape (2,) unless noted).
+RECORDED_KEYS = ("x", "xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
+                 "tau_e", "tau", "torque", "q", "dq")
+RECORDED_FLAGS = ("in_contact", "saturated")
+
+
+class Policy(Protocol):
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+
+
+@dataclass
+class Rollout:
+    """One episode: arrays of shape (steps + 1, ...) from reset to the last step.
+
+    Attributes:
+        t: time of each sample in s.
+        signals: the info quantities of :data:`RECORDED_KEYS` and flags, stacked.
+        diagnostics: per-step signals the policy exposed (length steps; may be empty).
+        reward: reward of each step (length steps).
+        failure: the environment's failure reason, or ``None``.
+        wall_time: wall-clock seconds spent in ``predict`` and ``step``.
+        dt: duration of one environment step in s.
+    """
+
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    failure: str | None = None
+    wall_time: float = 0.0
+    dt: float = 1e-3
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.signals[key]
+
+    @property
+    def simulated_time(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+
+def _diagnostics(policy: Any) -> dict[str, np.ndarray] | None:
+    last = getattr(policy, "last", None)
+    if not isinstance(last, dict):
+        return None
+    return {k: np.array(v, dtype=float)[0] for k, v in last.items() if np.ndim(v) == 2}
+
+
+def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
+                options: dict[str, Any] | None = None, max_steps: int | None = None) -> Rollout:
+    """Run ``policy`` on ``env`` from ``reset(seed, options)`` until the episode ends.
+
+    The policy's ``predict`` receives each observation with ``episode_start`` set on the
+    first step, as in stable-baselines3's ``evaluate_policy``.
+    """
+    obs, info = env.reset(seed=seed, options=options)
+    records: dict[str, list] = {k: [info[k]] for k in RECORDED_KEYS + RECORDED_FLAGS}
+    times = [info["t"]]
+    diags: dict[str, list] = {}
+    rewards: list[float] = []
+    state = None
+    episode_start = np.array([True])
+    wall = 0.0
+    steps = 0
+    failure = None
+    while True:
+        t0 = time.perf_counter()
+        action, state = policy.predict(obs, state=state, episode_start=episode_start,
+                                       deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        wall += time.perf_counter() - t0
+        episode_start = np.array([False])
+        for k in RECORDED_KEYS + RECORDED_FLAGS:
+            records[k].append(info[k])
+        times.append(info["t"])
+        rewards.append(reward)
+        d = _diagnostics(policy)
+        if d:
+            for k, v in d.items():
+                diags.setdefault(k, []).append(v)
+        steps += 1
+        if terminated or truncated or (max_steps is not None and steps >= max_steps):
+            failure = info.get("failure")
+            break
+    signals = {k: np.array(v, dtype=float if k in RECORDED_KEYS else bool)
+               for k, v in records.items()}
+    return Rollout(
+        t=np.array(times),
+        signals=signals,
+        diagnostics={k: np.array(v) for k, v in diags.items()},
+        reward=np.array(rewards),
+        failure=failure,
+        wall_time=wall,
+        dt=float(env.unwrapped.dt),
+    )
