@@ -269,14 +269,19 @@ class ArmWorld:
             self.contact_force = penalty
             self.in_contact = penalty[0] != 0.0
 
-    def diverged(self) -> str | None:
-        """A reason string if the simulation has blown up, else ``None``."""
-        q1, q2, dq1, dq2 = self.joint_state()
-        if not all(math.isfinite(v) for v in (q1, q2, dq1, dq2)):
+    def diverged(self, q1: float, q2: float, dq1: float, dq2: float,
+                 check_pivots: bool = True) -> str | None:
+        """A reason string if the simulation has blown up, else ``None``.
+
+        Takes the joint state just read (rad, rad/s) so that it is not read twice.
+        """
+        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
+                and math.isfinite(dq2)):
             return "non-finite joint state"
         if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
             return f"joint speed above {MAX_JOINT_SPEED} rad/s"
-        gap = self.pivot_gap()
-        if not gap < MAX_PIVOT_GAP:
-            return f"pivot opened by {gap:.3g} m (> {MAX_PIVOT_GAP} m)"
+        if check_pivots:
+            gap = self.pivot_gap()
+            if not gap < MAX_PIVOT_GAP:
+                return f"pivot opened by {gap:.3g} m (> {MAX_PIVOT_GAP} m)"
         return None

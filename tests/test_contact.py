@@ -27,7 +27,7 @@ def hold_against_wall(env, push, seconds=2.0, y_hold=0.8):
 
 @pytest.mark.parametrize("push", [10.0, 40.0])
 def test_rigid_wall_static_push_read_within_one_percent(push):
-    env = gym.make("affenv/ArmWall-v0", trajectory="fixed_point")
+    env = gym.make("affenv/ArmWall-v0", wall="rigid", trajectory="fixed_point")
     readings, xs = hold_against_wall(env, push)
     settled = readings[-500:]
     assert abs(settled[:, 0].mean() - push) < 0.01 * push
@@ -46,16 +46,19 @@ def test_compliant_wall_static_push_read_within_one_percent(stiffness):
     assert abs((xs[-1] - 0.8) - push / stiffness) < 0.02 * push / stiffness
 
 
-def test_no_contact_reads_zero_and_in_contact_flag():
-    env = gym.make("affenv/ArmWall-v0")
-    env.reset(seed=0)
+@pytest.mark.parametrize("wall", ["rigid", "compliant"])
+def test_in_contact_flag_follows_the_wall(wall):
+    env = gym.make("affenv/ArmWall-v0", wall=wall, trajectory="fixed_point")
+    env.reset(options={"start_position": (0.75, 0.8)})
     *_, info = env.step(np.zeros(2, np.float32))
     assert not info["in_contact"] and np.all(info["tau_e"] == 0)
+    readings, _ = hold_against_wall(env, 20.0, seconds=0.5)
+    assert env.unwrapped._info()["in_contact"] and readings[-1, 0] > 0
 
 
 def test_rigid_impact_spike_is_reported_then_settles():
     """Rigid impact: one step delivers the impulse m v (the reading peaks), then settles."""
-    env = gym.make("affenv/ArmWall-v0", trajectory="fixed_point")
+    env = gym.make("affenv/ArmWall-v0", wall="rigid", trajectory="fixed_point")
     readings, _ = hold_against_wall(env, 20.0, seconds=1.0)
     assert readings[:, 0].max() > 20.0
     assert abs(readings[-100:, 0].mean() - 20.0) < 0.2
@@ -90,9 +93,10 @@ def test_reference_integrates_target_impedance_step_response():
         np.testing.assert_allclose(e[:, axis], exact, atol=2e-3 * abs(force[axis] / k))
 
 
-def test_env_reference_yields_to_wall_force():
+@pytest.mark.parametrize("wall", ["rigid", "compliant"])
+def test_env_reference_yields_to_wall_force(wall):
     """In contact, x_d - x_r follows eq. (3) driven by the sensor reading."""
-    env = gym.make("affenv/ArmWall-v0", trajectory="fixed_point")
+    env = gym.make("affenv/ArmWall-v0", wall=wall, trajectory="fixed_point")
     readings, _ = hold_against_wall(env, 30.0, seconds=3.0)
     info = env.unwrapped._info()
     # Steady state of eq. (3): K_d (x_d - x_r) = tau_e.

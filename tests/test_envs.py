@@ -160,11 +160,17 @@ def test_render_rgb_array(env_id):
     env.close()
 
 
-def test_render_wall_and_force_arrow_visible():
-    env = make("affenv/ArmWall-v0", render_mode="rgb_array", trajectory="fixed_point")
-    env.reset(options={"start_position": (0.75, 0.8)})
-    for _ in range(300):  # push into the wall
-        env.step(np.array([60.0, 40.0], np.float32))
+@pytest.mark.parametrize("wall", ["rigid", "compliant"])
+def test_render_wall_and_force_arrow_visible(wall):
+    from affenv.model import cartesian_dynamics
+
+    env = make("affenv/ArmWall-v0", wall=wall, render_mode="rgb_array", trajectory="fixed_point")
+    _, info = env.reset(options={"start_position": (0.75, 0.8)})
+    for _ in range(300):  # push into the wall, gravity compensated
+        _, _, gravity = cartesian_dynamics(info["q"], info["dq"], env.unwrapped.arm_params)
+        hold_y = 200.0 * (0.8 - info["x"][1]) - 30.0 * info["xdot"][1]
+        *_, info = env.step((gravity + [40.0, hold_y]).astype(np.float32))
+    assert info["tau_e"][0] > 30.0
     frame = env.render()
     red = (frame[..., 0] > 200) & (frame[..., 1] < 60) & (frame[..., 2] < 60)
     grey = np.all(frame == 120, axis=-1)

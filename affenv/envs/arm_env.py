@@ -29,6 +29,13 @@ from affenv.world import ArmWorld, WallParameters
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
 _SINGULAR_DET = 1e-9
+# info keys in the order of ArmContactEnv._state_values (two floats each).
+_INFO_KEYS = ("x", "xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e",
+              "q", "dq", "tau", "torque")
+_INFO_SLICES = tuple((key, slice(2 * i, 2 * i + 2)) for i, key in enumerate(_INFO_KEYS))
+# The pivots open only when the integration blows up; checking them costs a few pymunk
+# calls, so every this many physics steps (joint speeds are checked every step).
+_PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
 
 
@@ -51,7 +58,9 @@ class ArmContactEnv(gym.Env):
         arm_params: the arm's true physical parameters, as :class:`ArmParameters` or a dict
             of its fields (default: the paper's arm).
         payload_mass: kg at the end-effector; overrides ``arm_params.payload_mass``.
-        wall: ``"rigid"``, ``"compliant"`` or ``None`` (free space).
+        wall: ``"compliant"`` (default; penalty spring-damper), ``"rigid"`` (pymunk
+            contact) or ``None`` (free space). See ``docs/environments.md`` for why the
+            paper's scenario uses the compliant model by default.
         wall_x: x position of the wall surface in m; must lie inside the arm's reach.
         wall_stiffness: N/m, compliant wall only.
         wall_damping: N s/m, compliant wall only.
@@ -84,7 +93,7 @@ class ArmContactEnv(gym.Env):
         *,
         arm_params: ArmParameters | dict[str, Any] | None = None,
         payload_mass: float | None = None,
-        wall: str | None = "rigid",
+        wall: str | None = "compliant",
         wall_x: float = 0.8,
         wall_stiffness: float = 5000.0,
         wall_damping: float = 50.0,
@@ -246,49 +255,41 @@ class ArmContactEnv(gym.Env):
         self._desired = self.trajectory(self.time)
         self._ref = self._reference.reference(*self._desired)
 
-    def _observation(self) -> np.ndarray:
+    def _state_values(self) -> tuple[float, ...]:
+        """The 22 observation entries followed by tau and torque, as plain floats."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref
-        return np.array(
-            (*self._x, *self._xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d,
-             *self._tau_e, *self._q, *self._dq),
-            dtype=np.float32,
-        )
+        return (*self._x, *self._xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d,
+                *self._tau_e, *self._q, *self._dq, *self._tau, *self._torque)
 
-    def _info(self) -> dict[str, Any]:
-        x_d, xdot_d, xddot_d = self._desired
-        x_r, xdot_r, xddot_r = self._ref
-        return {
-            "t": self.time,
-            "q": np.array(self._q),
-            "dq": np.array(self._dq),
-            "x": np.array(self._x),
-            "xdot": np.array(self._xdot),
-            "x_r": np.array(x_r),
-            "xdot_r": np.array(xdot_r),
-            "xddot_r": np.array(xddot_r),
-            "x_d": np.array(x_d),
-            "xdot_d": np.array(xdot_d),
-            "xddot_d": np.array(xddot_d),
-            "tau_e": np.array(self._tau_e),
-            "tau": np.array(self._tau),
-            "torque": np.array(self._torque),
-            "in_contact": self._in_contact,
-            "saturated": self._saturated,
-            "failure": self._failure,
-        }
+    def _observation(self) -> np.ndarray:
+        return np.array(self._state_values()[:OBSERVATION_SIZE], dtype=np.float32)
+
+    def _info(self, values: tuple[float, ...] | None = None) -> dict[str, Any]:
+        """Named float64 quantities: views into one array (one allocation per step)."""
+        arr = np.array(values if values is not None else self._state_values())
+        info: dict[str, Any] = {"t": self.time}
+        for key, sl in _INFO_SLICES:
+            info[key] = arr[sl]
+        info["in_contact"] = self._in_contact
+        info["saturated"] = self._saturated
+        info["failure"] = self._failure
+        return info
+
+    def _validate_action(self, action: Any) -> tuple[float, float]:
+        try:
+            a0, a1 = (float(v) for v in np.reshape(action, -1))
+        except (TypeError, ValueError):
+            raise ValueError(f"action must have shape (2,), got {np.shape(action)}") from None
+        if np.ndim(action) != 1:
+            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be finite (no NaN or inf), got {[a0, a1]}")
+        return a0, a1
 
     def _external_force(self, t: float) -> tuple[float, float]:
         """Force (N) applied to the end-effector by something other than the wall."""
         return (0.0, 0.0)
-
-    def _validate_action(self, action: Any) -> tuple[float, float]:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite (no NaN or inf), got {a.tolist()}")
-        return float(a[0]), float(a[1])
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -365,7 +366,8 @@ class ArmContactEnv(gym.Env):
             self._in_contact = world.in_contact or external != (0.0, 0.0)
             self._reference.step(self._tau_e, dt)
             self._read_state()
-            failure = world.diverged()
+            failure = world.diverged(*self._q, *self._dq,
+                                     check_pivots=self._step_count % _PIVOT_CHECK_EVERY == 0)
             if failure is not None:
                 self._failure = failure
                 break
@@ -381,14 +383,15 @@ class ArmContactEnv(gym.Env):
             else:
                 self._tau = (0.0, 0.0)
 
+        values = self._state_values()
         terminated = self._failure is not None
         if not terminated:
-            obs = self._observation()
-            if not np.all(np.isfinite(obs)):
+            # A sum of floats is finite only if every term is (or it overflowed: also bad).
+            if not math.isfinite(math.fsum(values)):
                 self._failure = "non-finite observation"
                 terminated = True
             else:
-                self._last_obs = obs
+                self._last_obs = np.array(values[:OBSERVATION_SIZE], dtype=np.float32)
         ex = self._x[0] - self._ref[0][0]
         ey = self._x[1] - self._ref[0][1]
         tracking = -self.tracking_weight * (ex * ex + ey * ey)
@@ -398,7 +401,7 @@ class ArmContactEnv(gym.Env):
             reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
             terminated = True
         truncated = (not terminated) and self.time >= self.duration - 0.5 * dt
-        info = self._info() if not terminated else self._failure_info()
+        info = self._info(values) if not terminated else self._failure_info()
         info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
         info["reward_effort"] = effort if math.isfinite(effort) else 0.0
         if self.render_mode is not None and self._step_count % self._trace_every == 0:

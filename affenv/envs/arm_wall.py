@@ -30,12 +30,13 @@ class ArmWallEnv(ArmContactEnv):
 
     ## Arguments
 
-    ``wall="rigid"`` (pymunk contact; default) or ``"compliant"`` (penalty spring-damper
-    with ``wall_stiffness`` N/m and ``wall_damping`` N s/m); all other keyword arguments
-    of :class:`affenv.envs.arm_env.ArmContactEnv`.
+    ``wall="compliant"`` (default: a massless penalty spring-damper with
+    ``wall_stiffness = 5000`` N/m and ``wall_damping = 50`` N s/m) or ``"rigid"`` (pymunk's
+    own contact; its impact reading is an impulse over one step, of order ``m v / dt``);
+    all other keyword arguments of :class:`affenv.envs.arm_env.ArmContactEnv`.
     """
 
-    def __init__(self, wall: str = "rigid", **kwargs: Any) -> None:
+    def __init__(self, wall: str = "compliant", **kwargs: Any) -> None:
         if wall is None:
             raise ValueError("wall must be 'rigid' or 'compliant' for ArmWall; use "
                              "affenv/ArmFree-v0 for free space")

@@ -1,0 +1,294 @@
+"""``affenv-bench``: speed of the environments and controllers against a peer and a floor.
+
+Each case runs in its own subprocess (so its peak resident memory is its own), warms up,
+then times ``--repeats`` repeats and reports the median. Cases:
+
+=================  =====================================================================
+``reacher``        Gymnasium's MuJoCo ``Reacher-v5`` through ``gym.make``, random actions
+                   (the peer; needs the ``bench`` extra: ``pip install -e ".[bench]"``).
+``pymunk_floor``   a bare pymunk loop of the same arm in wall contact: step, read the
+                   joint state, write torques, nothing else (the floor).
+``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
+``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
+``batched``        64 environments with a batched AFFTCFIC, sync and async vector modes.
+``residual``       the residual environment (issue 4; skipped until it exists).
+=================  =====================================================================
+
+Speeds: env steps per second (``steps_per_s``) and, for closed loops, simulated seconds
+per wall-clock second (``realtime_factor``). Ratios against Reacher-v5 and the floor are
+computed from medians measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CASES = ("reacher", "pymunk_floor", "armwall", "closed_loop", "batched", "residual")
+CLOSED_LOOP_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
+
+
+def _median_rate(run: Callable[[], float], repeats: int) -> tuple[float, list[float]]:
+    run()  # warm-up
+    rates = [run() for _ in range(repeats)]
+    return statistics.median(rates), rates
+
+
+def _random_env_rate(env_id: str, steps: int, repeats: int, **kwargs: Any) -> dict[str, Any]:
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    if env_id.startswith("affenv"):
+        actions = [np.asarray(a * 0.02, dtype=np.float32) for a in actions]  # +-20 N
+
+    def run() -> float:
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+        return steps / (time.perf_counter() - t0)
+
+    median, rates = _median_rate(run, repeats)
+    return {"steps_per_s": median, "repeats": rates}
+
+
+def case_reacher(steps: int, repeats: int) -> dict[str, Any]:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {"skipped": "mujoco not installed: pip install -e '.[bench]'"}
+    return _random_env_rate("Reacher-v5", steps, repeats)
+
+
+def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
+    """The arm pressed against a rigid wall by constant torques, in bare pymunk."""
+    import pymunk
+
+    space = pymunk.Space()
+    space.gravity = (0.0, -9.81)
+    space.collision_slop = 1e-4
+    link1 = pymunk.Body(1.0, 0.25)
+    link1.center_of_gravity = (0.5, 0.0)
+    link2 = pymunk.Body(1.0, 0.25)
+    link2.center_of_gravity = (0.5, 0.0)
+    q1, q2 = 1.3, -1.8
+    link1.angle = q1
+    link2.position = (np.cos(q1), np.sin(q1))
+    link2.angle = q1 + q2
+    tip = pymunk.Circle(link2, 0.02, offset=(1.0, 0.0))
+    wall = pymunk.Segment(space.static_body, (0.82, -5), (0.82, 5), 0.0)
+    space.add(link1, link2, tip, wall)
+    for joint in (pymunk.PivotJoint(space.static_body, link1, (0, 0), (0, 0)),
+                  pymunk.PivotJoint(link1, link2, (1.0, 0), (0, 0))):
+        joint.error_bias = 0.0
+        space.add(joint)
+
+    def run() -> float:
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            a1 = link1.angle
+            _state = (a1, link2.angle - a1, link1.angular_velocity, link2.angular_velocity)
+            link1.torque = 25.0 - 5.0
+            link2.torque = 5.0
+            space.step(1e-3)
+        return steps / (time.perf_counter() - t0)
+
+    median, rates = _median_rate(run, repeats)
+    in_contact = tip.shapes_collide(wall).points != []
+    return {"steps_per_s": median, "repeats": rates, "in_contact": bool(in_contact)}
+
+
+def case_armwall(steps: int, repeats: int) -> dict[str, Any]:
+    return _random_env_rate("affenv/ArmWall-v0", steps, repeats)
+
+
+def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+    from baselines import CONTROLLERS
+
+    out: dict[str, Any] = {}
+    for name in CLOSED_LOOP_CONTROLLERS:
+        env = gym.make("affenv/ArmWall-v0")
+        controller = CONTROLLERS[name].from_env(env)
+
+        def run(env=env, controller=controller) -> float:
+            obs, _ = env.reset(seed=0)
+            controller.reset()
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                action, _ = controller.predict(obs)
+                obs, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    obs, _ = env.reset()
+                    controller.reset()
+            return steps * env.unwrapped.dt / (time.perf_counter() - t0)
+
+        median, rates = _median_rate(run, repeats)
+        out[name] = {"realtime_factor": median, "repeats": rates}
+    return out
+
+
+def case_batched(steps: int, repeats: int, n_envs: int = 64) -> dict[str, Any]:
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+    from baselines import AFFTCFIC
+
+    out: dict[str, Any] = {"n_envs": n_envs}
+    for mode in ("sync", "async"):
+        envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode=mode)
+        controller = AFFTCFIC(dt=1e-3, action_bound=envs.single_action_space.high)
+
+        def run(envs=envs, controller=controller) -> float:
+            obs, _ = envs.reset(seed=0)
+            controller.reset()
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                action, _ = controller.predict(obs)
+                obs, *_ = envs.step(action)
+            return steps * n_envs * 1e-3 / (time.perf_counter() - t0)
+
+        median, rates = _median_rate(run, repeats)
+        envs.close()
+        out[mode] = {"realtime_factor": median, "repeats": rates}
+    return out
+
+
+def case_residual(steps: int, repeats: int) -> dict[str, Any]:
+
+    import affenv
+
+    if "affenv/ArmWallResidual-v0" not in affenv.ENV_IDS:
+        return {"skipped": "affenv/ArmWallResidual-v0 is not registered yet"}
+    return _random_env_rate("affenv/ArmWallResidual-v0", steps, repeats) | {
+        "note": "agent steps per second, base controller inside"}
+
+
+_CASE_FUNCS = {
+    "reacher": case_reacher,
+    "pymunk_floor": case_pymunk_floor,
+    "armwall": case_armwall,
+    "closed_loop": case_closed_loop,
+    "batched": case_batched,
+    "residual": case_residual,
+}
+
+
+def run_case_in_subprocess(case: str, steps: int, repeats: int) -> dict[str, Any]:
+    """Run one case in a fresh interpreter; adds its peak resident memory in MiB."""
+    cmd = [sys.executable, "-m", "affenv.bench", "--case", case, "--steps", str(steps),
+           "--repeats", str(repeats)]
+    env = dict(os.environ, OMP_NUM_THREADS="1", SDL_VIDEODRIVER="dummy")
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else "failed"}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+
+
+def summarise(results: dict[str, Any]) -> dict[str, Any]:
+    """Ratios against the peer and the floor, and the issue's targets."""
+    def rate(case: str) -> float | None:
+        r = results.get(case, {})
+        return r.get("steps_per_s")
+
+    armwall, reacher, floor = rate("armwall"), rate("reacher"), rate("pymunk_floor")
+    s: dict[str, Any] = {}
+    if armwall and reacher:
+        s["armwall_vs_reacher"] = armwall / reacher
+        s["target_armwall_2x_reacher"] = armwall / reacher >= 2.0
+    if armwall and floor:
+        s["armwall_vs_floor"] = armwall / floor
+    cl = results.get("closed_loop", {})
+    if "AFFTCFIC" in cl:
+        s["target_afftcfic_20x_realtime"] = cl["AFFTCFIC"]["realtime_factor"] >= 20.0
+    if "PD" in cl:
+        s["target_pd_40x_realtime"] = cl["PD"]["realtime_factor"] >= 40.0
+    b = results.get("batched", {})
+    if "sync" in b:
+        s["target_batched_50x_realtime"] = b["sync"]["realtime_factor"] >= 50.0
+        s["async_faster_than_sync"] = b["async"]["realtime_factor"] > b["sync"]["realtime_factor"]
+    return s
+
+
+def format_table(results: dict[str, Any]) -> str:
+    rows = ["| case | speed (median) | peak RSS (MiB) |", "|---|---|---|"]
+    for case, r in results.items():
+        mem = r.get("peak_rss_mib")
+        mem_s = f"{mem:.0f}" if mem else "-"
+        if "skipped" in r or "error" in r:
+            rows.append(f"| {case} | {r.get('skipped') or r.get('error')} | {mem_s} |")
+        elif "steps_per_s" in r:
+            rows.append(f"| {case} | {r['steps_per_s']:,.0f} env steps/s | {mem_s} |")
+        else:
+            for sub, v in r.items():
+                if isinstance(v, dict) and "realtime_factor" in v:
+                    rows.append(f"| {case}: {sub} | {v['realtime_factor']:,.1f}x real time "
+                                f"| {mem_s} |")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="affenv-bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
+    parser.add_argument("--steps", type=int, default=10_000,
+                        help="steps per timed repeat (closed loops: 10 s at dt = 1e-3)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed repeats per case")
+    parser.add_argument("--json", type=Path, default=None, help="also write results here")
+    parser.add_argument("--case", choices=CASES, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.repeats < 1:
+        parser.error("--steps and --repeats must be >= 1")
+    if args.case:  # child process: one case, JSON on the last line
+        result = _CASE_FUNCS[args.case](args.steps, args.repeats)
+        result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(json.dumps(result))
+        return 0
+    results = {}
+    for case in args.cases:
+        print(f"running {case} ...", file=sys.stderr, flush=True)
+        results[case] = run_case_in_subprocess(case, args.steps, args.repeats)
+    report = {"machine": _machine(), "steps": args.steps, "repeats": args.repeats,
+              "results": results, "summary": summarise(results)}
+    print(format_table(results))
+    print(json.dumps(report["summary"], indent=2))
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

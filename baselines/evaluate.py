@@ -1,0 +1,324 @@
+"""``affenv-eval``: run the baseline controllers on a scenario and write figures and tables.
+
+Reproduces the paper's simulation study (Figs. 4 to 8) by default::
+
+    affenv-eval --out results/
+
+writes ``results/fig4_tracking.png`` (x and y against x_d and x_r), ``fig5_errors.png``
+(x - x_r), ``fig6_force.png`` (contact force), ``fig7_control.png`` (control input tau),
+``fig8_alpha.png`` (AFFTCFIC's alpha against x_1c), ``metrics.json`` (controller name ->
+metrics, with the configuration used) and ``metrics.md``. Figures show the first seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from dataclasses import asdict, is_dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import affenv
+from affenv.metrics import aggregate, episode_metrics
+from affenv.rollout import Rollout, run_episode
+from baselines import CONTROLLERS
+
+DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
+# Columns of metrics.md: (key, header, format).
+TABLE_COLUMNS = (
+    ("rms_error_x", "RMS e_x (mm)", 1e3),
+    ("rms_error_y", "RMS e_y (mm)", 1e3),
+    ("rms_error_x_after_2s", "RMS e_x >2s (mm)", 1e3),
+    ("rms_error_y_after_2s", "RMS e_y >2s (mm)", 1e3),
+    ("max_error_x_after_2s", "max e_x >2s (mm)", 1e3),
+    ("max_error_y_after_2s", "max e_y >2s (mm)", 1e3),
+    ("settling_time", "settle 5mm (s)", 1.0),
+    ("peak_contact_force", "peak F (N)", 1.0),
+    ("mean_contact_force", "mean F (N)", 1.0),
+    ("force_overshoot", "F overshoot (N)", 1.0),
+    ("rms_impedance_residual", "RMS imp. resid. (N)", 1.0),
+    ("rms_control", "RMS tau (N)", 1.0),
+    ("peak_control", "peak tau (N)", 1.0),
+    ("saturation_count", "sat. steps", 1.0),
+    ("failures", "failures", 1.0),
+    ("wall_seconds_per_sim_second", "wall s / sim s", 1.0),
+)
+_COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue", "Oracle": "tab:green"}
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0"``, ``"0,3,5"`` or ``"0-29"`` (inclusive) into a list of seeds."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part[1:]:
+            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
+            lo_i, hi_i = int(lo), int(hi)
+            if hi_i < lo_i:
+                raise argparse.ArgumentTypeError(f"--seeds range {part!r} is empty")
+            seeds.extend(range(lo_i, hi_i + 1))
+        else:
+            seeds.append(int(part))
+    if not seeds or any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"--seeds must list non-negative integers, got {text!r}")
+    return seeds
+
+
+def resolve_controllers(names: list[str]) -> list[str]:
+    by_lower = {k.lower(): k for k in CONTROLLERS}
+    out = []
+    for name in names:
+        key = by_lower.get(name.lower())
+        if key is None:
+            raise argparse.ArgumentTypeError(
+                f"unknown controller {name!r}; choose from {sorted(CONTROLLERS)}")
+        out.append(key)
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="affenv-eval", description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS),
+                        help=f"controllers to run, from {sorted(CONTROLLERS)}")
+    parser.add_argument("--env", default="affenv/ArmWall-v0", help="environment ID")
+    parser.add_argument("--env-kwargs", default="{}", type=json.loads,
+                        help='JSON dict of environment kwargs, e.g. \'{"wall": "compliant"}\'')
+    parser.add_argument("--seeds", default="0", type=parse_seeds,
+                        help='seeds: "0", "0,1,2" or "0-29"')
+    parser.add_argument("--dt", type=float, default=None, help="physics time step (s)")
+    parser.add_argument("--duration", type=float, default=None, help="episode length (s)")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    parser.add_argument("--no-figures", action="store_true", help="write metrics only")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    return parser
+
+
+def _jsonable(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        return _jsonable(asdict(value))
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else str(v)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    return value
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("affenv", "gymnasium", "pymunk", "numpy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
+             seeds: list[int], progress: bool = True
+             ) -> tuple[dict[str, Any], dict[str, Rollout]]:
+    """Run every controller on every seed. Returns (metrics by controller, the first
+    seed's rollout by controller)."""
+    env = gym.make(env_id, **env_kwargs)
+    impedance = env.unwrapped.target_impedance
+    results: dict[str, Any] = {}
+    first: dict[str, Rollout] = {}
+    jobs = [(name, seed) for name in controllers for seed in seeds]
+    per_seed: dict[str, list[dict[str, Any]]] = {name: [] for name in controllers}
+    built = {name: CONTROLLERS[name].from_env(env) for name in controllers}
+    bar = tqdm(jobs, desc="affenv-eval", unit="episode", disable=not progress)
+    for name, seed in bar:
+        bar.set_postfix_str(f"{name} seed {seed}")
+        controller = built[name]
+        controller.reset()
+        try:
+            rollout = run_episode(env, controller, seed=seed)
+        except FloatingPointError as err:  # the controller's own state diverged
+            rollout = None
+            failure = f"controller diverged: {err}"
+        if rollout is not None:
+            metrics = episode_metrics(rollout, impedance)
+            first.setdefault(name, rollout)
+        else:
+            metrics = {"failure": failure}
+        metrics["seed"] = seed
+        per_seed[name].append(metrics)
+    env_config = env.unwrapped.config()
+    env.close()
+    for name in controllers:
+        runs = per_seed[name]
+        ok = [r for r in runs if "rms_error_x" in r]
+        summary = aggregate(ok) if ok else {"n_seeds": 0}
+        summary["failures"] = sum(1 for r in runs if r.get("failure"))
+        results[name] = {
+            "metrics": summary,
+            "per_seed": runs,
+            "controller": name,
+            "controller_config": built[name].config if hasattr(built[name], "config") else None,
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "env_config": env_config,
+            "seeds": seeds,
+        }
+    return results, first
+
+
+def write_table(results: dict[str, Any], path: Path, title: str) -> str:
+    header = "| controller | " + " | ".join(h for _, h, _ in TABLE_COLUMNS) + " |"
+    lines = [f"# {title}", "", header, "|" + "---|" * (len(TABLE_COLUMNS) + 1)]
+    for name, entry in results.items():
+        m = entry["metrics"]
+        cells = []
+        for key, _, scale in TABLE_COLUMNS:
+            v = m.get(key, math.nan)
+            if isinstance(v, (int, float)) and math.isfinite(v):
+                text = f"{v * scale:.3g}" if key != "failures" else str(int(v))
+                ci = m.get(f"{key}_ci95")
+                if ci:
+                    text += f" ± {ci * scale:.2g}"
+            else:
+                text = str(v)
+            cells.append(text)
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
+              "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
+              "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds."]
+    text = "\n".join(lines) + "\n"
+    path.write_text(text)
+    return text
+
+
+def write_figures(rollouts: dict[str, Rollout], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+    any_roll = next(iter(rollouts.values()))
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for axis, ax in enumerate(axes):
+        ax.plot(any_roll.t, any_roll["x_d"][:, axis], "k--", lw=1.2, label="x_d")
+        for name, r in rollouts.items():
+            c = _COLORS.get(name)
+            ax.plot(r.t, r["x_r"][:, axis], ":", color=c, lw=1.0, label=f"x_r ({name})")
+            ax.plot(r.t, r["x"][:, axis], color=c, lw=1.3, label=name)
+        ax.set_ylabel(f"{'xy'[axis]} (m)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("Fig. 4: tracking (solid: x, dotted: x_r, dashed: x_d)")
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("t (s)")
+    save(fig, "fig4_tracking.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for axis, ax in enumerate(axes):
+        for name, r in rollouts.items():
+            ax.plot(r.t, r["x"][:, axis] - r["x_r"][:, axis], color=_COLORS.get(name), label=name)
+        ax.set_ylabel(f"{'xy'[axis]} - {'xy'[axis]}_r (m)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("Fig. 5: tracking error x - x_r")
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    save(fig, "fig5_errors.png")
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for name, r in rollouts.items():
+        ax.plot(r.t, r["tau_e"][:, 0], color=_COLORS.get(name), label=name)
+    ax.set_title("Fig. 6: contact force tau_e along x")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("tau_e,x (N)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, "fig6_force.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for axis, ax in enumerate(axes):
+        for name, r in rollouts.items():
+            ax.plot(r.t[1:], r["tau"][1:, axis], color=_COLORS.get(name), label=name)
+        ax.set_ylabel(f"tau_{'xy'[axis]} (N)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("Fig. 7: control input (Cartesian force)")
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    save(fig, "fig7_control.png")
+
+    filtered = {n: r for n, r in rollouts.items() if "alpha" in r.diagnostics}
+    if filtered:
+        name, r = next(iter(filtered.items()))
+        t = r.t[:-1] if len(r.diagnostics["alpha"]) == len(r.t) - 1 else r.t
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for axis, ax in enumerate(axes):
+            ax.plot(t, r.diagnostics["alpha"][:, axis], "k", lw=1.2, label="alpha")
+            ax.plot(t, r.diagnostics["x_1c"][:, axis], "--", color="tab:blue", label="x_1c")
+            ax.set_ylabel(f"axis {'xy'[axis]} (m/s)")
+            ax.grid(alpha=0.3)
+        axes[0].set_title(f"Fig. 8: virtual control alpha and filtered x_1c ({name})")
+        axes[0].legend(fontsize=8)
+        axes[-1].set_xlabel("t (s)")
+        save(fig, "fig8_alpha.png")
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        controllers = resolve_controllers(args.controllers)
+    except argparse.ArgumentTypeError as err:
+        parser.error(str(err))
+    if not isinstance(args.env_kwargs, dict):
+        parser.error("--env-kwargs must be a JSON object")
+    if args.env not in affenv.ENV_IDS:
+        parser.error(f"--env must be one of {affenv.ENV_IDS}, got {args.env!r}")
+    env_kwargs = dict(args.env_kwargs)
+    if args.dt is not None:
+        env_kwargs["dt"] = args.dt
+    if args.duration is not None:
+        env_kwargs["duration"] = args.duration
+    args.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    try:
+        results, first = evaluate(controllers, args.env, env_kwargs, args.seeds,
+                                  progress=not args.no_progress)
+    except ValueError as err:  # bad environment kwargs name the parameter
+        parser.error(str(err))
+    results = _jsonable(results)
+    for entry in results.values():
+        entry["versions"] = _versions()
+    (args.out / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
+    title = f"{args.env} {json.dumps(env_kwargs)} seeds {args.seeds[0]}..{args.seeds[-1]}"
+    table = write_table(results, args.out / "metrics.md", title)
+    if not args.no_figures and first:
+        write_figures(first, args.out)
+    print(table)
+    print(f"wrote {args.out}/ in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
