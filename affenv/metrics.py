@@ -38,6 +38,12 @@ def settling_time(t: np.ndarray, error_norm: np.ndarray, tolerance: float) -> fl
     return float(t[last + 1]) if last + 1 < t.size else math.inf
 
 
+def first_within(t: np.ndarray, error_norm: np.ndarray, tolerance: float) -> float:
+    """First time (s) at which ``error_norm`` drops below ``tolerance``; inf if never."""
+    idx = np.nonzero(error_norm < tolerance)[0]
+    return float(t[idx[0]]) if idx.size else math.inf
+
+
 def contact_onset(t: np.ndarray, in_contact: np.ndarray) -> float | None:
     """Time (s) of the first contact sample, or ``None``."""
     idx = np.nonzero(in_contact)[0]
@@ -71,7 +77,9 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
     """All metrics of one episode as plain floats (JSON-ready).
 
     Keys: ``rms_error_{x,y}``, ``max_error_{x,y}`` (m, whole run), the same with suffix
-    ``_after_2s``, ``settling_time`` (s after which |x - x_r| stays inside 5 mm),
+    ``_after_2s``, ``rms_error_after_2s`` (m, of |x - x_r|), ``settling_time`` (s after
+    which |x - x_r| stays inside 5 mm),
+    ``first_within_5mm`` (s at which it first enters that band: convergence speed),
     ``peak_contact_force``, ``mean_contact_force`` (N, |tau_e| in contact),
     ``force_overshoot`` (N), ``rms_impedance_residual`` (N, norm, in contact),
     ``rms_control``, ``peak_control`` (N, |tau|), ``saturation_count`` (steps),
@@ -90,7 +98,10 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
         m[f"max_error_{name}"] = _max(np.abs(err[:, axis]))
         m[f"rms_error_{name}_after_2s"] = _rms(err[late, axis])
         m[f"max_error_{name}_after_2s"] = _max(np.abs(err[late, axis]))
-    m["settling_time"] = settling_time(t, np.linalg.norm(err, axis=1), SETTLE_TOLERANCE)
+    err_norm = np.linalg.norm(err, axis=1)
+    m["rms_error_after_2s"] = _rms(err_norm[late])
+    m["settling_time"] = settling_time(t, err_norm, SETTLE_TOLERANCE)
+    m["first_within_5mm"] = first_within(t, err_norm, SETTLE_TOLERANCE)
     m["peak_contact_force"] = _max(force_norm) if force_norm.size else math.nan
     m["mean_contact_force"] = float(np.mean(force_norm[contact])) if contact.any() else 0.0
     m["force_overshoot"] = force_overshoot(t, rollout["tau_e"][:, 0], contact)
@@ -123,3 +134,29 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
             out[f"{key}_ci95"] = float(half)
     out["failures"] = sum(1 for s in per_seed if s["failure"])
     return out
+
+
+def cvar(values: np.ndarray, fraction: float = 0.1) -> float:
+    """Conditional value at risk: the mean of the worst ``fraction`` of ``values`` (at
+    least one value), for costs where larger is worse."""
+    v = np.sort(np.asarray(values, dtype=float))[::-1]
+    if v.size == 0:
+        return math.nan
+    k = max(1, int(math.ceil(fraction * v.size)))
+    return float(np.mean(v[:k]))
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """Statistics of ``a - b`` over the same scenario seeds (costs: negative favours a).
+
+    Returns the mean difference, its 95 % normal-approximation half-width, and the win
+    rate of ``a`` (fraction of seeds where ``a < b``; ties count half).
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = a[ok] - b[ok]
+    if d.size == 0:
+        return {"mean": math.nan, "ci95": math.nan, "win_rate": math.nan, "n": 0}
+    half = 1.96 * float(np.std(d, ddof=1)) / math.sqrt(d.size) if d.size > 1 else math.nan
+    wins = float(np.mean((d < 0) + 0.5 * (d == 0)))
+    return {"mean": float(np.mean(d)), "ci95": half, "win_rate": wins, "n": int(d.size)}

@@ -27,7 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv
-from affenv.metrics import aggregate, episode_metrics
+from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS
 
@@ -96,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help='JSON dict of environment kwargs, e.g. \'{"wall": "compliant"}\'')
     parser.add_argument("--seeds", default="0", type=parse_seeds,
                         help='seeds: "0", "0,1,2" or "0-29"')
+    parser.add_argument("--scenario", default=None,
+                        help="scenario preset drawn per seed: nominal, easy, medium, hard")
+    parser.add_argument("--reference", default="AFFTCFIC",
+                        help="controller the paired differences are taken against")
     parser.add_argument("--dt", type=float, default=None, help="physics time step (s)")
     parser.add_argument("--duration", type=float, default=None, help="episode length (s)")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
@@ -132,7 +136,7 @@ def _versions() -> dict[str, str]:
 
 
 def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
-             seeds: list[int], progress: bool = True
+             seeds: list[int], progress: bool = True, reference: str = "AFFTCFIC"
              ) -> tuple[dict[str, Any], dict[str, Rollout]]:
     """Run every controller on every seed. Returns (metrics by controller, the first
     seed's rollout by controller)."""
@@ -177,7 +181,32 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
             "env_config": env_config,
             "seeds": seeds,
         }
+    add_robustness(results, reference if reference in results else controllers[0])
     return results, first
+
+
+ROBUST_KEYS = ("rms_error_after_2s", "peak_contact_force")
+
+
+def add_robustness(results: dict[str, Any], reference: str) -> None:
+    """Per controller: failure rate, CVaR (worst 10 %) of the error after 2 s, and paired
+    differences against ``reference`` on the same seeds (a failed seed counts as inf)."""
+    def column(name: str, key: str) -> np.ndarray:
+        return np.array([r.get(key, math.inf) if not r.get("failure") else math.inf
+                         for r in results[name]["per_seed"]], dtype=float)
+
+    for name, entry in results.items():
+        runs = entry["per_seed"]
+        robust: dict[str, Any] = {
+            "failure_rate": sum(1 for r in runs if r.get("failure")) / len(runs),
+            "cvar10_rms_error_after_2s": cvar(column(name, "rms_error_after_2s"), 0.1),
+            "reference": reference,
+        }
+        if name != reference and reference in results:
+            robust["paired_vs_reference"] = {
+                key: paired_difference(column(name, key), column(reference, key))
+                for key in ROBUST_KEYS}
+        entry["robustness"] = robust
 
 
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:
@@ -197,9 +226,27 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
                 text = str(v)
             cells.append(text)
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "| controller | failure rate | CVaR10 RMS error >2s (mm) | paired "
+              "difference in RMS error >2s (mm, 95 % CI) | win rate | paired difference in "
+              "peak force (N) |", "|---|---|---|---|---|---|"]
+    for name, entry in results.items():
+        rb = entry.get("robustness", {})
+        paired = rb.get("paired_vs_reference")
+        if paired:
+            e, f = paired["rms_error_after_2s"], paired["peak_contact_force"]
+            diff = (f"{e['mean'] * 1e3:+.3g} ± {e['ci95'] * 1e3:.2g} vs {rb['reference']}",
+                    f"{e['win_rate']:.0%}", f"{f['mean']:+.3g} ± {f['ci95']:.2g}")
+        else:
+            diff = ("(reference)", "-", "-")
+        cv = rb.get("cvar10_rms_error_after_2s", math.nan)
+        lines.append(f"| {name} | {rb.get('failure_rate', math.nan):.0%} | "
+                     f"{cv * 1e3:.3g} | " + " | ".join(diff) + " |")
     lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
               "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
-              "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds."]
+              "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds; "
+              "paired differences are controller minus reference on the same seeds "
+              "(negative: better than the reference); CVaR10 is the mean of the worst 10 % "
+              "of seeds."]
     text = "\n".join(lines) + "\n"
     path.write_text(text)
     return text
@@ -267,7 +314,7 @@ def write_figures(rollouts: dict[str, Rollout], out: Path) -> list[Path]:
     axes[-1].set_xlabel("t (s)")
     save(fig, "fig7_control.png")
 
-    filtered = {n: r for n, r in rollouts.items() if "alpha" in r.diagnostics}
+    filtered = {n: r for n, r in rollouts.items() if "x_1c" in r.diagnostics}
     if filtered:
         name, r = next(iter(filtered.items()))
         t = r.t[:-1] if len(r.diagnostics["alpha"]) == len(r.t) - 1 else r.t
@@ -289,6 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         controllers = resolve_controllers(args.controllers)
+        reference = resolve_controllers([args.reference])[0]
     except argparse.ArgumentTypeError as err:
         parser.error(str(err))
     if not isinstance(args.env_kwargs, dict):
@@ -300,11 +348,14 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["dt"] = args.dt
     if args.duration is not None:
         env_kwargs["duration"] = args.duration
+    if args.scenario is not None:
+        env_kwargs["scenario"] = args.scenario
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     try:
         results, first = evaluate(controllers, args.env, env_kwargs, args.seeds,
-                                  progress=not args.no_progress)
+                                  progress=not args.no_progress,
+                                  reference=reference)
     except ValueError as err:  # bad environment kwargs name the parameter
         parser.error(str(err))
     results = _jsonable(results)

@@ -23,16 +23,21 @@ from affenv.human import HumanProfile
 from affenv.impedance import ImpedanceReference, TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
+from affenv.scenarios import NOMINAL, Scenario, ScenarioDistribution, make_distribution
 from affenv.trajectories import Trajectory, make_trajectory
 from affenv.world import ArmWorld, WallParameters
 
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
 _SINGULAR_DET = 1e-9
-# info keys in the order of ArmContactEnv._state_values (two floats each).
-_INFO_KEYS = ("x", "xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e",
-              "q", "dq", "tau", "torque")
-_INFO_SLICES = tuple((key, slice(2 * i, 2 * i + 2)) for i, key in enumerate(_INFO_KEYS))
+# ArmContactEnv._state_values: the 22 observed floats, then these pairs. The info keys
+# "x", "xdot", "tau_e", "q", "dq" are the plant's true values; the observation holds the
+# measured ones (they differ only under a scenario's sensor noise or delay).
+_VALUE_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
+               "tau_e_measured", "obs_q", "obs_dq", "tau", "torque", "x", "xdot", "tau_e",
+               "q", "dq")
+_INFO_SLICES = tuple((key, slice(2 * i, 2 * i + 2)) for i, key in enumerate(_VALUE_KEYS)
+                     if not key.startswith("obs_"))
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
@@ -83,6 +88,10 @@ class ArmContactEnv(gym.Env):
         elbow_sign: the inverse-kinematics branch, sign of ``q2`` (-1: the paper's).
         start_noise: half-width (m) of a uniform, seeded perturbation of the start position.
         ee_radius: radius of the end-effector's contact circle in m (rigid wall).
+        scenario: ``None`` (nominal), a preset name (``"nominal"``, ``"easy"``,
+            ``"medium"``, ``"hard"``) or a :class:`affenv.scenarios.ScenarioDistribution`:
+            perturbations of plant, sensors, actuators and contact drawn at every reset
+            from the seed (``reset(options={"scenario": {...}})`` pins one exactly).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
     """
 
@@ -114,6 +123,7 @@ class ArmContactEnv(gym.Env):
         elbow_sign: int = -1,
         start_noise: float = 0.0,
         ee_radius: float = 0.02,
+        scenario: str | ScenarioDistribution | None = None,
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
@@ -178,7 +188,9 @@ class ArmContactEnv(gym.Env):
         self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBSERVATION_SIZE,),
                                             dtype=np.float32)
+        self.scenario_distribution = make_distribution(scenario)
         self._world = ArmWorld(arm_params, self.wall, self.dt_physics, self.ee_radius)
+        self._apply_scenario(NOMINAL)
         self._renderer = None
         # x_d and x_r traces for rendering, sampled every 10 ms of simulated time.
         self._trace_every = max(1, round(0.01 / self.dt))
@@ -191,6 +203,17 @@ class ArmContactEnv(gym.Env):
     def dt(self) -> float:
         """Duration of one environment step in s (``dt * frame_skip``)."""
         return self.dt_physics * self.frame_skip
+
+    @property
+    def plant_params(self) -> ArmParameters:
+        """The true arm parameters of the current episode (``arm_params`` perturbed by the
+        scenario); controllers other than an oracle must not read them."""
+        return self._world.params
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario of the current episode."""
+        return self._scenario
 
     @property
     def time(self) -> float:
@@ -216,6 +239,8 @@ class ArmContactEnv(gym.Env):
             "torque_limit": self.torque_limit,
             "start_position": self.start_position,
             "elbow_sign": self.elbow_sign,
+            "scenario_distribution": self.scenario_distribution.name,
+            "scenario": self._scenario.as_dict(),
         }
 
     # ------------------------------------------------------------------ helpers
@@ -235,12 +260,16 @@ class ArmContactEnv(gym.Env):
         self._step_count = 0
         self._tau_e = (0.0, 0.0)
         self._human_force = (0.0, 0.0)
+        self._measurements: deque = deque()
+        self._commands: deque = deque([(0.0, 0.0)] * self._input_delay_steps)
         self._tau = (0.0, 0.0)
         self._torque = (0.0, 0.0)
         self._saturated = False
         self._in_contact = False
         self._failure: str | None = None
         self._read_state()
+        self._ref = self._reference.reference(*self._desired)
+        self._measure()
         self._last_obs = self._observation()
 
     def _read_state(self) -> None:
@@ -253,14 +282,69 @@ class ArmContactEnv(gym.Env):
         self._xdot = (vx, vy)
         self._jac = (j11, j12, j21, j22)
         self._desired = self.trajectory(self.time)
-        self._ref = self._reference.reference(*self._desired)
+
+    def _measure(self) -> None:
+        """What the sensors report now: joint encoders and the force sensor, with the
+        scenario's bounded noise, bias and delay (the true values without a scenario)."""
+        if not self._sensing_perturbed:
+            self._obs_q, self._obs_dq = self._q, self._dq
+            self._obs_x, self._obs_xdot = self._x, self._xdot
+            self._tau_e_measured = self._tau_e
+            return
+        sc = self._scenario
+        noise = self.np_random.uniform(-1.0, 1.0, size=6) if self._noisy else np.zeros(6)
+        pn, vn, fn = sc.joint_position_noise, sc.joint_velocity_noise, sc.force_noise
+        sample = (self._q[0] + pn * noise[0], self._q[1] + pn * noise[1],
+                  self._dq[0] + vn * noise[2], self._dq[1] + vn * noise[3],
+                  self._tau_e[0] + sc.force_bias[0] + fn * noise[4],
+                  self._tau_e[1] + sc.force_bias[1] + fn * noise[5])
+        buffer = self._measurements
+        buffer.append(sample)
+        # Until the delay has elapsed the sensors report their first sample.
+        observed = buffer[0] if len(buffer) <= self._sensor_delay_steps else buffer.popleft()
+        q1, q2, dq1, dq2, fx, fy = observed
+        l1, l2 = self.arm_params.link_lengths
+        x, y, vx, vy, *_ = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
+        self._obs_q, self._obs_dq = (q1, q2), (dq1, dq2)
+        self._obs_x, self._obs_xdot = (x, y), (vx, vy)
+        self._tau_e_measured = (fx, fy)
+
+    def _apply_scenario(self, scenario: Scenario) -> None:
+        """Make ``scenario`` the plant, sensors, actuators and contact of the next episode."""
+        self._scenario = scenario
+        wall = self.wall
+        if wall is not None:
+            wall = replace(
+                wall,
+                position=wall.position if scenario.wall_x is None else scenario.wall_x,
+                stiffness=wall.stiffness if scenario.wall_stiffness is None
+                else scenario.wall_stiffness,
+                damping=wall.damping if scenario.wall_damping is None else scenario.wall_damping,
+                friction=wall.friction if scenario.wall_friction is None
+                else scenario.wall_friction)
+            if not self.start_position[0] < wall.position:
+                raise ValueError(f"scenario wall_x {wall.position} m must lie beyond the start "
+                                 f"x = {self.start_position[0]} m")
+        plant = scenario.plant(self.arm_params)
+        if plant != self._world.params or wall != self._world.wall:
+            self._world = ArmWorld(plant, wall, self.dt_physics, self.ee_radius)
+        self._episode_torque_limit = (self.torque_limit if scenario.torque_limit is None
+                                      else min(self.torque_limit, scenario.torque_limit))
+        self._sensor_delay_steps = round(scenario.sensor_delay / self.dt_physics)
+        self._input_delay_steps = round(scenario.input_delay / self.dt_physics)
+        self._noisy = (scenario.force_noise > 0 or scenario.joint_position_noise > 0
+                       or scenario.joint_velocity_noise > 0)
+        self._sensing_perturbed = (self._noisy or self._sensor_delay_steps > 0
+                                   or scenario.force_bias != (0.0, 0.0))
 
     def _state_values(self) -> tuple[float, ...]:
-        """The 22 observation entries followed by tau and torque, as plain floats."""
+        """Plain floats in the order of ``_VALUE_KEYS``: the 22 observed entries, then tau,
+        torque and the true x, xdot, tau_e, q, dq."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref
-        return (*self._x, *self._xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d,
-                *self._tau_e, *self._q, *self._dq, *self._tau, *self._torque)
+        return (*self._obs_x, *self._obs_xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d,
+                *xddot_d, *self._tau_e_measured, *self._obs_q, *self._obs_dq, *self._tau,
+                *self._torque, *self._x, *self._xdot, *self._tau_e, *self._q, *self._dq)
 
     def _observation(self) -> np.ndarray:
         return np.array(self._state_values()[:OBSERVATION_SIZE], dtype=np.float32)
@@ -312,17 +396,32 @@ class ArmContactEnv(gym.Env):
         dq = np.asarray(options.pop("dq", (0.0, 0.0)), dtype=float)
         if dq.shape != (2,) or not np.all(np.isfinite(dq)):
             raise ValueError(f"options['dq'] must be two finite joint rates in rad/s, got {dq}")
+        pinned = options.pop("scenario", None)
+        if pinned is None:
+            scenario = (NOMINAL if self.scenario_distribution.name == "nominal" else
+                        self.scenario_distribution.sample(
+                            self.np_random, None if self.wall is None else self.wall.position))
+        elif isinstance(pinned, Scenario):
+            scenario = pinned
+        elif isinstance(pinned, dict):
+            scenario = Scenario.from_dict(pinned)
+        else:
+            raise ValueError(f"options['scenario'] must be a dict of scenario parameters or a "
+                             f"Scenario, got {type(pinned).__name__}")
+        self._apply_scenario(scenario)
         self._reset_options(options)
         if options:
             raise ValueError(f"unknown reset options {sorted(options)}; valid: 'q', 'dq', "
-                             f"'start_position'{self._extra_option_names()}")
+                             f"'start_position', 'scenario'{self._extra_option_names()}")
         self._reset_state(q0, (float(dq[0]), float(dq[1])))
         for trace in self.traces:
             trace.clear()
         self._record_traces()
         if self.render_mode == "human":
             self.render()
-        return self._last_obs.copy(), self._info()
+        info = self._info()
+        info["scenario"] = self._scenario.as_dict()
+        return self._last_obs.copy(), info
 
     def _reset_options(self, options: dict[str, Any]) -> None:
         """Hook for subclasses: consume their own reset options and draw randomness."""
@@ -337,8 +436,9 @@ class ArmContactEnv(gym.Env):
                                f"call reset()")
         world = self._world
         cartesian = self.action_mode == "cartesian_force"
-        limit = self.torque_limit
+        limit = self._episode_torque_limit
         dt = self.dt_physics
+        commands = self._commands if self._input_delay_steps else None
         saturated = False
         if cartesian:
             bound = self.max_force
@@ -356,30 +456,39 @@ class ArmContactEnv(gym.Env):
             c2 = min(max(t2, -limit), limit)
             if c1 != t1 or c2 != t2:
                 saturated = True
+            if commands is not None:  # input delay: apply the command of d steps ago
+                commands.append((c1, c2))
+                applied = commands.popleft()
+            else:
+                applied = (c1, c2)
             external = self._external_force(self.time)
-            world.step(c1, c2, external)
+            world.step(applied[0], applied[1], external)
             self._step_count += 1
             cx, cy = world.contact_force
             # tau_e: force the end-effector exerts on its surroundings (reaction to what
             # the wall and the human apply to it), the sign of the paper's eq. (1).
             self._tau_e = (-(cx + external[0]), -(cy + external[1]))
             self._in_contact = world.in_contact or external != (0.0, 0.0)
-            self._reference.step(self._tau_e, dt)
             self._read_state()
+            self._measure()
+            # The reference yields to the *measured* force, as on a real robot.
+            self._reference.step(self._tau_e_measured, dt)
+            self._ref = self._reference.reference(*self._desired)
             failure = world.diverged(*self._q, *self._dq,
                                      check_pivots=self._step_count % _PIVOT_CHECK_EVERY == 0)
             if failure is not None:
                 self._failure = failure
                 break
-        self._torque = (c1, c2)
+        self._torque = applied
         self._saturated = saturated
-        if cartesian and c1 == t1 and c2 == t2:
+        if cartesian and c1 == t1 and c2 == t2 and commands is None:
             self._tau = (f0, f1)
         else:
             # Report the Cartesian force equivalent to the applied joint torques.
             det = j11 * j22 - j12 * j21
             if abs(det) > _SINGULAR_DET:
-                self._tau = ((j22 * c1 - j21 * c2) / det, (-j12 * c1 + j11 * c2) / det)
+                a1, a2 = applied
+                self._tau = ((j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det)
             else:
                 self._tau = (0.0, 0.0)
 

@@ -55,8 +55,11 @@ class ArmHumanEnv(ArmContactEnv):
                                  f"got {type(pinned).__name__}")
             self._human = pinned
         else:
-            self._human = sample_human_profile(self.np_random, self.duration,
-                                               self.human_force_scale, self.human_events)
+            scale = self.human_force_scale
+            if self.scenario.human_force_scale is not None:
+                scale *= self.scenario.human_force_scale
+            self._human = sample_human_profile(self.np_random, self.duration, scale,
+                                               self.human_events)
 
     def _extra_option_names(self) -> str:
         return ", 'human_profile'"
