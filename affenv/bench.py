@@ -10,7 +10,9 @@ then times ``--repeats`` repeats and reports the median. Cases:
                    joint state, write torques, nothing else (the floor).
 ``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
 ``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
-``batched``        64 environments with a batched AFFTCFIC, sync and async vector modes.
+``batched``        64 environments with a batched AFFTCFIC: ``sync`` (one process),
+                   ``async`` (gymnasium's AsyncVectorEnv, a process per environment) and
+                   ``async_workers`` (2 processes, each 32 envs and its own controller).
 ``residual``       the residual environment (issue 4; skipped until it exists).
 =================  =====================================================================
 
@@ -80,22 +82,33 @@ def case_reacher(steps: int, repeats: int) -> dict[str, Any]:
 
 
 def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
-    """The arm pressed against a rigid wall by constant torques, in bare pymunk."""
+    """The paper's arm (1 m, 1 kg links) pressed against a rigid wall, in bare pymunk.
+
+    The tip starts touching the wall at (0.8, 0.7) m; constant joint torques hold it there
+    (gravity compensation plus ``J^T (20, 0)`` N, into the wall).
+    """
     import pymunk
 
+    from affenv.model import ArmParameters, inverse_kinematics, jacobian, joint_gravity
+
+    params = ArmParameters()
+    radius, wall_x = 0.02, 0.82
+    q = inverse_kinematics((wall_x - radius, 0.7), params, elbow_sign=-1)
+    torque = joint_gravity(q, params) + jacobian(q, params).T @ np.array([20.0, 0.0])
+    tau1, tau2 = float(torque[0]), float(torque[1])
     space = pymunk.Space()
-    space.gravity = (0.0, -9.81)
+    space.gravity = (0.0, -params.gravity)
     space.collision_slop = 1e-4
     link1 = pymunk.Body(1.0, 0.25)
     link1.center_of_gravity = (0.5, 0.0)
     link2 = pymunk.Body(1.0, 0.25)
     link2.center_of_gravity = (0.5, 0.0)
-    q1, q2 = 1.3, -1.8
+    q1, q2 = float(q[0]), float(q[1])
     link1.angle = q1
     link2.position = (np.cos(q1), np.sin(q1))
     link2.angle = q1 + q2
-    tip = pymunk.Circle(link2, 0.02, offset=(1.0, 0.0))
-    wall = pymunk.Segment(space.static_body, (0.82, -5), (0.82, 5), 0.0)
+    tip = pymunk.Circle(link2, radius, offset=(1.0, 0.0))
+    wall = pymunk.Segment(space.static_body, (wall_x, -5), (wall_x, 5), 0.0)
     space.add(link1, link2, tip, wall)
     for joint in (pymunk.PivotJoint(space.static_body, link1, (0, 0), (0, 0)),
                   pymunk.PivotJoint(link1, link2, (1.0, 0), (0, 0))):
@@ -107,14 +120,15 @@ def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
         for _ in range(steps):
             a1 = link1.angle
             _state = (a1, link2.angle - a1, link1.angular_velocity, link2.angular_velocity)
-            link1.torque = 25.0 - 5.0
-            link2.torque = 5.0
+            link1.torque = tau1 - tau2
+            link2.torque = tau2
             space.step(1e-3)
         return steps / (time.perf_counter() - t0)
 
     median, rates = _median_rate(run, repeats)
-    in_contact = tip.shapes_collide(wall).points != []
-    return {"steps_per_s": median, "repeats": rates, "in_contact": bool(in_contact)}
+    tip_x = link2.local_to_world((1.0, 0.0)).x
+    return {"steps_per_s": median, "repeats": rates,
+            "in_contact": bool(tip_x + radius >= wall_x - 1e-3)}
 
 
 def case_armwall(steps: int, repeats: int) -> dict[str, Any]:
@@ -149,29 +163,91 @@ def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
     return out
 
 
-def case_batched(steps: int, repeats: int, n_envs: int = 64) -> dict[str, Any]:
+def _batched_controller(n_envs: int) -> Any:
+    """The batched AFFTCFIC (dt and force bound of affenv/ArmWall-v0's defaults)."""
+    from baselines import AFFTCFIC
+
+    return AFFTCFIC(dt=1e-3, action_bound=np.full(2, 1000.0))
+
+
+def _vector_loop(envs: Any, controller: Any, steps: int) -> float:
+    """``steps`` batched predict + vector step from a reset; returns wall seconds."""
+    obs, _ = envs.reset(seed=0)
+    controller.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        action, _ = controller.predict(obs)
+        obs, *_ = envs.step(action)
+    return time.perf_counter() - t0
+
+
+def _sync_worker(conn: Any, n_envs: int, steps: int) -> None:
+    """A process with its own SyncVectorEnv and batched controller: runs one loop per 'go'."""
     import gymnasium as gym
 
     import affenv  # noqa: F401
-    from baselines import AFFTCFIC
+
+    envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode="sync")
+    controller = _batched_controller(n_envs)
+    while conn.recv() == "go":
+        conn.send(_vector_loop(envs, controller, steps))
+    envs.close()
+
+
+def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
+                 ) -> dict[str, Any]:
+    """Batched AFFTCFIC on ``n_envs`` environments, aggregate simulated s per wall s.
+
+    ``sync``: one process, ``SyncVectorEnv`` of ``n_envs``, one batched controller.
+    ``async``: gymnasium's ``AsyncVectorEnv`` (one subprocess per environment, the controller
+    in the main process). ``async_workers``: ``workers`` processes, each a ``SyncVectorEnv`` of
+    ``n_envs / workers`` with its own batched controller, started together; wall time from the
+    start signal to the last worker's end.
+    """
+    import multiprocessing as mp
+
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
 
     out: dict[str, Any] = {"n_envs": n_envs}
+    sim_seconds = steps * n_envs * 1e-3
     for mode in ("sync", "async"):
         envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode=mode)
-        controller = AFFTCFIC(dt=1e-3, action_bound=envs.single_action_space.high)
+        controller = _batched_controller(n_envs)
 
         def run(envs=envs, controller=controller) -> float:
-            obs, _ = envs.reset(seed=0)
-            controller.reset()
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                action, _ = controller.predict(obs)
-                obs, *_ = envs.step(action)
-            return steps * n_envs * 1e-3 / (time.perf_counter() - t0)
+            return sim_seconds / _vector_loop(envs, controller, steps)
 
         median, rates = _median_rate(run, repeats)
         envs.close()
         out[mode] = {"realtime_factor": median, "repeats": rates}
+
+    if n_envs % workers == 0:
+        ctx = mp.get_context("spawn")
+        pipes, procs = [], []
+        for _ in range(workers):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_sync_worker, args=(child, n_envs // workers, steps))
+            proc.start()
+            pipes.append(parent)
+            procs.append(proc)
+
+        def run_workers() -> float:
+            t0 = time.perf_counter()
+            for p in pipes:
+                p.send("go")
+            for p in pipes:
+                p.recv()
+            return sim_seconds / (time.perf_counter() - t0)
+
+        median, rates = _median_rate(run_workers, repeats)
+        for p in pipes:
+            p.send("stop")
+        for proc in procs:
+            proc.join()
+        out["async_workers"] = {"realtime_factor": median, "repeats": rates, "workers": workers,
+                                "envs_per_worker": n_envs // workers}
     return out
 
 
@@ -195,10 +271,15 @@ _CASE_FUNCS = {
 }
 
 
-def run_case_in_subprocess(case: str, steps: int, repeats: int) -> dict[str, Any]:
-    """Run one case in a fresh interpreter; adds its peak resident memory in MiB."""
+def run_case_in_subprocess(case: str, steps: int, repeats: int, n_envs: int = 64
+                           ) -> dict[str, Any]:
+    """Run one case in a fresh interpreter; adds its peak resident memory in MiB.
+
+    The peak is that of the case's own process (``ru_maxrss``); for ``batched`` the worker
+    processes of the async modes are reported separately as ``children_peak_rss_mib``.
+    """
     cmd = [sys.executable, "-m", "affenv.bench", "--case", case, "--steps", str(steps),
-           "--repeats", str(repeats)]
+           "--repeats", str(repeats), "--n-envs", str(n_envs)]
     env = dict(os.environ, OMP_NUM_THREADS="1", SDL_VIDEODRIVER="dummy")
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
     if proc.returncode != 0:
@@ -237,10 +318,17 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
         s["target_afftcfic_20x_realtime"] = cl["AFFTCFIC"]["realtime_factor"] >= 20.0
     if "PD" in cl:
         s["target_pd_40x_realtime"] = cl["PD"]["realtime_factor"] >= 40.0
+    for name, v in cl.items():
+        if isinstance(v, dict) and "realtime_factor" in v and floor:
+            # one closed-loop step against one bare pymunk step
+            s[f"closed_loop_{name}_vs_floor"] = v["realtime_factor"] * 1e3 / floor
     b = results.get("batched", {})
     if "sync" in b:
-        s["target_batched_50x_realtime"] = b["sync"]["realtime_factor"] >= 50.0
-        s["async_faster_than_sync"] = b["async"]["realtime_factor"] > b["sync"]["realtime_factor"]
+        sync = b["sync"]["realtime_factor"]
+        s["target_batched_50x_realtime"] = sync >= 50.0
+        s["async_faster_than_sync"] = b["async"]["realtime_factor"] > sync
+        if "async_workers" in b:
+            s["async_workers_faster_than_sync"] = b["async_workers"]["realtime_factor"] > sync
     return s
 
 
@@ -249,6 +337,8 @@ def format_table(results: dict[str, Any]) -> str:
     for case, r in results.items():
         mem = r.get("peak_rss_mib")
         mem_s = f"{mem:.0f}" if mem else "-"
+        if not isinstance(r, dict):
+            continue
         if "skipped" in r or "error" in r:
             rows.append(f"| {case} | {r.get('skipped') or r.get('error')} | {mem_s} |")
         elif "steps_per_s" in r:
@@ -267,21 +357,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=10_000,
                         help="steps per timed repeat (closed loops: 10 s at dt = 1e-3)")
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats per case")
+    parser.add_argument("--n-envs", type=int, default=64,
+                        help="environments of the batched case (default 64)")
+    parser.add_argument("--batched-steps", type=int, default=1000,
+                        help="vector steps per timed repeat of the batched case (default 1000: "
+                             "64 simulated s with 64 envs)")
     parser.add_argument("--json", type=Path, default=None, help="also write results here")
     parser.add_argument("--case", choices=CASES, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.repeats < 1:
-        parser.error("--steps and --repeats must be >= 1")
+    if args.steps < 1 or args.repeats < 1 or args.batched_steps < 1 or args.n_envs < 2:
+        parser.error("--steps, --batched-steps and --repeats must be >= 1, --n-envs >= 2")
     if args.case:  # child process: one case, JSON on the last line
-        result = _CASE_FUNCS[args.case](args.steps, args.repeats)
+        func = _CASE_FUNCS[args.case]
+        result = (func(args.steps, args.repeats, n_envs=args.n_envs) if args.case == "batched"
+                  else func(args.steps, args.repeats))
         result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        if args.case == "batched":  # the async workers' largest peak
+            result["children_peak_rss_mib"] = children
         print(json.dumps(result))
         return 0
     results = {}
     for case in args.cases:
         print(f"running {case} ...", file=sys.stderr, flush=True)
-        results[case] = run_case_in_subprocess(case, args.steps, args.repeats)
-    report = {"machine": _machine(), "steps": args.steps, "repeats": args.repeats,
+        steps = args.batched_steps if case == "batched" else args.steps
+        results[case] = run_case_in_subprocess(case, steps, args.repeats, args.n_envs)
+    report = {"machine": _machine(), "steps": args.steps, "batched_steps": args.batched_steps,
+              "repeats": args.repeats, "n_envs": args.n_envs,
               "results": results, "summary": summarise(results)}
     print(format_table(results))
     print(json.dumps(report["summary"], indent=2))

@@ -29,15 +29,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from affenv.observation import Observation
-from baselines.adaptive import AdaptiveFuzzyConfig
+from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms
 from baselines.common import (
+    AxisValue,
     Controller,
-    FloatArray,
     Gain,
     action_bound_from_env,
+    all_finite,
     as_gain,
+    axes_of,
     check_finite_state,
     dt_from_env,
+    sign,
     signed_power,
 )
 from baselines.compensation import CompensationSignal
@@ -89,8 +92,11 @@ class AFFTCFIC(Controller):
         (self.basis_d, self.basis_c, self.basis_g), self.model = cfg.build(self.dt)
         self.filter = LevantDifferentiator(cfg.r1, cfg.r2, self.dt, 2, cfg.differentiator_output)
         self.compensation = CompensationSignal(self.k1, cfg.h1, self.dt)
-        #: signals of the last call (for plots such as the paper's Fig. 8), shape (n, 2)
-        self.last: dict[str, FloatArray] = {}
+        self.terms = FuzzyTerms((self.basis_d, self.basis_c, self.basis_g), self.model)
+        # per-axis gains (k1, k2, s1, s2, kr) as floats
+        self._gains = tuple(zip(*(g.tolist() for g in (self.k1, self.k2, self.s1, self.s2,
+                                                       self.kr)), strict=True))
+        self._one: AxisValue = 1.0
 
     @classmethod
     def from_env(cls, env: Any, config: AFFTCFICConfig | None = None) -> AFFTCFIC:
@@ -99,8 +105,9 @@ class AFFTCFIC(Controller):
 
     def _allocate(self, n: int) -> None:
         self.model.allocate(n)
-        self.filter.allocate(n)
-        self.compensation.allocate(n)
+        self.filter.allocate(n, scalar=n == 1)
+        self.compensation.allocate(n, scalar=n == 1)
+        self._one = 1.0 if n == 1 else np.ones(n)
 
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)
@@ -108,28 +115,30 @@ class AFFTCFIC(Controller):
         self.compensation.reset_rows(mask)
 
     def _check_state(self) -> None:
-        m = self.model
-        check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g, phi1=self.filter.phi1,
-                           phi2=self.filter.phi2, xi1=self.compensation.xi1)
+        lev, comp = self.filter, self.compensation
+        if not (all_finite(*lev._phi1, *lev._phi2, *comp.xi1_axes) and self.model.finite()):
+            m = self.model
+            check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g, phi1=lev.phi1,
+                               phi2=lev.phi2, xi1=comp.xi1)
 
-    def _act(self, obs: Observation) -> FloatArray:
-        z1 = obs.x - obs.x_r
-        v1 = z1 - self.compensation.xi1
-        alpha = -self.k1 * z1 + obs.xdot_r - self.s1 * signed_power(v1, self.beta)
-        x1c, x1c_dot, iota1 = self.filter.outputs(alpha)
-        z2 = obs.xdot - x1c
+    def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
+        beta, ff, scalar = self.beta, self.config.force_feedforward, self._n == 1
+        xi1 = self.compensation.xi1_axes
+        z1 = [a.x - a.x_r for a in axes]
+        v1 = [z - xi for z, xi in zip(z1, xi1, strict=True)]
+        alpha = [-k1 * z + a.xdot_r - s1 * signed_power(v, beta)
+                 for a, z, v, (k1, _, s1, _, _) in zip(axes, z1, v1, self._gains, strict=True)]
+        x1c, x1c_dot, iota1 = self.filter.outputs_axes(alpha)
+        z2 = [a.xdot - c for a, c in zip(axes, x1c, strict=True)]
         v2 = z2
-        phi_d = self.basis_d(np.concatenate([obs.x, obs.xdot, x1c, x1c_dot], axis=-1))
-        phi_c = self.basis_c(np.concatenate([obs.x, obs.xdot, x1c], axis=-1))
-        phi_g = self.basis_g(np.concatenate([obs.x, obs.xdot], axis=-1))
-        d_hat, c_hat, g_hat = self.model.estimates(phi_d, phi_c, phi_g)
-        tau = (-self.k2 * z2 + self.config.force_feedforward * obs.tau_e
-               + np.einsum("nij,nj->ni", d_hat, x1c_dot)
-               + np.einsum("nij,nj->ni", c_hat, x1c) + g_hat - v1
-               - self.s2 * signed_power(v2, self.beta) - self.kr * np.sign(v2))
-        self.last = {"alpha": alpha, "x_1c": x1c, "xdot_1c": x1c_dot, "xi1": self.compensation.xi1,
-                     "z1": z1, "v1": v1, "z2": z2, "g_hat": g_hat}
-        self.filter.advance(iota1)
-        self.compensation.advance(x1c - alpha)
-        self.model.advance(phi_d, phi_c, phi_g, x1c_dot, x1c, v2)
+        est, g_hat = self.terms.estimate([a.x for a in axes], [a.xdot for a in axes], x1c,
+                                         x1c_dot, self._one)
+        tau = [-k2 * z + ff * a.tau_e + e - v - s2 * signed_power(w, beta) - kr * sign(w)
+               for a, z, e, v, w, (_, k2, _, s2, kr)
+               in zip(axes, z2, axes_of(est, scalar), v1, v2, self._gains, strict=True)]
+        self._diagnostics = {"alpha": alpha, "x_1c": x1c, "xdot_1c": x1c_dot, "xi1": xi1,
+                             "z1": z1, "v1": v1, "z2": z2, "g_hat": g_hat}
+        self.filter.advance_axes(iota1)
+        self.compensation.advance_axes([c - al for c, al in zip(x1c, alpha, strict=True)])
+        self.terms.advance(v2)
         return tau

@@ -23,13 +23,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from affenv.observation import Observation
-from baselines.adaptive import AdaptiveFuzzyConfig
+from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms
 from baselines.common import (
+    AxisValue,
     Controller,
-    FloatArray,
     Gain,
     action_bound_from_env,
     as_gain,
+    axes_of,
     check_finite_state,
     dt_from_env,
 )
@@ -60,8 +61,9 @@ class AFIC(Controller):
         self.k1 = as_gain("k1", self.config.k1)
         self.k2 = as_gain("k2", self.config.k2)
         (self.basis_d, self.basis_c, self.basis_g), self.model = self.config.build(self.dt)
-        #: signals of the last call (for plots), each of shape (n, 2)
-        self.last: dict[str, FloatArray] = {}
+        self.terms = FuzzyTerms((self.basis_d, self.basis_c, self.basis_g), self.model)
+        self._gains = tuple(zip(self.k1.tolist(), self.k2.tolist(), strict=True))  # per axis
+        self._one: AxisValue = 1.0
 
     @classmethod
     def from_env(cls, env: Any, config: AFICConfig | None = None) -> AFIC:
@@ -70,26 +72,29 @@ class AFIC(Controller):
 
     def _allocate(self, n: int) -> None:
         self.model.allocate(n)
+        self._one = 1.0 if n == 1 else np.ones(n)
 
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)
 
     def _check_state(self) -> None:
-        m = self.model
-        check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g)
+        if not self.model.finite():
+            m = self.model
+            check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g)
 
-    def _act(self, obs: Observation) -> FloatArray:
-        z1 = obs.x - obs.x_r
-        alpha = -self.k1 * z1 + obs.xdot_r
-        alpha_dot = -self.k1 * (obs.xdot - obs.xdot_r) + obs.xddot_r
-        z2 = obs.xdot - alpha
-        phi_d = self.basis_d(np.concatenate([obs.x, obs.xdot, alpha, alpha_dot], axis=-1))
-        phi_c = self.basis_c(np.concatenate([obs.x, obs.xdot, alpha], axis=-1))
-        phi_g = self.basis_g(np.concatenate([obs.x, obs.xdot], axis=-1))
-        d_hat, c_hat, g_hat = self.model.estimates(phi_d, phi_c, phi_g)
-        tau = (-self.k2 * z2 + self.config.force_feedforward * obs.tau_e
-               + np.einsum("nij,nj->ni", d_hat, alpha_dot)
-               + np.einsum("nij,nj->ni", c_hat, alpha) + g_hat - z1)
-        self.last = {"alpha": alpha, "alpha_dot": alpha_dot, "z1": z1, "z2": z2, "g_hat": g_hat}
-        self.model.advance(phi_d, phi_c, phi_g, alpha_dot, alpha, z2)
+    def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
+        ff = self.config.force_feedforward
+        z1 = [a.x - a.x_r for a in axes]
+        alpha = [-k1 * z + a.xdot_r for a, z, (k1, _) in zip(axes, z1, self._gains, strict=True)]
+        alpha_dot = [-k1 * (a.xdot - a.xdot_r) + a.xddot_r
+                     for a, (k1, _) in zip(axes, self._gains, strict=True)]
+        z2 = [a.xdot - al for a, al in zip(axes, alpha, strict=True)]
+        est, g_hat = self.terms.estimate([a.x for a in axes], [a.xdot for a in axes], alpha,
+                                         alpha_dot, self._one)
+        tau = [-k2 * w + ff * a.tau_e + e - z
+               for a, z, w, e, (_, k2) in zip(axes, z1, z2, axes_of(est, self._n == 1),
+                                              self._gains, strict=True)]
+        self._diagnostics = {"alpha": alpha, "alpha_dot": alpha_dot, "z1": z1, "z2": z2,
+                             "g_hat": g_hat}
+        self.terms.advance(z2)
         return tau

@@ -2,22 +2,47 @@
 
 Every controller maps the 22-float affenv observation (see :mod:`affenv.observation`) to a
 Cartesian end-effector force ``tau`` in N, shape ``(2,)``, or a batch ``(n, 2)``.
+
+Speed: the control laws are written once, *per axis*, on values that are plain Python floats
+for one environment and numpy columns ``(n,)`` for a batch of ``n > 1`` (arithmetic is the
+same on both; :func:`sign`, :func:`sqrt` and :func:`signed_power` dispatch on the type). On
+one environment this avoids numpy's fixed cost of about 0.3 us per operation on tiny arrays;
+on a batch every operation is vectorised over the rows.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from affenv.observation import OBSERVATION_SIZE, Observation, unpack_observation
+from affenv.observation import OBSERVATION_SIZE, Observation
 
 FloatArray = NDArray[np.float64]
+_new_observation = tuple.__new__  # Observation from a sequence of its 11 fields, no checks
 Gain = float | tuple[float, float]
+#: one axis of a signal: a float (one environment) or a column of shape (n,) (a batch)
+AxisValue = float | FloatArray
 
 
-def signed_power(v: ArrayLike, beta: float) -> FloatArray:
+def sign(v: Any) -> Any:
+    """``sign(v)`` with ``sign(0) = 0``, for a float or an array."""
+    if type(v) is float:
+        return (v > 0.0) - (v < 0.0)
+    return np.sign(v)
+
+
+def sqrt(v: Any) -> Any:
+    """Square root of a float or an array."""
+    if type(v) is float:
+        return math.sqrt(v)
+    return np.sqrt(v)
+
+
+def signed_power(v: ArrayLike, beta: float) -> Any:
     """The signed power ``sig(v)^beta = |v|^beta sign(v)``, elementwise.
 
     The paper writes ``v^beta`` for a vector with possibly negative entries and ``0 < beta < 1``;
@@ -25,13 +50,25 @@ def signed_power(v: ArrayLike, beta: float) -> FloatArray:
     ``v``), but its slope is unbounded at 0 for ``beta < 1``.
 
     Args:
-        v: any array (unit of the signal).
+        v: a float (returns a float) or any array (unit of the signal).
         beta: exponent, ``beta >= 0``; ``beta = 0`` gives ``sign(v)``, ``beta = 1`` gives ``v``.
     """
     if not beta >= 0.0:
         raise ValueError(f"signed_power needs beta >= 0, got {beta!r}")
+    if type(v) is float:
+        return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0
     v = np.asarray(v, dtype=float)
     return np.sign(v) * np.abs(v) ** beta
+
+
+def rows_of(values: Sequence[AxisValue]) -> FloatArray:
+    """Per-axis values (floats, or columns ``(n,)``) as one array of shape ``(n, len(values))``."""
+    return np.array(values, dtype=float).T.reshape(-1, len(values))
+
+
+def axes_of(rows: FloatArray, scalar: bool) -> list[AxisValue]:
+    """Inverse of :func:`rows_of`: the columns of ``rows`` ``(n, k)``, as floats if ``scalar``."""
+    return rows.reshape(-1).tolist() if scalar else list(rows.T)
 
 
 def as_gain(name: str, value: Gain) -> FloatArray:
@@ -80,9 +117,12 @@ class Controller:
     """Base class: the SB3 ``predict`` plumbing shared by every baseline.
 
     Subclasses implement :meth:`_allocate` (fresh state for ``n`` rows), :meth:`_reset_rows`
-    (fresh state for the rows of a boolean mask) and :meth:`_act` (the control law on a batch
-    of unpacked observations; it returns the force ``(n, 2)`` in N *before* clipping and then
-    advances the internal state by one explicit-Euler step of ``dt``).
+    (fresh state for the rows of a boolean mask) and :meth:`_act`, the control law. ``_act``
+    receives one :class:`~affenv.observation.Observation` per Cartesian axis whose fields are
+    that axis' values (floats for one environment, columns ``(n,)`` for a batch), and returns
+    the force per axis in N *before* clipping; it then advances the internal state by one
+    explicit-Euler step of ``dt``. Per-step signals go to ``self._diagnostics`` (name -> per-axis
+    values) and are exposed as :attr:`last`.
 
     The controller keeps one independent internal state per batch row. The batch size is fixed
     by the first call after construction or :meth:`reset`; a call with a different batch size
@@ -101,16 +141,18 @@ class Controller:
             if np.any(bound <= 0):
                 raise ValueError(f"action_bound must be > 0, got {action_bound!r}")
             self.action_bound = bound
+        self._bound = None if self.action_bound is None else tuple(self.action_bound.tolist())
         self._n: int | None = None
+        self._diagnostics: dict[str, Sequence[AxisValue]] = {}
 
     # --- to implement --------------------------------------------------------------------
     def _allocate(self, n: int) -> None:
-        """Create fresh internal state for ``n`` rows."""
+        """Create fresh internal state for ``n`` rows (per-axis floats if ``n == 1``)."""
 
     def _reset_rows(self, mask: NDArray[np.bool_]) -> None:
-        """Reset the internal state of the rows where ``mask`` is True."""
+        """Reset the internal state of the rows where ``mask`` is True (``n > 1``)."""
 
-    def _act(self, obs: Observation) -> FloatArray:
+    def _act(self, axes: tuple[Observation, Observation]) -> Sequence[AxisValue]:
         raise NotImplementedError
 
     def _check_state(self) -> None:
@@ -122,9 +164,16 @@ class Controller:
         """Batch size of the current internal state (None before the first call)."""
         return self._n
 
+    @property
+    def last(self) -> dict[str, FloatArray]:
+        """Signals of the last call (for plots), name -> array of shape ``(n, 2)``."""
+        return {key: v if isinstance(v, np.ndarray) else rows_of(v)
+                for key, v in self._diagnostics.items()}
+
     def reset(self) -> None:
         """Forget all internal state; the next call starts fresh."""
         self._n = None
+        self._diagnostics = {}
 
     def predict(
         self,
@@ -150,15 +199,23 @@ class Controller:
             ValueError: malformed or non-finite observation.
             FloatingPointError: the control law or its internal state became non-finite.
         """
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
+        obs = observation
+        if not (type(obs) is np.ndarray and obs.dtype.char in "fd"):
+            obs = np.asarray(obs, dtype=np.float64)
         if obs.ndim not in (1, 2) or obs.shape[-1] != OBSERVATION_SIZE:
             raise ValueError(f"{self.name}: observation must have shape ({OBSERVATION_SIZE},) or "
                              f"(n, {OBSERVATION_SIZE}), got {obs.shape}")
-        batch = obs.reshape(-1, OBSERVATION_SIZE)
-        if not np.all(np.isfinite(batch)):
-            raise ValueError(f"{self.name}: observation contains non-finite values: {batch!r}")
-        n = batch.shape[0]
+        n = 1 if obs.ndim == 1 else obs.shape[0]
+        if n == 1:  # plain floats (float32 -> float64 is exact)
+            values = (obs if obs.ndim == 1 else obs[0]).tolist()
+            # float32/float64 sums of 22 finite entries overflow only past 1e307: then check.
+            finite = math.isfinite(sum(values)) or bool(np.all(np.isfinite(obs)))
+        else:
+            cols = np.ascontiguousarray(obs.T, dtype=np.float64)  # (22, n): rows = columns
+            values = cols
+            finite = bool(np.isfinite(cols).all())
+        if not finite:
+            raise ValueError(f"{self.name}: observation contains non-finite values: {obs!r}")
         if self._n != n:
             self._allocate(n)
             self._n = n
@@ -167,24 +224,55 @@ class Controller:
             if mask.shape != (n,):
                 raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
                                  f"got {np.shape(episode_start)}")
-            if mask.any():
+            if n == 1:
+                if mask[0]:
+                    self._allocate(1)
+            elif mask.any():
                 self._reset_rows(mask)
-        action = self._act(unpack_observation(batch))
-        if not np.all(np.isfinite(action)):
+        # One Observation per axis: its fields are that axis' values (x[j], xdot[j], ...).
+        axes = (_new_observation(Observation, values[0::2]),
+                _new_observation(Observation, values[1::2]))
+        tau = self._act(axes)
+        if n == 1:
+            t0, t1 = tau
+            if not (math.isfinite(t0) and math.isfinite(t1)):
+                raise FloatingPointError(f"{self.name}: control law produced a non-finite force "
+                                         f"{[t0, t1]!r} for observation {obs!r}")
+            self._check_state()
+            if self._bound is not None:
+                b0, b1 = self._bound
+                if not -b0 <= t0 <= b0:
+                    t0 = math.copysign(b0, t0)
+                if not -b1 <= t1 <= b1:
+                    t1 = math.copysign(b1, t1)
+            action = np.array([t0, t1] if obs.ndim == 1 else [[t0, t1]], dtype=np.float32)
+            return action, state
+        action = np.stack(tau, axis=-1)
+        if not np.isfinite(action).all():
             raise FloatingPointError(f"{self.name}: control law produced a non-finite force "
-                                     f"{action!r} for observation {batch!r}")
+                                     f"{action!r} for observation {obs!r}")
         self._check_state()
         if self.action_bound is not None:
-            action = np.clip(action, -self.action_bound, self.action_bound)
-        action = action.astype(np.float32)
-        return (action[0] if single else action), state
+            np.clip(action, -self.action_bound, self.action_bound, out=action)
+        return action.astype(np.float32), state
 
     def __call__(self, observation: ArrayLike) -> NDArray[np.float32]:
         """Shorthand for ``predict(observation)[0]``."""
         return self.predict(observation)[0]
 
 
-def check_finite_state(name: str, **arrays: FloatArray) -> None:
+def all_finite(*values: Any) -> bool:
+    """True if every value (float or array) is finite.
+
+    Floats: one sum (finite unless some value is not, or the sum overflows; then each is
+    checked).
+    """
+    if type(values[0]) is float:
+        return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
+    return all(bool(np.isfinite(v).all()) for v in values)
+
+
+def check_finite_state(name: str, **arrays: Any) -> None:
     """Raise :class:`FloatingPointError` naming the first non-finite state array."""
     for key, arr in arrays.items():
         if not np.all(np.isfinite(arr)):

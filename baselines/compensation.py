@@ -6,22 +6,31 @@ with ``xi2_dot = 0`` and ``xi2(0) = 0`` as the paper chooses (so ``xi2 = 0`` and
 ``xi1`` is in m, ``x_1c - alpha`` in m/s (the filter's tracking error), ``K1`` in 1/s and ``h1``
 in m/s. Explicit Euler, ``sign(0) = 0``; with ``h1 > 0`` the Euler iterate chatters around 0
 with amplitude ``h1 dt`` once ``|x_1c - alpha| < h1``.
+
+State per axis as in :mod:`baselines.levant`: plain floats with ``allocate(1, scalar=True)``,
+otherwise an array ``(dim, n)`` whose transpose is the public ``xi1`` ``(n, dim)``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from baselines.common import AxisValue, axes_of, rows_of, sign
 
 FloatArray = NDArray[np.float64]
 
 
-def compensation_rate(xi1: ArrayLike, filter_error: ArrayLike, k1: ArrayLike, h1: float,
-                      xi2: ArrayLike | float = 0.0) -> FloatArray:
-    """``xi1_dot`` of eq. (12) in m/s; arrays broadcast, ``k1`` per axis (1/s)."""
-    xi1 = np.asarray(xi1, dtype=float)
-    return -np.asarray(k1) * xi1 + np.asarray(xi2) + np.asarray(filter_error) \
-        - h1 * np.sign(xi1)
+def compensation_rate(xi1: Any, filter_error: Any, k1: Any, h1: float,
+                      xi2: Any = 0.0) -> Any:
+    """``xi1_dot`` of eq. (12) in m/s; floats, or arrays that broadcast, ``k1`` per axis (1/s)."""
+    if not (type(xi1) is float and type(filter_error) is float):
+        xi1, filter_error = np.asarray(xi1, dtype=float), np.asarray(filter_error)
+        k1, xi2 = np.asarray(k1), np.asarray(xi2)
+    return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)
 
 
 class CompensationSignal:
@@ -39,17 +48,43 @@ class CompensationSignal:
         self.dt = float(dt)
         if self.h1 < 0 or not np.isfinite(self.h1):
             raise ValueError(f"h1 must be finite and >= 0, got {h1!r}")
-        self.xi1 = np.zeros((0, self.k1.size))
+        self._k1 = self.k1.reshape(-1).tolist()
+        self.allocate(0)
 
-    def allocate(self, n: int) -> None:
-        """``xi1 = 0`` for ``n`` rows."""
-        self.xi1 = np.zeros((n, self.k1.size))
+    def allocate(self, n: int, scalar: bool = False) -> None:
+        """``xi1 = 0`` for ``n`` rows (plain floats if ``scalar``, only for ``n == 1``)."""
+        if scalar and n != 1:
+            raise ValueError("scalar state needs n == 1")
+        self._scalar = scalar
+        self._pack = list if scalar else np.array
+        self._xi1: Any = [0.0] * len(self._k1) if scalar else np.zeros((len(self._k1), n))
+
+    @property
+    def xi1(self) -> FloatArray:
+        """``xi1`` in m, shape ``(n, dim)`` (a writable view unless the state is scalar)."""
+        return rows_of(self._xi1) if self._scalar else self._xi1.T
+
+    @property
+    def xi1_axes(self) -> list[AxisValue]:
+        """``xi1`` per axis (floats, or columns ``(n,)``)."""
+        return list(self._xi1)
 
     def reset_rows(self, mask: ArrayLike) -> None:
         """``xi1 = 0`` for the rows of a boolean mask."""
-        self.xi1[np.asarray(mask, dtype=bool)] = 0.0
+        mask = np.asarray(mask, dtype=bool)
+        if self._scalar:
+            if mask.reshape(-1)[0]:
+                self.allocate(1, scalar=True)
+        else:
+            self._xi1 = np.where(mask, 0.0, self._xi1)
+
+    def advance_axes(self, filter_error: Sequence[AxisValue]) -> None:
+        """:meth:`advance` on per-axis values."""
+        dt, h1 = self.dt, self.h1
+        self._xi1 = self._pack([
+            xi + dt * compensation_rate(xi, e, k1, h1)
+            for xi, e, k1 in zip(self._xi1, filter_error, self._k1, strict=True)])
 
     def advance(self, filter_error: ArrayLike) -> None:
         """One Euler step with ``filter_error = x_1c - alpha``, shape ``(n, dim)``."""
-        self.xi1 = self.xi1 + self.dt * compensation_rate(self.xi1, filter_error, self.k1,
-                                                          self.h1)
+        self.advance_axes(axes_of(np.asarray(filter_error, dtype=float), self._scalar))

@@ -83,10 +83,95 @@ class FuzzyBasis:
         z = np.asarray(z, dtype=float)
         if not np.all(np.isfinite(z)):
             raise ValueError(f"fuzzy input must be finite, got {z!r}")
-        log_mu = self.log_memberships(z)
-        log_mu = log_mu - np.max(log_mu, axis=-1, keepdims=True)
-        e = np.exp(log_mu)
-        return e / np.sum(e, axis=-1, keepdims=True)
+        return normalised_exp(self.log_memberships(z))
+
+
+def normalised_exp(log_mu: FloatArray) -> FloatArray:
+    """``exp(log_mu)`` normalised to sum 1 over the last axis (a softmax), computed in place.
+
+    The largest entry is subtracted first, so the result is finite and sums to one even when
+    every ``exp(log_mu)`` underflows.
+    """
+    log_mu -= np.maximum.reduce(log_mu, -1, keepdims=True)
+    e = np.exp(log_mu, out=log_mu)
+    e /= np.add.reduce(e, -1, keepdims=True)
+    return e
+
+
+class LineFuzzyBasis(FuzzyBasis):
+    """A basis of :func:`line_rule_base`: rules on a line, evaluated in one dimension.
+
+    With centres ``c_is = offset_i + scale_i u_s`` and widths ``sigma_i = w sqrt(dim) scale_i``,
+    ``log prod_i mu_is(z) = -((m(z) - u_s) / w)^2 + const(z)`` where
+    ``m(z) = mean_i (z_i - offset_i) / scale_i`` is the normalised mean of the inputs, and the
+    constant cancels in the normalisation. So ``phi(z)`` is a softmax over ``l`` numbers
+    instead of ``l x dim`` Gaussians (same value, to rounding).
+
+    Args:
+        offsets, scales: nominal centre and half-range of each input, shape ``(dim,)``.
+        rule_positions: ``u_s``, shape ``(l,)``, in units of the half-range.
+        mean_width: ``w``, width of each rule along the normalised mean (> 0).
+    """
+
+    def __init__(self, offsets: ArrayLike, scales: ArrayLike, rule_positions: ArrayLike,
+                 mean_width: float) -> None:
+        offsets = np.asarray(offsets, dtype=float)
+        scales = np.asarray(scales, dtype=float)
+        u = np.asarray(rule_positions, dtype=float)
+        dim = offsets.size
+        centres = offsets[None, :] + scales[None, :] * u[:, None]
+        super().__init__(centres, np.broadcast_to(mean_width * np.sqrt(dim) * scales,
+                                                  centres.shape))
+        self.rule_positions = u
+        self.mean_width = float(mean_width)
+        #: ``m(z) = z @ mean_weights + mean_offset``
+        self.mean_weights = 1.0 / (dim * scales)
+        self.mean_offset = float(-np.sum(offsets / scales) / dim)
+
+    def normalised_mean(self, z: FloatArray) -> FloatArray:
+        """``m(z)``, shape ``(...)``."""
+        return np.dot(z, self.mean_weights) + self.mean_offset
+
+    def __call__(self, z: ArrayLike) -> FloatArray:
+        z = np.asarray(z, dtype=float)
+        if z.shape[-1:] != (self.dim,):
+            raise ValueError(f"fuzzy input must have last dimension {self.dim}, got {z.shape}")
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"fuzzy input must be finite, got {z!r}")
+        t = (self.normalised_mean(z)[..., None] - self.rule_positions) / self.mean_width
+        return normalised_exp(-np.square(t, out=t))
+
+
+class LineBasisBank:
+    """Several :class:`LineFuzzyBasis` evaluated together on nested inputs.
+
+    Basis ``b`` reads the first ``bases[b].dim`` entries of one input vector ``z`` (as the
+    paper's ``Z_G`` is a prefix of ``Z_C``, itself a prefix of ``Z_D``); all bases need the same
+    number of rules. One matrix product gives the normalised means of every basis, one softmax
+    their memberships.
+    """
+
+    def __init__(self, bases: Sequence[LineFuzzyBasis]) -> None:
+        if not all(isinstance(b, LineFuzzyBasis) for b in bases):
+            raise TypeError("LineBasisBank needs bases made by line_rule_base")
+        if len({b.n_rules for b in bases}) != 1:
+            raise ValueError("the bases of a bank must have the same number of rules")
+        self.dim = max(b.dim for b in bases)
+        weights = np.zeros((self.dim, len(bases)))
+        for k, b in enumerate(bases):
+            weights[:b.dim, k] = b.mean_weights
+        self._weights = weights
+        self._offsets = np.array([b.mean_offset for b in bases])
+        inv_w = np.array([[1.0 / b.mean_width] for b in bases])
+        self._inv_width = inv_w
+        self._scaled_positions = np.stack([b.rule_positions for b in bases]) * inv_w
+
+    def __call__(self, z: FloatArray) -> FloatArray:
+        """The bases at ``z`` ``(n, dim)`` (finite, not checked), shape ``(n, n_bases, l)``."""
+        m = z.dot(self._weights)
+        m += self._offsets
+        t = m[:, :, None] * self._inv_width - self._scaled_positions
+        return normalised_exp(-np.square(t, out=t))
 
 
 def line_rule_base(
@@ -94,7 +179,7 @@ def line_rule_base(
     scales: Sequence[float] | ArrayLike,
     n_rules: int = 5,
     width_factor: float = 1.0,
-) -> FuzzyBasis:
+) -> LineFuzzyBasis:
     """Rules with centres equally spaced on a line through the scaled operating box.
 
     For rule ``s`` (``u_s`` = ``linspace(-1, 1, n_rules)``) and input ``i`` the centre is
@@ -122,12 +207,9 @@ def line_rule_base(
     if not width_factor > 0:
         raise ValueError(f"width_factor must be > 0, got {width_factor!r}")
     n_rules = int(n_rules)
-    dim = offsets.size
     u = np.linspace(-1.0, 1.0, n_rules) if n_rules > 1 else np.zeros(1)
     du = 2.0 / (n_rules - 1) if n_rules > 1 else 2.0
-    centres = offsets[None, :] + scales[None, :] * u[:, None]
-    widths = np.broadcast_to(width_factor * du * np.sqrt(dim) * scales, centres.shape)
-    return FuzzyBasis(centres, widths)
+    return LineFuzzyBasis(offsets, scales, u, width_factor * du)
 
 
 #: Nominal (offset, half-range) of the signals the paper feeds to its FLSs.
@@ -145,7 +227,7 @@ def default_rule_bases(
     position: tuple[float, float] = POSITION_SIGNAL,
     velocity: tuple[float, float] = VELOCITY_SIGNAL,
     acceleration: tuple[float, float] = ACCELERATION_SIGNAL,
-) -> tuple[FuzzyBasis, FuzzyBasis, FuzzyBasis]:
+) -> tuple[LineFuzzyBasis, LineFuzzyBasis, LineFuzzyBasis]:
     """The three rule bases of the paper's FLS inputs, each from :func:`line_rule_base`.
 
     ``Z_D = [x1, x2, x_1c, xdot_1c]`` (8 inputs), ``Z_C = [x1, x2, x_1c]`` (6),
@@ -156,7 +238,7 @@ def default_rule_bases(
     """
     sig = {"p": position, "v": velocity, "a": acceleration}
 
-    def make(kinds: str) -> FuzzyBasis:
+    def make(kinds: str) -> LineFuzzyBasis:
         offsets = [sig[k][0] for k in kinds for _ in range(2)]
         scales = [sig[k][1] for k in kinds for _ in range(2)]
         return line_rule_base(offsets, scales, n_rules=n_rules, width_factor=width_factor)

@@ -20,17 +20,36 @@ Initial state: ``phi1(0) = alpha(0)`` (no initial filter error, so ``x_1c(0) = a
 input after a reset.
 
 Integration: explicit Euler with the controller's period ``dt``; ``sign(0) = 0``.
+
+The law is written once, in :func:`levant_iota1` and :func:`levant_advance`, on per-axis
+values (floats or arrays). :class:`LevantDifferentiator` keeps its state per axis: plain floats
+when allocated with ``scalar=True`` (one row, the controllers' single-environment path),
+otherwise an array ``(dim, n)`` whose transpose is the public ``(n, dim)`` view.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Sequence
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baselines.common import AxisValue, axes_of, rows_of, sign, sqrt
+
 FloatArray = NDArray[np.float64]
 Output = Literal["iota1", "phi2"]
+
+
+def levant_iota1(phi1: Any, phi2: Any, alpha: Any, r1: float) -> Any:
+    """``iota1 = -R1 |phi1 - alpha|^(1/2) sign(phi1 - alpha) + phi2`` of (7)."""
+    err = phi1 - alpha
+    return -r1 * sqrt(abs(err)) * sign(err) + phi2
+
+
+def levant_advance(phi1: Any, phi2: Any, iota1: Any, r2: float, dt: float) -> tuple[Any, Any]:
+    """One explicit-Euler step of (7): the next ``(phi1, phi2)``."""
+    return phi1 + dt * iota1, phi2 - dt * r2 * sign(phi2 - iota1)
 
 
 class LevantDifferentiator:
@@ -54,22 +73,78 @@ class LevantDifferentiator:
             raise ValueError(f"output must be 'iota1' or 'phi2', got {output!r}")
         self.r1, self.r2, self.dt, self.dim, self.output = float(r1), float(r2), float(dt), dim, \
             output
-        self.phi1 = np.zeros((0, dim))
-        self.phi2 = np.zeros((0, dim))
-        self.fresh = np.zeros(0, dtype=bool)
+        self.allocate(0)
 
-    def allocate(self, n: int) -> None:
-        """Fresh state for ``n`` rows (initialised at their first input)."""
-        self.phi1 = np.zeros((n, self.dim))
-        self.phi2 = np.zeros((n, self.dim))
-        self.fresh = np.ones(n, dtype=bool)
+    def allocate(self, n: int, scalar: bool = False) -> None:
+        """Fresh state for ``n`` rows (initialised at their first input).
+
+        ``scalar=True`` (only for ``n == 1``) keeps the state as plain floats.
+        """
+        if scalar and n != 1:
+            raise ValueError("scalar state needs n == 1")
+        self._scalar = scalar
+        self._pack = list if scalar else np.array
+        if scalar:
+            self._phi1: Any = [0.0] * self.dim
+            self._phi2: Any = [0.0] * self.dim
+            self._fresh: Any = True
+        else:
+            self._phi1 = np.zeros((self.dim, n))
+            self._phi2 = np.zeros((self.dim, n))
+            self._fresh = np.ones(n, dtype=bool)
+        self._any_fresh = n > 0
+
+    # (n, dim) views of the state, as the rest of the package sees it
+    @property
+    def phi1(self) -> FloatArray:
+        """``phi1 = x_1c``, shape ``(n, dim)``."""
+        return rows_of(self._phi1) if self._scalar else self._phi1.T
+
+    @property
+    def phi2(self) -> FloatArray:
+        """``phi2``, shape ``(n, dim)``."""
+        return rows_of(self._phi2) if self._scalar else self._phi2.T
+
+    @property
+    def fresh(self) -> NDArray[np.bool_]:
+        """Rows to be initialised at their next input, shape ``(n,)``."""
+        return np.array([self._fresh]) if self._scalar else self._fresh
 
     def reset_rows(self, mask: ArrayLike) -> None:
         """Mark the rows of a boolean mask for re-initialisation at their next input."""
         mask = np.asarray(mask, dtype=bool)
-        self.phi1[mask] = 0.0
-        self.phi2[mask] = 0.0
-        self.fresh[mask] = True
+        if self._scalar:
+            if mask.reshape(-1)[0]:
+                self.allocate(1, scalar=True)
+            return
+        self._phi1 = np.where(mask, 0.0, self._phi1)
+        self._phi2 = np.where(mask, 0.0, self._phi2)
+        self._fresh = self._fresh | mask
+        self._any_fresh = bool(self._fresh.any())
+
+    def outputs_axes(self, alpha: Sequence[AxisValue]
+                     ) -> tuple[list[AxisValue], list[AxisValue], list[AxisValue]]:
+        """:meth:`outputs` on per-axis values (floats, or columns ``(n,)``)."""
+        if self._any_fresh:  # phi1(0) = alpha(0), phi2(0) = 0
+            if self._scalar:
+                self._phi1 = list(alpha)
+                self._phi2 = [0.0] * self.dim
+            else:
+                self._phi1 = np.where(self._fresh, np.array(alpha), self._phi1)
+                self._phi2 = np.where(self._fresh, 0.0, self._phi2)
+            self._fresh = False if self._scalar else np.zeros_like(self._fresh)
+            self._any_fresh = False
+        phi1, phi2 = list(self._phi1), list(self._phi2)
+        iota1 = [levant_iota1(p1, p2, a, self.r1)
+                 for p1, p2, a in zip(phi1, phi2, alpha, strict=True)]
+        return phi1, (iota1 if self.output == "iota1" else phi2), iota1
+
+    def advance_axes(self, iota1: Sequence[AxisValue]) -> None:
+        """:meth:`advance` on per-axis values."""
+        nxt = [levant_advance(p1, p2, i, self.r2, self.dt)
+               for p1, p2, i in zip(self._phi1, self._phi2, iota1, strict=True)]
+        self._phi1 = self._pack([p1 for p1, _ in nxt])
+        self._phi2 = self._pack([p2 for _, p2 in nxt])
 
     def outputs(self, alpha: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Filter outputs for the current input, without advancing the state.
@@ -84,19 +159,12 @@ class LevantDifferentiator:
         alpha = np.asarray(alpha, dtype=float)
         if alpha.shape != self.phi1.shape:
             raise ValueError(f"alpha must have shape {self.phi1.shape}, got {alpha.shape}")
-        if self.fresh.any():
-            self.phi1[self.fresh] = alpha[self.fresh]
-            self.phi2[self.fresh] = 0.0
-            self.fresh[:] = False
-        err = self.phi1 - alpha
-        iota1 = -self.r1 * np.sqrt(np.abs(err)) * np.sign(err) + self.phi2
-        deriv = iota1 if self.output == "iota1" else self.phi2.copy()
-        return self.phi1.copy(), deriv, iota1
+        out = self.outputs_axes(axes_of(alpha, self._scalar))
+        return tuple(rows_of(v) for v in out)  # type: ignore[return-value]
 
     def advance(self, iota1: FloatArray) -> None:
         """One explicit-Euler step of ``dt`` with the ``iota1`` from :meth:`outputs`."""
-        self.phi2 = self.phi2 - self.dt * self.r2 * np.sign(self.phi2 - iota1)
-        self.phi1 = self.phi1 + self.dt * iota1
+        self.advance_axes(axes_of(np.asarray(iota1, dtype=float), self._scalar))
 
     def step(self, alpha: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``outputs`` then ``advance``: returns ``(x_1c, xdot_1c)`` at the current time."""

@@ -19,7 +19,14 @@ from numpy.typing import ArrayLike
 
 from affenv.model import ArmParameters, cartesian_dynamics, jacobian
 from affenv.observation import Observation
-from baselines.common import Controller, FloatArray, action_bound_from_env, dt_from_env
+from baselines.common import (
+    AxisValue,
+    Controller,
+    action_bound_from_env,
+    axes_of,
+    dt_from_env,
+    rows_of,
+)
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,8 @@ class Oracle(Controller):
         self.kp = self.config.wn**2
         self.kv = 2.0 * self.config.zeta * self.config.wn
         self._friction = np.asarray(self.params.joint_viscous_friction, dtype=float)
+        self._compensate_friction = bool(self.config.compensate_friction
+                                         and np.any(self._friction))
 
     @classmethod
     def from_env(cls, env: Any, config: OracleConfig | None = None) -> Oracle:
@@ -54,13 +63,16 @@ class Oracle(Controller):
         return cls(config, dt=dt_from_env(env), action_bound=action_bound_from_env(env),
                    params=env.unwrapped.arm_params)
 
-    def _act(self, obs: Observation) -> FloatArray:
-        d, c, g = cartesian_dynamics(obs.q, obs.qdot, self.params)
-        acc = obs.xddot_r - self.kv * (obs.xdot - obs.xdot_r) - self.kp * (obs.x - obs.x_r)
-        tau = (np.einsum("nij,nj->ni", d, acc) + np.einsum("nij,nj->ni", c, obs.xdot) + g
-               + obs.tau_e)
-        if self.config.compensate_friction and np.any(self._friction):
-            joint_torque = self._friction * obs.qdot
-            jac_t = np.swapaxes(jacobian(obs.q, self.params), -1, -2)
+    def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
+        kp, kv = self.kp, self.kv
+        q, qdot = rows_of([a.q for a in axes]), rows_of([a.qdot for a in axes])
+        d, c, g = cartesian_dynamics(q, qdot, self.params)
+        acc = rows_of([a.xddot_r - kv * (a.xdot - a.xdot_r) - kp * (a.x - a.x_r) for a in axes])
+        xdot = rows_of([a.xdot for a in axes])
+        tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + g
+        tau += rows_of([a.tau_e for a in axes])
+        if self._compensate_friction:
+            joint_torque = self._friction * qdot
+            jac_t = np.swapaxes(jacobian(q, self.params), -1, -2)
             tau = tau + np.linalg.solve(jac_t, joint_torque[..., None])[..., 0]
-        return tau
+        return axes_of(tau, self._n == 1)

@@ -14,8 +14,8 @@ from numpy.typing import ArrayLike
 
 from affenv.observation import Observation
 from baselines.common import (
+    AxisValue,
     Controller,
-    FloatArray,
     Gain,
     action_bound_from_env,
     as_gain,
@@ -42,11 +42,13 @@ class PD(Controller):
         self.config = config or PDConfig()
         self.k1 = as_gain("k1", self.config.k1)
         self.k2 = as_gain("k2", self.config.k2)
+        self._gains = tuple(zip(self.k1.tolist(), self.k2.tolist(), strict=True))  # per axis
 
     @classmethod
     def from_env(cls, env: Any, config: PDConfig | None = None) -> PD:
         """Controller with ``dt`` and the force bound of ``env``."""
         return cls(config, dt=dt_from_env(env), action_bound=action_bound_from_env(env))
 
-    def _act(self, obs: Observation) -> FloatArray:
-        return -self.k1 * (obs.x - obs.x_r) - self.k2 * (obs.xdot - obs.xdot_r)
+    def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
+        return [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)
+                for a, (k1, k2) in zip(axes, self._gains, strict=True)]

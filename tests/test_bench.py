@@ -1,0 +1,43 @@
+"""affenv-bench in a tiny configuration, so that the benchmark cannot rot."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import pytest
+
+from affenv import bench
+
+
+def test_bench_tiny_run_writes_expected_json(tmp_path):
+    cases = ["pymunk_floor", "armwall", "closed_loop", "residual"]
+    if importlib.util.find_spec("mujoco") is not None:
+        cases.insert(0, "reacher")
+    out = tmp_path / "bench.json"
+    assert bench.main(["--cases", *cases, "--steps", "50", "--repeats", "1",
+                       "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert {"machine", "steps", "repeats", "results", "summary"} <= set(report)
+    assert report["machine"]["cores"] >= 1
+    results = report["results"]
+    for case in ("pymunk_floor", "armwall") + (("reacher",) if "reacher" in cases else ()):
+        assert results[case]["steps_per_s"] > 0, results[case]
+        assert results[case]["peak_rss_mib"] > 0
+    assert results["pymunk_floor"]["in_contact"]
+    for name in bench.CLOSED_LOOP_CONTROLLERS:
+        assert results["closed_loop"][name]["realtime_factor"] > 0
+    assert "skipped" in results["residual"] or results["residual"]["steps_per_s"] > 0
+    assert "armwall_vs_floor" in report["summary"]
+    if "reacher" in cases:
+        assert report["summary"]["armwall_vs_reacher"] > 0
+
+
+@pytest.mark.parametrize("n_envs", [4])
+def test_bench_batched_case_all_modes(n_envs):
+    result = bench.run_case_in_subprocess("batched", steps=20, repeats=1, n_envs=n_envs)
+    assert "error" not in result, result
+    assert result["n_envs"] == n_envs
+    for mode in ("sync", "async", "async_workers"):
+        assert result[mode]["realtime_factor"] > 0
+    assert result["async_workers"]["envs_per_worker"] == n_envs // 2
