@@ -217,14 +217,18 @@ class ArmWorld:
         return max(base, elbow)
 
     # ------------------------------------------------------------------ stepping
-    def step(self, torque1: float, torque2: float, external_force: tuple[float, float] =
-             (0.0, 0.0)) -> None:
+    def step(self, torque1: float, torque2: float,
+             external_force: tuple[float, float] = (0.0, 0.0),
+             tip: tuple[float, float, float, float] | None = None) -> None:
         """Advance one physics step of ``dt`` seconds.
 
         Args:
             torque1, torque2: joint motor torques in N m (joint 2 acts between the links).
             external_force: force (N, base frame) applied *to* the end-effector by
                 something other than the wall, e.g. the simulated human.
+            tip: the tip's current (x, y, xdot, ydot) in m and m/s if the caller has just
+                computed it from the joint state (it saves reading it from pymunk); only
+                the compliant wall uses it.
 
         Afterwards ``contact_force`` holds the wall's force on the end-effector during
         the step (N, base frame) and ``in_contact`` whether the tip touched the wall.
@@ -243,7 +247,7 @@ class ArmWorld:
         wall = self.wall
         penalty = (0.0, 0.0)
         if wall is not None and wall.model == "compliant":
-            tx, ty, vx, vy = self.tip_state()
+            tx, ty, vx, vy = self.tip_state() if tip is None else tip
             penetration = tx - wall.position
             if penetration > 0.0:
                 normal = max(0.0, wall.stiffness * penetration + wall.damping * vx)

@@ -209,6 +209,14 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
         entry["robustness"] = robust
 
 
+def _num(value: Any, scale: float, spec: str) -> str:
+    """``value * scale`` formatted with ``spec``; non-numbers (NaN stored as text) as is."""
+    if isinstance(value, (int, float)) and math.isfinite(value):
+        return format(value * scale, spec)
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) \
+        else str(value)
+
+
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:
     header = "| controller | " + " | ".join(h for _, h, _ in TABLE_COLUMNS) + " |"
     lines = [f"# {title}", "", header, "|" + "---|" * (len(TABLE_COLUMNS) + 1)]
@@ -234,13 +242,14 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
         paired = rb.get("paired_vs_reference")
         if paired:
             e, f = paired["rms_error_after_2s"], paired["peak_contact_force"]
-            diff = (f"{e['mean'] * 1e3:+.3g} ± {e['ci95'] * 1e3:.2g} vs {rb['reference']}",
-                    f"{e['win_rate']:.0%}", f"{f['mean']:+.3g} ± {f['ci95']:.2g}")
+            diff = (f"{_num(e['mean'], 1e3, '+.3g')} ± {_num(e['ci95'], 1e3, '.2g')} vs "
+                    f"{rb['reference']}", _num(e["win_rate"], 1.0, ".0%"),
+                    f"{_num(f['mean'], 1.0, '+.3g')} ± {_num(f['ci95'], 1.0, '.2g')}")
         else:
             diff = ("(reference)", "-", "-")
         cv = rb.get("cvar10_rms_error_after_2s", math.nan)
-        lines.append(f"| {name} | {rb.get('failure_rate', math.nan):.0%} | "
-                     f"{cv * 1e3:.3g} | " + " | ".join(diff) + " |")
+        lines.append(f"| {name} | {_num(rb.get('failure_rate'), 1.0, '.0%')} | "
+                     f"{_num(cv, 1e3, '.3g')} | " + " | ".join(diff) + " |")
     lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
               "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
               "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds; "

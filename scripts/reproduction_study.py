@@ -113,12 +113,12 @@ def fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
 def main_table(results: dict[str, dict[str, dict[str, Any]]], dt: str) -> list[str]:
     lines = ["| wall | controller | RMS e_x >2s (mm) | RMS e_y >2s (mm) | max e >2s (mm) "
              "| first in 5 mm (s) | stays in 5 mm (s) | peak F (N) | mean F (N) "
-             "| F overshoot (N) | RMS tau (N) | peak tau (N) | sat. | lost |",
-             "|" + "---|" * 14]
+             "| F overshoot (N) | in contact (s) | RMS tau (N) | peak tau (N) | sat. | lost |",
+             "|" + "---|" * 15]
     for wall, by_ctrl in results.items():
         for name, m in by_ctrl[dt].items():
             if "rms_error_x" not in m:
-                lines.append(f"| {wall} | {name} | {m['failure']} |" + " |" * 11)
+                lines.append(f"| {wall} | {name} | {m['failure']} |" + " |" * 12)
                 continue
             max_e = max(m["max_error_x_after_2s"], m["max_error_y_after_2s"])
             lines.append(
@@ -126,7 +126,8 @@ def main_table(results: dict[str, dict[str, dict[str, Any]]], dt: str) -> list[s
                 f"| {fmt(m['rms_error_y_after_2s'], 1e3)} | {fmt(max_e, 1e3)} "
                 f"| {fmt(m['first_within_5mm'])} | {fmt(m['settling_time'])} "
                 f"| {fmt(m['peak_contact_force'])} | {fmt(m['mean_contact_force'])} "
-                f"| {fmt(m['force_overshoot'])} | {fmt(m['rms_control'])} "
+                f"| {fmt(m['force_overshoot'])} | {fmt(m['contact_fraction'] * 10.0)} "
+                f"| {fmt(m['rms_control'])} "
                 f"| {fmt(m['peak_control'])} | {m['saturation_count']} | {fmt(m['lost'])} |")
     return lines
 

@@ -41,14 +41,16 @@ def test_sb3_check_env(env_id):
 def test_step_types_and_info(env_id):
     env = make(env_id)
     obs, info = env.reset(seed=1)
-    assert obs.dtype == np.float32 and obs.shape == (OBSERVATION_SIZE,)
+    # Base environments use the 22-float layout; residual ones append to it.
+    assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
+    assert obs.shape[0] >= OBSERVATION_SIZE
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
     for key in ("q", "dq", "x", "xdot", "x_r", "xdot_r", "tau_e", "tau", "torque"):
         assert info[key].dtype == np.float64 and info[key].shape == (2,), key
     assert isinstance(info["in_contact"], bool) and isinstance(info["saturated"], bool)
     assert np.isclose(reward, info["reward_tracking"] + info["reward_effort"])
-    fields = unpack_observation(obs)
+    fields = unpack_observation(obs[:OBSERVATION_SIZE])
     np.testing.assert_allclose(fields.x, info["x"], atol=1e-6)
     np.testing.assert_allclose(fields.q, info["q"], atol=1e-6)
 
@@ -118,7 +120,11 @@ def test_pickle_round_trip(env_id):
     env.reset(seed=2)
     env.render()
     clone = pickle.loads(pickle.dumps(env))
-    actions = np.full((300, 2), 15.0, dtype=np.float32)
+    # 0.3 simulated seconds, whatever the environment's step; a residual env's action is
+    # in [-1, 1], a base env's in newtons.
+    n_steps = max(1, round(0.3 / env.dt))
+    value = 15.0 if env.action_space.high[0] > 1.0 else 0.3
+    actions = np.full((n_steps, 2), value, dtype=np.float32)
     # Pickled at reset, before any contact: the clone replays the original exactly.
     for a in actions:
         o1, r1, *_ = env.step(a)

@@ -36,8 +36,9 @@ _SINGULAR_DET = 1e-9
 _VALUE_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
                "tau_e_measured", "obs_q", "obs_dq", "tau", "torque", "x", "xdot", "tau_e",
                "q", "dq")
-_INFO_SLICES = tuple((key, slice(2 * i, 2 * i + 2)) for i, key in enumerate(_VALUE_KEYS)
-                     if not key.startswith("obs_"))
+# Rows of the (len(_VALUE_KEYS), 2) value array that go into info, and their keys.
+_INFO_ROWS = [i for i, key in enumerate(_VALUE_KEYS) if not key.startswith("obs_")]
+_INFO_KEYS = tuple(_VALUE_KEYS[i] for i in _INFO_ROWS)
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
@@ -349,18 +350,23 @@ class ArmContactEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         return np.array(self._state_values()[:OBSERVATION_SIZE], dtype=np.float32)
 
-    def _info(self, values: tuple[float, ...] | None = None) -> dict[str, Any]:
-        """Named float64 quantities: views into one array (one allocation per step)."""
-        arr = np.array(values if values is not None else self._state_values())
-        info: dict[str, Any] = {"t": self.time}
-        for key, sl in _INFO_SLICES:
-            info[key] = arr[sl]
+    def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
+        """Named float64 quantities: row views of one array (one allocation per step)."""
+        if values is None:
+            values = np.array(self._state_values())
+        info: dict[str, Any] = dict(zip(_INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
+                                        strict=True))
+        info["t"] = self.time
         info["in_contact"] = self._in_contact
         info["saturated"] = self._saturated
         info["failure"] = self._failure
         return info
 
     def _validate_action(self, action: Any) -> tuple[float, float]:
+        if type(action) is np.ndarray and action.shape == (2,):  # the common case, fast
+            a0, a1 = action.tolist()
+            if math.isfinite(a0) and math.isfinite(a1):
+                return float(a0), float(a1)
         try:
             a0, a1 = (float(v) for v in np.reshape(action, -1))
         except (TypeError, ValueError):
@@ -462,7 +468,7 @@ class ArmContactEnv(gym.Env):
             else:
                 applied = (c1, c2)
             external = self._external_force(self.time)
-            world.step(applied[0], applied[1], external)
+            world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
             self._step_count += 1
             cx, cy = world.contact_force
             # tau_e: force the end-effector exerts on its surroundings (reaction to what
@@ -496,11 +502,15 @@ class ArmContactEnv(gym.Env):
         terminated = self._failure is not None
         if not terminated:
             # A sum of floats is finite only if every term is (or it overflowed: also bad).
-            if not math.isfinite(math.fsum(values)):
+            if not math.isfinite(sum(values)):
                 self._failure = "non-finite observation"
                 terminated = True
-            else:
-                self._last_obs = np.array(values[:OBSERVATION_SIZE], dtype=np.float32)
+        if not terminated:
+            array = np.array(values)
+            obs = array[:OBSERVATION_SIZE].astype(np.float32)
+            self._last_obs = obs
+        else:
+            obs = self._last_obs.copy()  # the last finite observation
         ex = self._x[0] - self._ref[0][0]
         ey = self._x[1] - self._ref[0][1]
         tracking = -self.tracking_weight * (ex * ex + ey * ey)
@@ -510,14 +520,15 @@ class ArmContactEnv(gym.Env):
             reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
             terminated = True
         truncated = (not terminated) and self.time >= self.duration - 0.5 * dt
-        info = self._info(values) if not terminated else self._failure_info()
+        info = self._info(array) if not terminated else self._failure_info()
         info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
         info["reward_effort"] = effort if math.isfinite(effort) else 0.0
         if self.render_mode is not None and self._step_count % self._trace_every == 0:
             self._record_traces()
         if self.render_mode == "human":
             self.render()
-        return self._last_obs.copy(), float(reward), bool(terminated), bool(truncated), info
+        # obs is a fresh array each step; _last_obs keeps a reference only for failures.
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
     def _failure_info(self) -> dict[str, Any]:
         info = self._info()
