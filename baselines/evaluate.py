@@ -213,8 +213,9 @@ def _num(value: Any, scale: float, spec: str) -> str:
     """``value * scale`` formatted with ``spec``; non-numbers (NaN stored as text) as is."""
     if isinstance(value, (int, float)) and math.isfinite(value):
         return format(value * scale, spec)
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) \
-        else str(value)
+    if value is None or value == "nan" or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return str(value)
 
 
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:

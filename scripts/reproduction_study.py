@@ -252,13 +252,16 @@ def main(argv: list[str] | None = None) -> int:
                    lambda env: AFIC.from_env(env, AFICConfig(force_feedforward=0.0)))
     approach = approach_afic()
     pd_desired = {w: run(WALLS[w], lambda env: TrackDesired(PD.from_env(env))) for w in WALLS}
-    # The same without the discontinuous sign terms (K_r sign(v2), h1 sign(xi1)).
+    # The same without the discontinuous sign terms (K_r sign(v2), h1 sign(xi1)), and also
+    # without the finite-time terms S |v|^beta sign(v), whose slope is unbounded at 0.
     fast_dt = {label: {dt: run(WALLS["medium (5000 N/m, default)"] | {"dt": float(dt)},
                                lambda env, cfg=cfg: AFFTCFIC.from_env(env, cfg))
                        for dt in ("1e-3", "5e-4")}
                for label, cfg in (("R1 = 50, R2 = 5", AFFTCFICConfig(**FAST)),
                                   ("R1 = 50, R2 = 5, K_r = h1 = 0",
-                                   AFFTCFICConfig(**FAST, kr=0.0, h1=0.0)))}
+                                   AFFTCFICConfig(**FAST, kr=0.0, h1=0.0)),
+                                  ("R1 = 50, R2 = 5, K_r = h1 = S1 = S2 = 0",
+                                   AFFTCFICConfig(**FAST, kr=0.0, h1=0.0, s1=0.0, s2=0.0)))}
     elapsed = time.perf_counter() - start
 
     lines = [
