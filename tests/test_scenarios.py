@@ -225,3 +225,18 @@ def test_payload_sags_under_nominal_gravity_compensation():
             *_, info = env.step(g.astype(np.float32))
         sag[payload] = y0 - info["x"][1]
     assert abs(sag[0.0]) < 1e-3 and sag[1.0] > 0.05
+
+
+@pytest.mark.parametrize("env_id", ["affenv/ArmWall-v0", "affenv/ArmFree-v0",
+                                    "affenv/ArmHuman-v0"])
+def test_checkers_pass_under_the_hard_preset(env_id):
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, scenario="hard")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=False)

@@ -260,7 +260,6 @@ class ArmContactEnv(gym.Env):
         self._reference.reset()
         self._step_count = 0
         self._tau_e = (0.0, 0.0)
-        self._human_force = (0.0, 0.0)
         self._measurements: deque = deque()
         self._commands: deque = deque([(0.0, 0.0)] * self._input_delay_steps)
         self._tau = (0.0, 0.0)
