@@ -209,9 +209,26 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
         entry["robustness"] = robust
 
 
+def write_marked_block(path: Path, body: str, name: str = "results") -> None:
+    """Replace what stands between ``<!-- {name}:start -->`` and ``<!-- {name}:end -->`` in
+    the Markdown file ``path`` with ``body`` (appending the markers if they are missing), so
+    that a study script can regenerate its section of a document."""
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    doc = path.read_text() if path.exists() else ""
+    block = f"{start}\n{body.strip()}\n{end}"
+    if start in doc and end in doc:
+        head, rest = doc.split(start, 1)
+        doc = head + block + rest.split(end, 1)[1]
+    else:
+        doc = doc.rstrip() + "\n\n" + block + "\n"
+    path.write_text(doc)
+
+
 def _num(value: Any, scale: float, spec: str) -> str:
     """``value * scale`` formatted with ``spec``; non-numbers (NaN stored as text) as is."""
     if isinstance(value, (int, float)) and math.isfinite(value):
+        if abs(value) < 1e-12:  # rounding noise of identical seeds
+            value = 0.0
         return format(value * scale, spec)
     if value is None or value == "nan" or (isinstance(value, float) and math.isnan(value)):
         return "-"
@@ -229,7 +246,8 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
             if isinstance(v, (int, float)) and math.isfinite(v):
                 text = f"{v * scale:.3g}" if key != "failures" else str(int(v))
                 ci = m.get(f"{key}_ci95")
-                if ci:
+                # Identical seeds give a spread of rounding noise only: print no interval.
+                if isinstance(ci, (int, float)) and ci > 1e-9 * max(1.0, abs(v)):
                     text += f" ± {ci * scale:.2g}"
             else:
                 text = str(v)
