@@ -24,6 +24,8 @@ _VARIANTS: dict[str, str] = {
     "affenv/ArmWall-v0": "affenv.envs.arm_wall:ArmWallEnv",
     "affenv/ArmFree-v0": "affenv.envs.arm_free:ArmFreeEnv",
     "affenv/ArmHuman-v0": "affenv.envs.arm_human:ArmHumanEnv",
+    "affenv/ArmWallResidual-v0": "affenv.envs.arm_residual:ArmWallResidualEnv",
+    "affenv/ArmHumanResidual-v0": "affenv.envs.arm_residual:ArmHumanResidualEnv",
 }
 
 ENV_IDS: list[str] = []
