@@ -1,0 +1,34 @@
+"""Residual RL agents (stable-baselines3) on top of the baseline controllers.
+
+- :mod:`agents.algorithms`: zero-initialised actors and the zero-residual warm-up
+  (:class:`ResidualSAC`, :class:`ResidualTD3`, :class:`ResidualPPO`), :class:`ZeroPolicy`.
+- :mod:`agents.train`: ``affenv-train`` (hyperparameters in ``agents/hyperparams/``).
+- :mod:`agents.evaluation`: scoring on held-out scenario seeds, paired comparisons.
+- :mod:`agents.compare`: ``affenv-eval-residual``, the results table and learning curve.
+
+The environment is ``affenv/ArmWallResidual-v0`` (:mod:`affenv.envs.arm_residual`).
+"""
+
+from agents.algorithms import (
+    ALGORITHMS,
+    ConstantPolicy,
+    ResidualPPO,
+    ResidualSAC,
+    ResidualTD3,
+    ZeroInitPPOPolicy,
+    ZeroInitSACPolicy,
+    ZeroInitTD3Policy,
+    ZeroPolicy,
+)
+
+__all__ = [
+    "ALGORITHMS",
+    "ConstantPolicy",
+    "ResidualPPO",
+    "ResidualSAC",
+    "ResidualTD3",
+    "ZeroInitPPOPolicy",
+    "ZeroInitSACPolicy",
+    "ZeroInitTD3Policy",
+    "ZeroPolicy",
+]

@@ -1,0 +1,149 @@
+"""Score residual agents and the base controller on the same scenario seeds.
+
+Every policy runs inside the residual environment (the base alone is :class:`ZeroPolicy`,
+which reproduces the base controller bit for bit), with ``record=True`` so that the
+physics-rate episode is scored by :func:`affenv.metrics.episode_metrics`, exactly as
+``affenv-eval`` scores the baselines. The headline score is the episode's mean cost per
+agent step, ``-return / agent steps``: the reward's own cost, failures included.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from affenv.envs.arm_residual import ArmResidualEnv, step_cost
+from affenv.metrics import episode_metrics
+from affenv.rollout import Rollout
+
+#: held-out test scenarios: reset seeds never used in training (training uses seeds
+#: below TRAIN_SEED_LIMIT); the nominal paper scenario is evaluated in addition.
+TEST_SEEDS = tuple(range(10_000, 10_020))
+#: validation scenarios for the EvalCallback (model selection), disjoint from TEST_SEEDS
+VALIDATION_SEEDS = tuple(range(20_000, 20_010))
+TRAIN_SEED_LIMIT = 10_000
+
+
+def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
+    """Mean tracking and force cost over the physics steps of a recorded episode, the
+    reward's terms recomputed from the recording (they match the reward to rounding)."""
+    xdot = rollout["xdot"]
+    xddot = np.diff(xdot, axis=0) / env.inner.dt_physics
+    r = env.target_impedance.residual(rollout["xddot_d"][1:], rollout["xdot_d"][1:],
+                                      rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
+                                      rollout["tau_e"][1:])
+    err = rollout["x"][1:] - rollout["x_r"][1:]
+    track, force = step_cost(err, r, rollout["in_contact"][1:], env.error_scale,
+                             env.force_scale)
+    return {"cost_tracking": float(np.mean(track)), "cost_force": float(np.mean(force))}
+
+
+def residual_share(rollout: Rollout) -> float:
+    """``sum |residual| / (sum |base| + sum |residual|)`` over the physics steps (0 for the
+    base alone, 1 without a base)."""
+    base = np.linalg.norm(rollout.diagnostics["base_command"], axis=1).sum()
+    res = np.linalg.norm(rollout.diagnostics["residual"], axis=1).sum()
+    total = base + res
+    return float(res / total) if total > 0 else 0.0
+
+
+def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
+                       options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One deterministic episode of ``policy`` in a residual env made with ``record=True``:
+    the episode metrics, the cost, the return, the residual share and the scenario."""
+    unwrapped: ArmResidualEnv = env.unwrapped
+    if not unwrapped.record:
+        raise ValueError("run_scored_episode needs a residual env made with record=True")
+    obs, info = env.reset(seed=seed, options=options)
+    scenario = info.get("scenario", {})
+    ret, steps = 0.0, 0
+    state, start = None, np.array([True])
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=start,
+                                       deterministic=True)
+        start = np.array([False])
+        obs, reward, terminated, truncated, info = env.step(action)
+        ret += reward
+        steps += 1
+        if terminated or truncated:
+            break
+    rollout = unwrapped.physics_rollout()
+    m = episode_metrics(rollout, unwrapped.target_impedance)
+    m.update(rollout_cost(rollout, unwrapped))
+    m["return"] = ret
+    m["cost"] = -ret / unwrapped.episode_steps
+    m["residual_share"] = residual_share(rollout)
+    m["seed"] = seed
+    m["scenario"] = scenario
+    return m
+
+
+def _t95(n: int) -> float:
+    """Two-sided 95 % Student-t quantile for ``n - 1`` degrees of freedom."""
+    try:
+        from scipy.stats import t
+
+        return float(t.ppf(0.975, n - 1))
+    except ImportError:  # pragma: no cover
+        return 1.96
+
+
+def mean_ci(values: Any) -> tuple[float, float]:
+    """Mean and 95 % Student-t half-width (0 for one value)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan
+    if v.size == 1:
+        return float(v[0]), 0.0
+    return float(v.mean()), float(_t95(v.size) * v.std(ddof=1) / math.sqrt(v.size))
+
+
+def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "cost"
+                      ) -> dict[str, float]:
+    """Paired difference ``candidate - reference`` of ``key`` over the same seeds: mean,
+    95 % half-width, the win rate (share of seeds where the candidate is lower) and n."""
+    by_seed = {r["seed"]: r[key] for r in reference}
+    diffs = [c[key] - by_seed[c["seed"]] for c in candidate if c["seed"] in by_seed]
+    mean, half = mean_ci(diffs)
+    wins = float(np.mean([d < 0 for d in diffs])) if diffs else math.nan
+    return {"mean_diff": mean, "ci95": half, "win_rate": wins, "n": len(diffs)}
+
+
+SUMMARY_KEYS = ("cost", "cost_tracking", "cost_force", "rms_error_x", "rms_error_y",
+                "rms_error_x_after_2s", "rms_error_y_after_2s", "peak_contact_force",
+                "rms_impedance_residual", "rms_control", "residual_share")
+
+
+def summarize(per_seed: list[dict]) -> dict[str, Any]:
+    """Means and 95 % half-widths of :data:`SUMMARY_KEYS`, the failure count and n."""
+    out: dict[str, Any] = {"n": len(per_seed)}
+    for key in SUMMARY_KEYS:
+        mean, half = mean_ci([r[key] for r in per_seed])
+        out[key] = mean
+        out[f"{key}_ci95"] = half
+    out["failures"] = sum(1 for r in per_seed if r.get("failure"))
+    return out
+
+
+def evaluate_on_seeds(env_kwargs: dict[str, Any], policy: Any, seeds: Any,
+                      nominal: bool = True, env_id: str = "affenv/ArmWallResidual-v0",
+                      progress: bool = False, desc: str = "eval") -> dict[str, Any]:
+    """Score ``policy`` on the held-out scenario ``seeds`` (``scenarios="train"``
+    distribution) and, with ``nominal``, on the nominal paper scenario (``nominal`` key)."""
+    from tqdm import tqdm
+
+    kwargs = {k: v for k, v in env_kwargs.items() if k not in ("scenarios", "record")}
+    env = gym.make(env_id, scenarios="train", record=True, **kwargs)
+    per_seed = [run_scored_episode(env, policy, int(s))
+                for s in tqdm(list(seeds), desc=desc, disable=not progress)]
+    env.close()
+    out: dict[str, Any] = {"per_seed": per_seed, "summary": summarize(per_seed)}
+    if nominal:
+        env = gym.make(env_id, scenarios="nominal", record=True, **kwargs)
+        out["nominal"] = run_scored_episode(env, policy, 0)
+        env.close()
+    return out
