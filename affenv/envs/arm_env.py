@@ -515,9 +515,12 @@ class ArmContactEnv(gym.Env):
         tracking = -self.tracking_weight * (ex * ex + ey * ey)
         effort = -self.effort_weight * (self._tau[0] ** 2 + self._tau[1] ** 2)
         reward = tracking + effort
-        if terminated or not math.isfinite(reward):
-            reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
+        if not terminated and not math.isfinite(reward):
+            self._failure = "non-finite reward"
             terminated = True
+            obs = self._last_obs.copy()
+        if terminated:
+            reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
         truncated = (not terminated) and self.time >= self.duration - 0.5 * dt
         info = self._info(array) if not terminated else self._failure_info()
         info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
