@@ -158,8 +158,10 @@ def compare(run_dirs: list[str | Path], seeds: list[int], out: Path,
         model, cfg = load_run(run_dir, which)
         label = (f"{cfg['algo'].upper()} {'from scratch' if cfg['no_base'] else 'residual'}, "
                  f"{which} model ({run_dir.name})")
-        if which == models[0]:
-            names.append(label)
+        if which == models[0]:  # the learning curve is the run's, whichever model
+            names.append(f"{cfg['algo'].upper()} "
+                         f"{'from scratch' if cfg['no_base'] else 'residual'} "
+                         f"({run_dir.name})")
         entry = evaluate_on_seeds(cfg["env_kwargs"], model, seeds, progress=progress,
                                   desc=run_dir.name)
         entry["paired"] = paired_comparison(entry["per_seed"],
