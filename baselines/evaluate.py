@@ -310,16 +310,22 @@ def write_figures(rollouts: dict[str, Rollout], out: Path) -> list[Path]:
     axes[-1].set_xlabel("t (s)")
     save(fig, "fig4_tracking.png")
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for axis, ax in enumerate(axes):
-        for name, r in rollouts.items():
-            ax.plot(r.t, r["x"][:, axis] - r["x_r"][:, axis], color=_COLORS.get(name), label=name)
-        ax.set_ylabel(f"{'xy'[axis]} - {'xy'[axis]}_r (m)")
-        ax.grid(alpha=0.3)
-    axes[0].set_title("Fig. 5: tracking error x - x_r")
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    save(fig, "fig5_errors.png")
+    def per_axis(title: str, ylabel: str, signal, filename: str) -> None:
+        """One panel per Cartesian axis, one line per controller; ``signal(r, axis)``
+        returns the (t, values) to draw."""
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for axis, ax in enumerate(axes):
+            for name, r in rollouts.items():
+                ax.plot(*signal(r, axis), color=_COLORS.get(name), label=name)
+            ax.set_ylabel(ylabel.format(a="xy"[axis]))
+            ax.grid(alpha=0.3)
+        axes[0].set_title(title)
+        axes[0].legend(fontsize=8)
+        axes[-1].set_xlabel("t (s)")
+        save(fig, filename)
+
+    per_axis("Fig. 5: tracking error x - x_r", "{a} - {a}_r (m)",
+             lambda r, axis: (r.t, r["x"][:, axis] - r["x_r"][:, axis]), "fig5_errors.png")
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for name, r in rollouts.items():
@@ -331,16 +337,9 @@ def write_figures(rollouts: dict[str, Rollout], out: Path) -> list[Path]:
     ax.legend(fontsize=8)
     save(fig, "fig6_force.png")
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for axis, ax in enumerate(axes):
-        for name, r in rollouts.items():
-            ax.plot(r.t[1:], r["tau"][1:, axis], color=_COLORS.get(name), label=name)
-        ax.set_ylabel(f"tau_{'xy'[axis]} (N)")
-        ax.grid(alpha=0.3)
-    axes[0].set_title("Fig. 7: control input (Cartesian force)")
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    save(fig, "fig7_control.png")
+    # The first sample is the reset, before any command.
+    per_axis("Fig. 7: control input (Cartesian force)", "tau_{a} (N)",
+             lambda r, axis: (r.t[1:], r["tau"][1:, axis]), "fig7_control.png")
 
     filtered = {n: r for n, r in rollouts.items() if "x_1c" in r.diagnostics}
     if filtered:
