@@ -45,8 +45,11 @@ OBSERVATION_TABLE = """
 
     ## Info
 
-    float64 arrays ``q``, ``dq``, ``x``, ``xdot``, ``x_r``, ``xdot_r``, ``xddot_r``,
-    ``x_d``, ``xdot_d``, ``xddot_d``, ``tau_e``, ``tau`` (Cartesian force applied, N),
+    float64 arrays ``q``, ``dq``, ``x``, ``xdot``, ``tau_e`` (the plant's true values),
+    ``tau_e_measured`` (the sensor reading the observation holds), ``x_r``, ``xdot_r``,
+    ``xddot_r``, ``x_d``, ``xdot_d``, ``xddot_d``, ``tau`` (Cartesian force applied, N),
     ``torque`` (joint torques applied, N m); ``t`` (s), ``in_contact``, ``saturated``,
-    ``failure`` (``None`` or the reason), ``reward_tracking``, ``reward_effort``.
+    ``failure`` (``None`` or the reason), ``reward_tracking``, ``reward_effort``; at reset
+    also ``scenario`` (the scenario drawn or pinned, see :mod:`affenv.scenarios`). True and
+    measured values differ only under a scenario's sensor noise, bias or delay.
 """
