@@ -36,9 +36,14 @@ _SINGULAR_DET = 1e-9
 _VALUE_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
                "tau_e_measured", "obs_q", "obs_dq", "tau", "torque", "x", "xdot", "tau_e",
                "q", "dq")
-# Rows of the (len(_VALUE_KEYS), 2) value array that go into info, and their keys.
-_INFO_ROWS = [i for i, key in enumerate(_VALUE_KEYS) if not key.startswith("obs_")]
-_INFO_KEYS = tuple(_VALUE_KEYS[i] for i in _INFO_ROWS)
+# info takes two contiguous row ranges of the (len(_VALUE_KEYS), 2) value array: the
+# reference and the force reading (rows 2-8), then the applied and true plant values (from
+# row 11). Contiguous slices iterate as views without a copy.
+_INFO_REFERENCE_ROWS = slice(2, 9)
+_INFO_PLANT_ROWS = slice(11, None)
+_INFO_REFERENCE_KEYS = _VALUE_KEYS[_INFO_REFERENCE_ROWS]
+_INFO_PLANT_KEYS = _VALUE_KEYS[_INFO_PLANT_ROWS]
+assert not any(k.startswith("obs_") for k in _INFO_REFERENCE_KEYS + _INFO_PLANT_KEYS)
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
@@ -353,8 +358,10 @@ class ArmContactEnv(gym.Env):
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
             values = np.array(self._state_values())
-        info: dict[str, Any] = dict(zip(_INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
+        rows = values.reshape(-1, 2)
+        info: dict[str, Any] = dict(zip(_INFO_REFERENCE_KEYS, rows[_INFO_REFERENCE_ROWS],
                                         strict=True))
+        info.update(zip(_INFO_PLANT_KEYS, rows[_INFO_PLANT_ROWS], strict=True))
         info["t"] = self.time
         info["in_contact"] = self._in_contact
         info["saturated"] = self._saturated
