@@ -102,7 +102,7 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
     m["rms_error_after_2s"] = _rms(err_norm[late])
     m["settling_time"] = settling_time(t, err_norm, SETTLE_TOLERANCE)
     m["first_within_5mm"] = first_within(t, err_norm, SETTLE_TOLERANCE)
-    m["peak_contact_force"] = _max(force_norm) if force_norm.size else math.nan
+    m["peak_contact_force"] = _max(force_norm)
     m["mean_contact_force"] = float(np.mean(force_norm[contact])) if contact.any() else 0.0
     m["force_overshoot"] = force_overshoot(t, rollout["tau_e"][:, 0], contact)
     m["rms_impedance_residual"] = _rms(residual[contact]) if contact.any() else math.nan

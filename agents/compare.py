@@ -22,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from affenv.reporting import jsonable
 from agents.evaluation import TEST_SEEDS, evaluate_on_seeds, paired_comparison
-from agents.train import NO_BASE_KWARGS, _jsonable
+from agents.train import NO_BASE_KWARGS
 
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
 
@@ -187,7 +188,7 @@ def compare(run_dirs: list[str | Path], seeds: list[int], out: Path,
     (out / "results.md").write_text(table)
     meta = {"seeds": seeds, "eval_seconds": time.perf_counter() - start,
             "base_validation_cost": base_val}
-    (out / "results.json").write_text(json.dumps(_jsonable({"meta": meta, **results}),
+    (out / "results.json").write_text(json.dumps(jsonable({"meta": meta, **results}),
                                                  indent=2) + "\n")
     (out / "learning_curve.md").write_text(learning_curve_table(runs, names, base_val))
     figure = learning_curves(runs, names, base_val, out / "learning_curve.png")

@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from affenv.reporting import jsonable, package_versions
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ENV_ID = "affenv/ArmWallResidual-v0"
@@ -44,30 +44,8 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
 
 
 def versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "platform": platform.platform()}
-    for pkg in ("affenv", "stable-baselines3", "torch", "gymnasium", "numpy", "pymunk"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, Path):
-        return str(value)
-    return value
+    return package_versions(("affenv", "stable-baselines3", "torch", "gymnasium", "numpy",
+                             "pymunk"), with_platform=True)
 
 
 def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
@@ -151,7 +129,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
         "env_config": train_env.env_method("config", indices=0)[0],
     }
-    (run_dir / "config.json").write_text(json.dumps(_jsonable(config), indent=2) + "\n")
+    (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
     (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
 
     start = time.perf_counter()
@@ -183,7 +161,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
             nominal_cost_diff=agent["nominal"]["cost"] - base["nominal"]["cost"],
             eval_seconds=time.perf_counter() - t0,
         )
-    (run_dir / "report.json").write_text(json.dumps(_jsonable(report), indent=2) + "\n")
+    (run_dir / "report.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     return report
 
 

@@ -15,10 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import platform
 import time
-from dataclasses import asdict, is_dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +25,7 @@ from tqdm import tqdm
 
 import affenv
 from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
+from affenv.reporting import jsonable, package_versions
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS
 
@@ -106,33 +104,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-figures", action="store_true", help="write metrics only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
-
-
-def _jsonable(value: Any) -> Any:
-    if is_dataclass(value) and not isinstance(value, type):
-        return _jsonable(asdict(value))
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    return value
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("affenv", "gymnasium", "pymunk", "numpy"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
 
 
 def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
@@ -385,9 +356,9 @@ def main(argv: list[str] | None = None) -> int:
                                   reference=reference)
     except ValueError as err:  # bad environment kwargs name the parameter
         parser.error(str(err))
-    results = _jsonable(results)
+    results = jsonable(results)
     for entry in results.values():
-        entry["versions"] = _versions()
+        entry["versions"] = package_versions()
     (args.out / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
     title = f"{args.env} {json.dumps(env_kwargs)} seeds {args.seeds[0]}..{args.seeds[-1]}"
     table = write_table(results, args.out / "metrics.md", title)

@@ -24,10 +24,10 @@ from tqdm import tqdm
 
 import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
+from affenv.reporting import jsonable
 from affenv.rollout import run_episode
 from baselines import CONTROLLERS
 from baselines.evaluate import (
-    _jsonable,
     evaluate,
     parse_seeds,
     write_marked_block,
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     for preset in args.presets:
         results, _ = evaluate(args.controllers, "affenv/ArmWall-v0", {"scenario": preset},
                               args.seeds, progress=not args.no_progress)
-        results = _jsonable(results)
+        results = jsonable(results)
         raw[preset] = {n: {"metrics": e["metrics"], "robustness": e["robustness"],
                            "per_seed": e["per_seed"]} for n, e in results.items()}
         table = write_table(results, Path("/dev/null"),
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *sweep_rows,
     ])
-    args.json.write_text(json.dumps(_jsonable(raw), indent=1) + "\n")
+    args.json.write_text(json.dumps(jsonable(raw), indent=1) + "\n")
     write_marked_block(args.doc, block)
     print(block)
     return 0
