@@ -37,6 +37,9 @@ _CAT_ARM = 0b01
 _CAT_WALL = 0b10
 # Separation (m) pymunk allows before pushing bodies apart; its default (0.1) is for pixels.
 _COLLISION_SLOP = 1e-4
+# The Body.torque property setter itself: assigning ``body.torque`` goes through pymunk's
+# Python-level ``__setattr__`` hook first, which doubles the cost of the call.
+_SET_TORQUE = pymunk.Body.torque.fset
 # Signs of divergence: a pivot that opened by more than this (m) or joint speeds above
 # this (rad/s) mean the integration has blown up.
 MAX_PIVOT_GAP = 0.01
@@ -110,6 +113,9 @@ class ArmWorld:
         self.wall = wall
         self.dt = dt
         self.ee_radius = ee_radius
+        self._tip_local = (params.link_lengths[1], 0.0)
+        self._compliant = wall is not None and wall.model == "compliant"
+        self._rigid = wall is not None and wall.model == "rigid"
         self._build()
 
     # ------------------------------------------------------------------ construction
@@ -218,14 +224,14 @@ class ArmWorld:
 
     # ------------------------------------------------------------------ stepping
     def step(self, torque1: float, torque2: float,
-             external_force: tuple[float, float] = (0.0, 0.0),
+             external_force: tuple[float, float] | None = None,
              tip: tuple[float, float, float, float] | None = None) -> None:
         """Advance one physics step of ``dt`` seconds.
 
         Args:
             torque1, torque2: joint motor torques in N m (joint 2 acts between the links).
             external_force: force (N, base frame) applied *to* the end-effector by
-                something other than the wall, e.g. the simulated human.
+                something other than the wall, e.g. the simulated human; ``None`` for none.
             tip: the tip's current (x, y, xdot, ydot) in m and m/s if the caller has just
                 computed it from the joint state (it saves reading it from pymunk); only
                 the compliant wall uses it.
@@ -241,37 +247,35 @@ class ArmWorld:
             torque1 -= b1 * w1
             torque2 -= b2 * dw
         # Chipmunk clears body force and torque inside each step: set them every step.
-        link1.torque = torque1 - torque2
-        link2.torque = torque2
-        fx, fy = external_force
+        _SET_TORQUE(link1, torque1 - torque2)
+        _SET_TORQUE(link2, torque2)
+        fx, fy = (0.0, 0.0) if external_force is None else external_force
         wall = self.wall
-        penalty = (0.0, 0.0)
-        if wall is not None and wall.model == "compliant":
+        if self._compliant:
             tx, ty, vx, vy = self.tip_state() if tip is None else tip
             penetration = tx - wall.position
+            penalty = (0.0, 0.0)
             if penetration > 0.0:
                 normal = max(0.0, wall.stiffness * penetration + wall.damping * vx)
                 # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter.
                 tangential = -wall.friction * normal * math.tanh(vy / 1e-3)
                 penalty = (-normal, tangential)
-            fx += penalty[0]
-            fy += penalty[1]
+                fx += penalty[0]
+                fy += penalty[1]
         if fx or fy:
-            link2.apply_force_at_world_point((fx, fy), link2.local_to_world(
-                (self.params.link_lengths[1], 0.0)))
-        sensor = self.sensor
-        sensor.impulse_x = sensor.impulse_y = 0.0
-        sensor.touching = False
-        self.space.step(self.dt)
-        if wall is None:
-            self.contact_force = (0.0, 0.0)
-            self.in_contact = False
-        elif wall.model == "rigid":
+            link2.apply_force_at_world_point((fx, fy), link2.local_to_world(self._tip_local))
+        if self._rigid:
+            sensor = self.sensor
+            sensor.impulse_x = sensor.impulse_y = 0.0
+            sensor.touching = False
+            self.space.step(self.dt)
             self.contact_force = (sensor.impulse_x / self.dt, sensor.impulse_y / self.dt)
             self.in_contact = sensor.touching
         else:
-            self.contact_force = penalty
-            self.in_contact = penalty[0] != 0.0
+            self.space.step(self.dt)
+            if self._compliant:
+                self.contact_force = penalty
+                self.in_contact = penalty[0] != 0.0
 
     def diverged(self, q1: float, q2: float, dq1: float, dq2: float,
                  check_pivots: bool = True) -> str | None:

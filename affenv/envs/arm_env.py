@@ -25,25 +25,23 @@ from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
 from affenv.scenarios import NOMINAL, Scenario, ScenarioDistribution, make_distribution
 from affenv.trajectories import Trajectory, make_trajectory
-from affenv.world import ArmWorld, WallParameters
+from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
 _SINGULAR_DET = 1e-9
-# ArmContactEnv._state_values: the 22 observed floats, then these pairs. The info keys
-# "x", "xdot", "tau_e", "q", "dq" are the plant's true values; the observation holds the
-# measured ones (they differ only under a scenario's sensor noise or delay).
-_VALUE_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
-               "tau_e_measured", "obs_q", "obs_dq", "tau", "torque", "x", "xdot", "tau_e",
-               "q", "dq")
-# info takes two contiguous row ranges of the (len(_VALUE_KEYS), 2) value array: the
-# reference and the force reading (rows 2-8), then the applied and true plant values (from
-# row 11). Contiguous slices iterate as views without a copy.
-_INFO_REFERENCE_ROWS = slice(2, 9)
-_INFO_PLANT_ROWS = slice(11, None)
-_INFO_REFERENCE_KEYS = _VALUE_KEYS[_INFO_REFERENCE_ROWS]
-_INFO_PLANT_KEYS = _VALUE_KEYS[_INFO_PLANT_ROWS]
-assert not any(k.startswith("obs_") for k in _INFO_REFERENCE_KEYS + _INFO_PLANT_KEYS)
+# ArmContactEnv._state_values: the 22 observed floats, then the info entries, each a pair.
+# The info keys "x", "xdot", "tau_e", "q", "dq" are the plant's true values; the observation
+# holds the measured ones (they differ only under a scenario's sensor noise or delay). The
+# reference and force reading appear twice (in the observation and in info) so that the
+# info rows are one contiguous range, iterated as views without a copy.
+_OBS_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
+             "tau_e_measured", "obs_q", "obs_dq")
+_INFO_KEYS = ("x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e_measured",
+              "tau", "torque", "x", "xdot", "tau_e", "q", "dq")
+_VALUE_KEYS = _OBS_KEYS + _INFO_KEYS
+_INFO_ROWS = slice(len(_OBS_KEYS), None)
+assert 2 * len(_OBS_KEYS) == OBSERVATION_SIZE
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
@@ -143,6 +141,8 @@ class ArmContactEnv(gym.Env):
         if payload_mass is not None:
             arm_params = replace(arm_params, payload_mass=payload_mass)
         self.arm_params: ArmParameters = arm_params
+        # The controller's (nominal) link lengths: what the kinematics of the encoders use.
+        self._link_lengths = arm_params.link_lengths
 
         self.dt_physics = _positive("dt", dt)
         if self.dt_physics > 0.02:
@@ -186,6 +186,8 @@ class ArmContactEnv(gym.Env):
         self.target_impedance = TargetImpedance(target_mass, target_damping, target_stiffness)
         self._reference = ImpedanceReference(self.target_impedance)
         self._human: HumanProfile | None = None
+        # Whether a subclass applies an external force (skips a call per step otherwise).
+        self._pushed = type(self)._external_force is not ArmContactEnv._external_force
 
         if action_mode == "cartesian_force":
             bound = self.max_force
@@ -279,14 +281,14 @@ class ArmContactEnv(gym.Env):
 
     def _read_state(self) -> None:
         q1, q2, dq1, dq2 = self._world.joint_state()
-        l1, l2 = self.arm_params.link_lengths
+        l1, l2 = self._link_lengths
         self._q = (q1, q2)
         self._dq = (dq1, dq2)
         x, y, vx, vy, j11, j12, j21, j22 = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
         self._x = (x, y)
         self._xdot = (vx, vy)
         self._jac = (j11, j12, j21, j22)
-        self._desired = self.trajectory(self.time)
+        self._desired = self.trajectory(self._step_count * self.dt_physics)
 
     def _measure(self) -> None:
         """What the sensors report now: joint encoders and the force sensor, with the
@@ -343,13 +345,16 @@ class ArmContactEnv(gym.Env):
                                    or scenario.force_bias != (0.0, 0.0))
 
     def _state_values(self) -> tuple[float, ...]:
-        """Plain floats in the order of ``_VALUE_KEYS``: the 22 observed entries, then tau,
-        torque and the true x, xdot, tau_e, q, dq."""
+        """Plain floats in the order of ``_VALUE_KEYS``: the 22 observed entries, then the
+        reference, the force reading, tau, torque and the true x, xdot, tau_e, q, dq."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref
+        tau_e_measured = self._tau_e_measured
         return (*self._obs_x, *self._obs_xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d,
-                *xddot_d, *self._tau_e_measured, *self._obs_q, *self._obs_dq, *self._tau,
-                *self._torque, *self._x, *self._xdot, *self._tau_e, *self._q, *self._dq)
+                *xddot_d, *tau_e_measured, *self._obs_q, *self._obs_dq,
+                *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d, *tau_e_measured,
+                *self._tau, *self._torque, *self._x, *self._xdot, *self._tau_e, *self._q,
+                *self._dq)
 
     def _observation(self) -> np.ndarray:
         return np.array(self._state_values()[:OBSERVATION_SIZE], dtype=np.float32)
@@ -358,11 +363,9 @@ class ArmContactEnv(gym.Env):
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
             values = np.array(self._state_values())
-        rows = values.reshape(-1, 2)
-        info: dict[str, Any] = dict(zip(_INFO_REFERENCE_KEYS, rows[_INFO_REFERENCE_ROWS],
+        info: dict[str, Any] = dict(zip(_INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
                                         strict=True))
-        info.update(zip(_INFO_PLANT_KEYS, rows[_INFO_PLANT_ROWS], strict=True))
-        info["t"] = self.time
+        info["t"] = self._step_count * self.dt_physics
         info["in_contact"] = self._in_contact
         info["saturated"] = self._saturated
         info["failure"] = self._failure
@@ -442,15 +445,22 @@ class ArmContactEnv(gym.Env):
         return ""
 
     def step(self, action: Any):
-        a0, a1 = self._validate_action(action)
+        if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
+            a0, a1 = action.tolist()
+            if not (math.isfinite(a0) and math.isfinite(a1)):
+                a0, a1 = self._validate_action(action)  # raises the error
+        else:
+            a0, a1 = self._validate_action(action)
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
         world = self._world
+        reference = self._reference
         cartesian = self.action_mode == "cartesian_force"
         limit = self._episode_torque_limit
         dt = self.dt_physics
         commands = self._commands if self._input_delay_steps else None
+        external = None
         saturated = False
         if cartesian:
             bound = self.max_force
@@ -473,24 +483,40 @@ class ArmContactEnv(gym.Env):
                 applied = commands.popleft()
             else:
                 applied = (c1, c2)
-            external = self._external_force(self.time)
+            if self._pushed:
+                external = self._external_force(self._step_count * dt)
             world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
             self._step_count += 1
             cx, cy = world.contact_force
             # tau_e: force the end-effector exerts on its surroundings (reaction to what
             # the wall and the human apply to it), the sign of the paper's eq. (1).
-            self._tau_e = (-(cx + external[0]), -(cy + external[1]))
-            self._in_contact = world.in_contact or external != (0.0, 0.0)
+            if external is None:
+                self._tau_e = (-cx, -cy)
+                self._in_contact = world.in_contact
+            else:
+                self._tau_e = (-(cx + external[0]), -(cy + external[1]))
+                self._in_contact = world.in_contact or external != (0.0, 0.0)
             self._read_state()
-            self._measure()
+            if self._sensing_perturbed:
+                self._measure()
+            else:
+                self._obs_q, self._obs_dq = self._q, self._dq
+                self._obs_x, self._obs_xdot = self._x, self._xdot
+                self._tau_e_measured = self._tau_e
             # The reference yields to the *measured* force, as on a real robot.
-            self._reference.step(self._tau_e_measured, dt)
-            self._ref = self._reference.reference(*self._desired)
-            failure = world.diverged(*self._q, *self._dq,
-                                     check_pivots=self._step_count % _PIVOT_CHECK_EVERY == 0)
-            if failure is not None:
-                self._failure = failure
-                break
+            reference.step(self._tau_e_measured, dt)
+            self._ref = reference.reference(*self._desired)
+            dq1, dq2 = self._dq
+            # Only the joint speeds every step (NaN fails the test too); the rest of the state
+            # is checked for finiteness below and the pivots every few steps.
+            if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
+                     and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED)
+                    or self._step_count % _PIVOT_CHECK_EVERY == 0):
+                failure = world.diverged(*self._q, dq1, dq2,
+                                         check_pivots=self._step_count % _PIVOT_CHECK_EVERY == 0)
+                if failure is not None:
+                    self._failure = failure
+                    break
         self._torque = applied
         self._saturated = saturated
         if cartesian and c1 == t1 and c2 == t2 and commands is None:
@@ -506,11 +532,10 @@ class ArmContactEnv(gym.Env):
 
         values = self._state_values()
         terminated = self._failure is not None
-        if not terminated:
-            # A sum of floats is finite only if every term is (or it overflowed: also bad).
-            if not math.isfinite(sum(values)):
-                self._failure = "non-finite observation"
-                terminated = True
+        # A sum of floats is finite only if every term is (or it overflowed: also bad).
+        if not terminated and not math.isfinite(sum(values)):
+            self._failure = "non-finite observation"
+            terminated = True
         if not terminated:
             array = np.array(values)
             obs = array[:OBSERVATION_SIZE].astype(np.float32)
@@ -528,14 +553,15 @@ class ArmContactEnv(gym.Env):
             obs = self._last_obs.copy()
         if terminated:
             reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
-        truncated = (not terminated) and self.time >= self.duration - 0.5 * dt
+        truncated = (not terminated) and self._step_count * dt >= self.duration - 0.5 * dt
         info = self._info(array) if not terminated else self._failure_info()
         info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
         info["reward_effort"] = effort if math.isfinite(effort) else 0.0
-        if self.render_mode is not None and self._step_count % self._trace_every == 0:
-            self._record_traces()
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:
+            if self._step_count % self._trace_every == 0:
+                self._record_traces()
+            if self.render_mode == "human":
+                self.render()
         # obs is a fresh array each step; _last_obs keeps a reference only for failures.
         return obs, float(reward), bool(terminated), bool(truncated), info
 
