@@ -28,14 +28,25 @@ _VARIANTS: dict[str, str] = {
     "affenv/ArmHumanResidual-v0": "affenv.envs.arm_residual:ArmHumanResidualEnv",
 }
 
+# Variants with a native vector env (affenv.envs.vector), the default of gym.make_vec; the
+# residual envs run a controller inside and vectorise with "sync" or "async".
+_VECTOR_VARIANTS: dict[str, str] = {
+    "affenv/ArmWall-v0": "affenv.envs.vector:ArmWallVectorEnv",
+    "affenv/ArmFree-v0": "affenv.envs.vector:ArmFreeVectorEnv",
+    "affenv/ArmHuman-v0": "affenv.envs.vector:ArmHumanVectorEnv",
+}
+VECTOR_ENV_IDS: list[str] = list(_VECTOR_VARIANTS)
+
 ENV_IDS: list[str] = []
 for _env_id, _entry_point in _VARIANTS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry_point)
+        register(id=_env_id, entry_point=_entry_point,
+                 vector_entry_point=_VECTOR_VARIANTS.get(_env_id))
     ENV_IDS.append(_env_id)
 
 __all__ = [
     "ENV_IDS",
+    "VECTOR_ENV_IDS",
     "OBSERVATION_FIELDS",
     "ArmParameters",
     "Observation",

@@ -10,9 +10,10 @@ then times ``--repeats`` repeats and reports the median. Cases:
                    joint state, write torques, nothing else (the floor).
 ``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
 ``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
-``batched``        64 environments with a batched AFFTCFIC: ``sync`` (one process),
-                   ``async`` (gymnasium's AsyncVectorEnv, a process per environment) and
-                   ``async_workers`` (2 processes, each 32 envs and its own controller).
+``batched``        64 environments with a batched AFFTCFIC: gymnasium's ``sync`` and
+                   ``async`` vector envs, affenv's ``native`` vector env (one process, and
+                   ``native_workers``: 2 processes synchronised every step) and
+                   ``two_processes`` (2 processes, each 32 envs and its own controller).
 ``residual``       the residual environment (issue 4; skipped until it exists).
 =================  =====================================================================
 
@@ -181,39 +182,50 @@ def _vector_loop(envs: Any, controller: Any, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def _sync_worker(conn: Any, n_envs: int, steps: int) -> None:
-    """A process with its own SyncVectorEnv and batched controller: runs one loop per 'go'."""
+def _make_vector(n_envs: int, mode: str) -> Any:
     import gymnasium as gym
 
     import affenv  # noqa: F401
 
-    envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode="sync")
+    if mode in ("sync", "async"):  # gymnasium's own vector envs
+        return gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode=mode)
+    workers = 2 if mode == "native_workers" else 1
+    return gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, num_workers=workers)
+
+
+def _process_worker(conn: Any, n_envs: int, steps: int) -> None:
+    """A process with its own native vector env and batched controller: one loop per 'go'."""
+    envs = _make_vector(n_envs, "native")
     controller = _batched_controller(n_envs)
     while conn.recv() == "go":
         conn.send(_vector_loop(envs, controller, steps))
     envs.close()
 
 
+#: the batched case's modes: gymnasium's two vector envs, the native one in one process and
+#: with one worker process per step, and two independent processes (each half the envs and
+#: its own controller, as a sweep over seeds would split its episodes)
+BATCHED_MODES = ("sync", "async", "native", "native_workers", "two_processes")
+
+
 def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
                  ) -> dict[str, Any]:
     """Batched AFFTCFIC on ``n_envs`` environments, aggregate simulated s per wall s.
 
-    ``sync``: one process, ``SyncVectorEnv`` of ``n_envs``, one batched controller.
-    ``async``: gymnasium's ``AsyncVectorEnv`` (one subprocess per environment, the controller
-    in the main process). ``async_workers``: ``workers`` processes, each a ``SyncVectorEnv`` of
-    ``n_envs / workers`` with its own batched controller, started together; wall time from the
-    start signal to the last worker's end.
+    ``sync`` / ``async``: gymnasium's ``SyncVectorEnv`` / ``AsyncVectorEnv`` (one subprocess
+    per environment), the controller in the main process. ``native``: affenv's
+    :class:`~affenv.envs.vector.ArmVectorEnv` (``gym.make_vec``'s default for the ID), one
+    process. ``native_workers``: the same with ``num_workers=2`` (this process steps half the
+    envs while a worker steps the other half, synchronised every step). ``two_processes``:
+    ``workers`` processes, each a native vector env of ``n_envs / workers`` with its own
+    batched controller, started together; wall time from the start signal to the last end.
     """
     import multiprocessing as mp
 
-    import gymnasium as gym
-
-    import affenv  # noqa: F401
-
     out: dict[str, Any] = {"n_envs": n_envs}
     sim_seconds = steps * n_envs * 1e-3
-    for mode in ("sync", "async"):
-        envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs, vectorization_mode=mode)
+    for mode in BATCHED_MODES[:4]:
+        envs = _make_vector(n_envs, mode)
         controller = _batched_controller(n_envs)
 
         def run(envs=envs, controller=controller) -> float:
@@ -228,7 +240,7 @@ def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
         pipes, procs = [], []
         for _ in range(workers):
             parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_sync_worker, args=(child, n_envs // workers, steps))
+            proc = ctx.Process(target=_process_worker, args=(child, n_envs // workers, steps))
             proc.start()
             pipes.append(parent)
             procs.append(proc)
@@ -246,8 +258,8 @@ def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
             p.send("stop")
         for proc in procs:
             proc.join()
-        out["async_workers"] = {"realtime_factor": median, "repeats": rates, "workers": workers,
-                                "envs_per_worker": n_envs // workers}
+        out["two_processes"] = {"realtime_factor": median, "repeats": rates,
+                                "workers": workers, "envs_per_worker": n_envs // workers}
     return out
 
 
@@ -323,12 +335,15 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
             # one closed-loop step against one bare pymunk step
             s[f"closed_loop_{name}_vs_floor"] = v["realtime_factor"] * 1e3 / floor
     b = results.get("batched", {})
-    if "sync" in b:
-        sync = b["sync"]["realtime_factor"]
-        s["target_batched_50x_realtime"] = sync >= 50.0
-        s["async_faster_than_sync"] = b["async"]["realtime_factor"] > sync
-        if "async_workers" in b:
-            s["async_workers_faster_than_sync"] = b["async_workers"]["realtime_factor"] > sync
+    if "native" in b:
+        native = b["native"]["realtime_factor"]
+        s["batched_native_vs_sync"] = native / b["sync"]["realtime_factor"]
+        s["target_batched_50x_realtime"] = native >= 50.0
+        s["async_faster_than_sync"] = (b["async"]["realtime_factor"]
+                                       > b["sync"]["realtime_factor"])
+        s["native_workers_faster_than_native"] = b["native_workers"]["realtime_factor"] > native
+        if "two_processes" in b:
+            s["target_two_cores_faster"] = b["two_processes"]["realtime_factor"] > native
     return s
 
 

@@ -38,6 +38,6 @@ def test_bench_batched_case_all_modes(n_envs):
     result = bench.run_case_in_subprocess("batched", steps=20, repeats=1, n_envs=n_envs)
     assert "error" not in result, result
     assert result["n_envs"] == n_envs
-    for mode in ("sync", "async", "async_workers"):
+    for mode in bench.BATCHED_MODES:
         assert result[mode]["realtime_factor"] > 0
-    assert result["async_workers"]["envs_per_worker"] == n_envs // 2
+    assert result["two_processes"]["envs_per_worker"] == n_envs // 2

@@ -139,7 +139,7 @@ def test_pickle_round_trip(env_id):
     assert clone.render().shape == (500, 500, 3)
 
 
-@pytest.mark.parametrize("mode", ["sync", "async"])
+@pytest.mark.parametrize("mode", ["sync", "async", "vector_entry_point", None])
 def test_make_vec(mode):
     envs = gym.make_vec("affenv/ArmWall-v0", num_envs=2, vectorization_mode=mode)
     try:

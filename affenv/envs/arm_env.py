@@ -445,6 +445,31 @@ class ArmContactEnv(gym.Env):
         return ""
 
     def step(self, action: Any):
+        values, reward, terminated, truncated = self._advance(action)
+        if values is not None:
+            array = np.array(values)
+            obs = array[:OBSERVATION_SIZE].astype(np.float32)
+            self._last_obs = obs
+        else:
+            obs = self._last_obs.copy()  # the last finite observation
+        info = self._info(array) if not terminated else self._failure_info()
+        info["reward_tracking"], info["reward_effort"] = self._reward_terms
+        if self.render_mode is not None:
+            if self._step_count % self._trace_every == 0:
+                self._record_traces()
+            if self.render_mode == "human":
+                self.render()
+        # obs is a fresh array each step; _last_obs keeps a reference only for failures.
+        return obs, reward, terminated, truncated, info
+
+    def _advance(self, action: Any) -> tuple[tuple[float, ...] | None, float, bool, bool]:
+        """The physics and task of one step: ``(values, reward, terminated, truncated)``.
+
+        ``values`` are the plain floats of ``_VALUE_KEYS`` (observation, then info), or
+        ``None`` if they are not finite. ``self._reward_terms`` holds the reward's tracking
+        and effort terms. :meth:`step` and :class:`affenv.envs.vector.ArmVectorEnv` build
+        their observations and info from these.
+        """
         if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
             a0, a1 = action.tolist()
             if not (math.isfinite(a0) and math.isfinite(a1)):
@@ -536,12 +561,6 @@ class ArmContactEnv(gym.Env):
         if not terminated and not math.isfinite(sum(values)):
             self._failure = "non-finite observation"
             terminated = True
-        if not terminated:
-            array = np.array(values)
-            obs = array[:OBSERVATION_SIZE].astype(np.float32)
-            self._last_obs = obs
-        else:
-            obs = self._last_obs.copy()  # the last finite observation
         ex = self._x[0] - self._ref[0][0]
         ey = self._x[1] - self._ref[0][1]
         tracking = -self.tracking_weight * (ex * ex + ey * ey)
@@ -550,20 +569,13 @@ class ArmContactEnv(gym.Env):
         if not terminated and not math.isfinite(reward):
             self._failure = "non-finite reward"
             terminated = True
-            obs = self._last_obs.copy()
         if terminated:
             reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
+            values = None
+        self._reward_terms = (tracking if math.isfinite(tracking) else -self.tracking_weight,
+                              effort if math.isfinite(effort) else 0.0)
         truncated = (not terminated) and self._step_count * dt >= self.duration - 0.5 * dt
-        info = self._info(array) if not terminated else self._failure_info()
-        info["reward_tracking"] = tracking if math.isfinite(tracking) else -self.tracking_weight
-        info["reward_effort"] = effort if math.isfinite(effort) else 0.0
-        if self.render_mode is not None:
-            if self._step_count % self._trace_every == 0:
-                self._record_traces()
-            if self.render_mode == "human":
-                self.render()
-        # obs is a fresh array each step; _last_obs keeps a reference only for failures.
-        return obs, float(reward), bool(terminated), bool(truncated), info
+        return values, reward, terminated, truncated
 
     def _failure_info(self) -> dict[str, Any]:
         info = self._info()

@@ -1,0 +1,352 @@
+"""A native vector environment for the arm environments: batched observations and info.
+
+``gym.make_vec("affenv/ArmWall-v0", num_envs=64)`` builds :class:`ArmVectorEnv` (the
+registered ``vector_entry_point``; ``vectorization_mode="sync"`` or ``"async"`` still give
+gymnasium's own vector envs). It returns exactly what gymnasium's ``SyncVectorEnv`` returns
+for the same environments (next-step autoreset, the same info keys with their ``_key``
+masks, the same values), but builds the batch without going through one ``info`` dict per
+sub-environment: each sub-environment's step (:meth:`ArmContactEnv._advance`) yields its
+plain floats, which fill one row of a ``(num_envs, ...)`` array; the observation and every
+``info`` entry are column ranges of that array. That is where ``SyncVectorEnv`` spends most of
+its time on environments this small.
+
+``num_workers > 1`` splits the sub-environments into that many contiguous chunks (environment
+``i`` is seeded ``seed + i`` whatever the split): this process steps the first while
+``num_workers - 1`` worker processes step the others, one message each way per step. That
+is the two-core mode; gymnasium's ``AsyncVectorEnv`` instead runs one process per
+sub-environment and pays a message per sub-environment and step.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from affenv.envs.arm_env import _INFO_KEYS, _VALUE_KEYS, ArmContactEnv
+from affenv.envs.arm_free import ArmFreeEnv
+from affenv.envs.arm_human import ArmHumanEnv
+from affenv.envs.arm_wall import ArmWallEnv
+from affenv.observation import OBSERVATION_SIZE
+
+_N_VALUES = 2 * len(_VALUE_KEYS)
+# Column ranges of the value array for each info entry of shape (2,).
+_INFO_COLUMNS = {key: slice(OBSERVATION_SIZE + 2 * i, OBSERVATION_SIZE + 2 * i + 2)
+                 for i, key in enumerate(_INFO_KEYS)}
+_STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
+                 ("reward_tracking", np.float64), ("reward_effort", np.float64))
+
+
+@dataclass
+class _Batch:
+    """One step of a contiguous group of sub-environments, before the info is assembled."""
+
+    values: np.ndarray  # (k, _N_VALUES) float64
+    rewards: np.ndarray  # (k,)
+    terminations: np.ndarray  # (k,) bool
+    truncations: np.ndarray  # (k,) bool
+    scalars: np.ndarray  # (k, len(_STEP_SCALARS)) float64
+    failures: list[str | None]
+    stepped: np.ndarray  # (k,) bool: False where the sub-environment was reset instead
+    reset_infos: list[tuple[int, dict[str, Any]]]  # (row, info) of the resets
+
+
+class _Group:
+    """Sub-environments stepped in this process (the whole vector env, or one worker's part)."""
+
+    def __init__(self, env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any]) -> None:
+        self.envs = [env_class(**kwargs) for _ in range(n)]
+        self.autoreset = np.zeros(n, dtype=bool)
+        self.values = np.zeros((n, _N_VALUES))
+
+    def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
+              mask: np.ndarray | None) -> _Batch:
+        n = len(self.envs)
+        reset_infos = []
+        values = self.values.copy()
+        for i, env in enumerate(self.envs):
+            if mask is None or mask[i]:
+                _, info = env.reset(seed=seeds[i], options=None if options is None
+                                    else dict(options))
+                values[i] = env._state_values()
+                reset_infos.append((i, info))
+                self.autoreset[i] = False
+        self.values = values
+        return _Batch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+                      np.zeros((n, len(_STEP_SCALARS))), [None] * n, np.zeros(n, dtype=bool),
+                      reset_infos)
+
+    def step(self, actions: np.ndarray) -> _Batch:
+        n = len(self.envs)
+        values = np.empty((n, _N_VALUES))
+        rewards = np.zeros(n)
+        terminations = np.zeros(n, dtype=bool)
+        truncations = np.zeros(n, dtype=bool)
+        scalars = np.zeros((n, len(_STEP_SCALARS)))
+        failures: list[str | None] = [None] * n
+        stepped = np.ones(n, dtype=bool)
+        reset_infos = []
+        autoreset = self.autoreset
+        previous = self.values
+        for i, env in enumerate(self.envs):
+            if autoreset[i]:  # next-step autoreset, as gymnasium's vector envs
+                _, info = env.reset()
+                values[i] = env._state_values()
+                reset_infos.append((i, info))
+                stepped[i] = False
+                continue
+            row, rewards[i], terminated, truncated = env._advance(actions[i])
+            if row is None:  # failed: the last finite observation, zeros for the rest
+                values[i] = previous[i]
+                values[i, OBSERVATION_SIZE:] = np.nan_to_num(
+                    np.array(env._state_values()[OBSERVATION_SIZE:]), nan=0.0, posinf=0.0,
+                    neginf=0.0)
+                failures[i] = env._failure
+            else:
+                values[i] = row
+            terminations[i] = terminated
+            truncations[i] = truncated
+            scalars[i] = (env.time, env._in_contact, env._saturated, *env._reward_terms)
+        self.autoreset = terminations | truncations
+        self.values = values
+        return _Batch(values, rewards, terminations, truncations, scalars, failures, stepped,
+                      reset_infos)
+
+    def render(self) -> tuple[Any, ...]:
+        return tuple(env.render() for env in self.envs)
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def _worker(conn: Any, env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any]) -> None:
+    """A worker process: one :class:`_Group`, one command and one reply per message."""
+    group = _Group(env_class, n, kwargs)
+    try:
+        while True:
+            command, payload = conn.recv()
+            if command in ("step", "reset", "render"):
+                conn.send(getattr(group, command)(*payload))
+            elif command == "close":
+                group.close()
+                conn.send(None)
+                return
+    except Exception as err:  # report to the main process instead of hanging it
+        conn.send(err)
+
+
+def _concatenate(batches: list[_Batch], offsets: list[int]) -> _Batch:
+    if len(batches) == 1:
+        return batches[0]
+    return _Batch(
+        np.concatenate([b.values for b in batches]),
+        np.concatenate([b.rewards for b in batches]),
+        np.concatenate([b.terminations for b in batches]),
+        np.concatenate([b.truncations for b in batches]),
+        np.concatenate([b.scalars for b in batches]),
+        [f for b in batches for f in b.failures],
+        np.concatenate([b.stepped for b in batches]),
+        [(offset + i, info) for b, offset in zip(batches, offsets, strict=True)
+         for i, info in b.reset_infos],
+    )
+
+
+class ArmVectorEnv(VectorEnv):
+    """``num_envs`` copies of one arm environment with batched observations and info.
+
+    Args:
+        num_envs: number of sub-environments (>= 1).
+        env_class: the environment class (default :class:`affenv.envs.ArmWallEnv`).
+        num_workers: processes that step them, this one included (default 1: no worker).
+        render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per
+            sub-environment).
+        **kwargs: keyword arguments of every sub-environment (see the environment's class).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
+
+    def __init__(self, num_envs: int, env_class: type[ArmContactEnv] | None = None,
+                 num_workers: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+        if env_class is None:
+                env_class = ArmWallEnv
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if not (isinstance(num_workers, (int, np.integer)) and 1 <= num_workers <= num_envs):
+            raise ValueError(f"num_workers must be an integer in [1, num_envs = {num_envs}], "
+                             f"got {num_workers!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array' for a vector env, got "
+                             f"{render_mode!r}")
+        if not (isinstance(env_class, type) and issubclass(env_class, ArmContactEnv)
+                and env_class.step is ArmContactEnv.step):
+            raise ValueError(f"env_class must be an ArmContactEnv subclass that keeps its step "
+                             f"(the vector env steps it through _advance), got {env_class!r}")
+        self.num_envs = int(num_envs)
+        self.num_workers = int(num_workers)
+        self.render_mode = render_mode
+        kwargs = dict(kwargs, render_mode=render_mode)
+        sizes = [len(c) for c in np.array_split(np.arange(self.num_envs), self.num_workers)]
+        self._offsets = [int(v) for v in np.cumsum([0, *sizes[:-1]])]
+        self._sizes = sizes
+        # Chunk 0 is stepped here while the worker processes step the others.
+        self._group = _Group(env_class, sizes[0], kwargs)
+        probe = self._group.envs[0]
+        self._pipes: list[Any] = []
+        self._processes: list[Any] = []
+        if self.num_workers > 1:
+            ctx = mp.get_context("spawn")
+            for size in sizes[1:]:
+                parent, child = ctx.Pipe()
+                process = ctx.Process(target=_worker, args=(child, env_class, size, kwargs),
+                                      daemon=True)
+                process.start()
+                child.close()
+                self._pipes.append(parent)
+                self._processes.append(process)
+        self.single_observation_space = probe.observation_space
+        self.single_action_space = probe.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = dict(self.metadata, render_fps=probe.metadata["render_fps"])
+        self.spec = None
+        self._closed_workers = False
+
+    # ------------------------------------------------------------------ plumbing
+    def _run(self, command: str, payloads: list[tuple[Any, ...]]) -> list[Any]:
+        """``command`` on every chunk: the workers' start first, chunk 0 runs meanwhile."""
+        for pipe, payload in zip(self._pipes, payloads[1:], strict=True):
+            pipe.send((command, payload))
+        replies = [getattr(self._group, command)(*payloads[0])]
+        for k, pipe in enumerate(self._pipes):
+            try:
+                reply = pipe.recv()
+            except (EOFError, OSError) as err:
+                raise RuntimeError(f"vector env worker {k + 1} exited (exit code "
+                                   f"{self._processes[k].exitcode}); see its traceback above"
+                                   ) from err
+            if isinstance(reply, Exception):
+                raise reply
+            replies.append(reply)
+        return replies
+
+    def _chunks(self, values: list[Any] | np.ndarray | None) -> list[Any]:
+        if values is None:
+            return [None] * self.num_workers
+        return [values[o:o + s] for o, s in zip(self._offsets, self._sizes, strict=True)]
+
+    def _assemble(self, batch: _Batch, step: bool) -> tuple[np.ndarray, dict[str, Any]]:
+        obs = batch.values[:, :OBSERVATION_SIZE].astype(np.float32)
+        # What the resets report (their t, in_contact, ..., scenario), merged as gymnasium
+        # merges infos. After reset() that is the whole info.
+        info: dict[str, Any] = {}
+        for i, reset_info in batch.reset_infos:
+            info = self._add_info(info, reset_info, i)
+        if not step:
+            return obs, info
+        n = self.num_envs
+        every = np.ones(n, dtype=bool)
+        values, scalars = batch.values, batch.scalars
+        # A reset row's values are its state after the reset: those of its reset info.
+        for key, columns in _INFO_COLUMNS.items():
+            info[key], info[f"_{key}"] = values[:, columns], every.copy()
+        for j, (key, dtype) in enumerate(_STEP_SCALARS[:3]):
+            info[key], info[f"_{key}"] = scalars[:, j].astype(dtype), every.copy()
+        failure = np.full(n, None, dtype=object)
+        failure[:] = batch.failures
+        info["failure"], info["_failure"] = failure, every.copy()
+        if batch.stepped.any():
+            for j, (key, dtype) in enumerate(_STEP_SCALARS[3:], start=3):
+                # A reset row has no reward terms (0, masked out), as in SyncVectorEnv.
+                info[key], info[f"_{key}"] = scalars[:, j].astype(dtype), batch.stepped.copy()
+        return obs, info
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the sub-environments; ``seed`` as in gymnasium (an int seeds env ``i`` with
+        ``seed + i``); ``options["reset_mask"]`` (bool, ``(num_envs,)``) resets only those."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int, None or a list of num_envs = "
+                                 f"{self.num_envs} seeds, got {len(seeds)}")
+        options = dict(options) if options is not None else None
+        mask = None
+        if options is not None and "reset_mask" in options:
+            mask = options.pop("reset_mask")
+            if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
+                    and mask.shape == (self.num_envs,) and mask.any()):
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape "
+                                 f"({self.num_envs},) with at least one True entry")
+        batches = self._run("reset", [(s, options, m) for s, m in
+                                      zip(self._chunks(seeds), self._chunks(mask), strict=True)])
+        return self._assemble(_concatenate(batches, self._offsets), step=False)
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          dict[str, Any]]:
+        """One step of every sub-environment; ``actions`` of shape ``(num_envs, 2)``."""
+        actions = np.asarray(actions, dtype=np.float32)
+        if actions.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
+                             f"{actions.shape}")
+        batch = _concatenate(self._run("step", [(a,) for a in self._chunks(actions)]),
+                             self._offsets)
+        obs, info = self._assemble(batch, step=True)
+        return obs, batch.rewards, batch.terminations, batch.truncations, info
+
+    def render(self) -> tuple[Any, ...] | None:
+        """One ``rgb_array`` frame per sub-environment (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        return tuple(frame for part in self._run("render", [()] * self.num_workers)
+                     for frame in part)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._group.close()
+        if not self._closed_workers:
+            self._closed_workers = True
+            for pipe in self._pipes:
+                try:
+                    pipe.send(("close", None))
+                    pipe.recv()
+                except (BrokenPipeError, EOFError, OSError):
+                    pass
+            for process in self._processes:
+                process.join(timeout=5)
+                if process.is_alive():
+                    process.terminate()
+
+    @property
+    def envs(self) -> list[ArmContactEnv]:
+        """The sub-environments in this process (all of them if ``num_workers = 1``)."""
+        return self._group.envs
+
+
+class ArmWallVectorEnv(ArmVectorEnv):
+    """``gym.make_vec("affenv/ArmWall-v0", num_envs)``: :class:`ArmVectorEnv` of ArmWall."""
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, env_class=ArmWallEnv, **kwargs)
+
+
+class ArmFreeVectorEnv(ArmVectorEnv):
+    """``gym.make_vec("affenv/ArmFree-v0", num_envs)``: :class:`ArmVectorEnv` of ArmFree."""
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, env_class=ArmFreeEnv, **kwargs)
+
+
+class ArmHumanVectorEnv(ArmVectorEnv):
+    """``gym.make_vec("affenv/ArmHuman-v0", num_envs)``: :class:`ArmVectorEnv` of ArmHuman."""
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        super().__init__(num_envs, env_class=ArmHumanEnv, **kwargs)

@@ -1,0 +1,154 @@
+"""The native vector env returns what gymnasium's SyncVectorEnv returns, faster."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import affenv
+from affenv.envs.vector import ArmVectorEnv
+from baselines import AFFTCFIC, PD
+
+
+def _equal_info(a: dict, b: dict, path: str = "info") -> None:
+    assert sorted(a) == sorted(b), f"{path}: keys differ: {sorted(set(a) ^ set(b))}"
+    for key in a:
+        va, vb = a[key], b[key]
+        if isinstance(va, dict):
+            _equal_info(va, vb, f"{path}[{key!r}]")
+            continue
+        assert type(va) is type(vb), f"{path}[{key!r}]: {type(va)} vs {type(vb)}"
+        assert va.dtype == vb.dtype and va.shape == vb.shape, f"{path}[{key!r}]"
+        mask = a.get(f"_{key}") if not key.startswith("_") else None
+        if mask is not None and va.dtype != object:
+            # Rows outside the mask are unspecified; SyncVectorEnv leaves zeros there.
+            np.testing.assert_array_equal(va[mask], vb[mask], err_msg=f"{path}[{key!r}]")
+        else:
+            assert [repr(v) for v in va] == [repr(v) for v in vb], f"{path}[{key!r}]"
+
+
+def _rollout(envs, controller, steps: int, seed: int):
+    obs, info = envs.reset(seed=seed)
+    out = [(obs, info)]
+    controller.reset()
+    for _ in range(steps):
+        action, _ = controller.predict(obs)
+        obs, reward, terminated, truncated, info = envs.step(action)
+        out.append((obs, reward, terminated, truncated, info))
+    return out
+
+
+@pytest.mark.parametrize("env_id,kwargs", [
+    ("affenv/ArmWall-v0", {}),
+    ("affenv/ArmWall-v0", {"scenario": "hard", "wall": "rigid"}),
+    ("affenv/ArmHuman-v0", {"frame_skip": 2}),
+    ("affenv/ArmFree-v0", {"action_mode": "joint_torque", "max_force": 50.0}),
+])
+def test_vector_env_equals_sync_vector_env(env_id, kwargs):
+    """Same observations, rewards, flags and info (keys, masks, values) through autoresets."""
+    kwargs = dict(kwargs, duration=0.05)  # 50 steps: several autoresets in 120 steps
+    native = gym.make_vec(env_id, num_envs=3, **kwargs)
+    sync = gym.make_vec(env_id, num_envs=3, vectorization_mode="sync", **kwargs)
+    assert isinstance(native.unwrapped, ArmVectorEnv)
+    controller = PD.from_env(gym.make(env_id, **kwargs))
+    if kwargs.get("action_mode") == "joint_torque":
+        controller = _ConstantTorque()
+    a = _rollout(native, controller, 120, seed=5)
+    b = _rollout(sync, controller, 120, seed=5)
+    _equal_info(a[0][1], b[0][1])
+    np.testing.assert_array_equal(a[0][0], b[0][0])
+    resets = 0
+    for step_a, step_b in zip(a[1:], b[1:], strict=True):
+        for x, y in zip(step_a[:4], step_b[:4], strict=True):
+            assert x.dtype == y.dtype and x.shape == y.shape
+            np.testing.assert_array_equal(x, y)
+        _equal_info(step_a[4], step_b[4])
+        resets += int(np.sum(step_a[4].get("_scenario", np.zeros(3, dtype=bool))))
+    assert resets >= 6  # the autoreset path was exercised
+    native.close()
+    sync.close()
+
+
+class _ConstantTorque:
+    def reset(self) -> None:
+        pass
+
+    def predict(self, obs):
+        return np.tile(np.float32([3.0, -1.0]), (len(obs), 1)), None
+
+
+def test_vector_env_failure_matches_sync():
+    """A diverging sub-environment ends with the same reason and observation as in sync."""
+    kwargs = {"action_mode": "joint_torque", "torque_limit": 1e4, "duration": 0.2}
+    native = gym.make_vec("affenv/ArmFree-v0", num_envs=2, **kwargs)
+    sync = gym.make_vec("affenv/ArmFree-v0", num_envs=2, vectorization_mode="sync", **kwargs)
+    actions = np.float32([[0.0, 0.0], [5e3, -5e3]])
+    for envs in (native, sync):
+        envs.reset(seed=0)
+    for _ in range(60):
+        out_a = native.step(actions)
+        out_b = sync.step(actions)
+        for x, y in zip(out_a[:4], out_b[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        _equal_info(out_a[4], out_b[4])
+        if out_a[2][1]:
+            assert "joint speed" in out_a[4]["failure"][1]
+            break
+    else:
+        pytest.fail("the pushed arm never diverged")
+
+
+def test_vector_env_reset_mask_and_seeds():
+    envs = gym.make_vec("affenv/ArmWall-v0", num_envs=3, start_noise=0.05)
+    obs, _ = envs.reset(seed=[1, 2, 3])
+    again, info = envs.reset(seed=[None, 2, None],
+                             options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(obs, again)
+    assert info["_x"].tolist() == [False, True, False]
+    single = gym.make("affenv/ArmWall-v0", start_noise=0.05)
+    np.testing.assert_array_equal(single.reset(seed=2)[0], obs[1])
+    with pytest.raises(ValueError, match="reset_mask"):
+        envs.reset(options={"reset_mask": np.zeros(3, dtype=bool)})
+    with pytest.raises(ValueError, match="actions must have shape"):
+        envs.step(np.zeros((2, 2)))
+
+
+def test_vector_env_bad_arguments():
+    with pytest.raises(ValueError, match="num_envs"):
+        ArmVectorEnv(0)
+    with pytest.raises(ValueError, match="num_workers"):
+        ArmVectorEnv(2, num_workers=3)
+    with pytest.raises(ValueError, match="wall_x"):
+        ArmVectorEnv(2, wall_x=5.0)
+    from affenv.envs.arm_residual import ArmWallResidualEnv
+
+    with pytest.raises(ValueError, match="env_class"):
+        ArmVectorEnv(2, env_class=ArmWallResidualEnv)
+
+
+def test_vector_env_workers_match_one_process():
+    """Two worker processes give the same results as one process (same seeds per env)."""
+    kwargs = {"duration": 0.03, "scenario": "medium"}
+    one = affenv.envs.vector.ArmVectorEnv(4, **kwargs)
+    two = affenv.envs.vector.ArmVectorEnv(4, num_workers=2, **kwargs)
+    try:
+        controller = AFFTCFIC(dt=1e-3, action_bound=np.full(2, 1000.0))
+        a = _rollout(one, controller, 70, seed=11)
+        b = _rollout(two, controller, 70, seed=11)
+        _equal_info(a[0][1], b[0][1])
+        for step_a, step_b in zip(a[1:], b[1:], strict=True):
+            for x, y in zip(step_a[:4], step_b[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+            _equal_info(step_a[4], step_b[4])
+    finally:
+        one.close()
+        two.close()
+
+
+def test_vector_env_render_rgb_array():
+    envs = gym.make_vec("affenv/ArmWall-v0", num_envs=2, render_mode="rgb_array")
+    envs.reset(seed=0)
+    frames = envs.render()
+    assert len(frames) == 2 and frames[0].ndim == 3 and frames[0].dtype == np.uint8
+    envs.close()
