@@ -9,6 +9,8 @@ then times ``--repeats`` repeats and reports the median. Cases:
 ``pymunk_floor``   a bare pymunk loop of the same arm in wall contact: step, read the
                    joint state, write torques, nothing else (the floor).
 ``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
+``paired``         ArmWall-v0 and Reacher-v5 alternating repeat by repeat in one process:
+                   the ratio that drift of the machine's speed cannot bias.
 ``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
 ``batched``        64 environments with a batched AFFTCFIC: gymnasium's ``sync`` and
                    ``async`` vector envs, affenv's ``native`` vector env (one process, and
@@ -39,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-CASES = ("reacher", "pymunk_floor", "armwall", "closed_loop", "batched", "residual")
+CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual")
 CLOSED_LOOP_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
 
 
@@ -49,7 +51,8 @@ def _median_rate(run: Callable[[], float], repeats: int) -> tuple[float, list[fl
     return statistics.median(rates), rates
 
 
-def _random_env_rate(env_id: str, steps: int, repeats: int, **kwargs: Any) -> dict[str, Any]:
+def _random_env_runner(env_id: str, steps: int, **kwargs: Any) -> Callable[[], float]:
+    """A function that runs ``steps`` random-action steps of ``env_id`` and returns steps/s."""
     import gymnasium as gym
 
     import affenv  # noqa: F401
@@ -70,7 +73,11 @@ def _random_env_rate(env_id: str, steps: int, repeats: int, **kwargs: Any) -> di
                 env.reset()
         return steps / (time.perf_counter() - t0)
 
-    median, rates = _median_rate(run, repeats)
+    return run
+
+
+def _random_env_rate(env_id: str, steps: int, repeats: int, **kwargs: Any) -> dict[str, Any]:
+    median, rates = _median_rate(_random_env_runner(env_id, steps, **kwargs), repeats)
     return {"steps_per_s": median, "repeats": rates}
 
 
@@ -134,6 +141,29 @@ def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
 
 def case_armwall(steps: int, repeats: int) -> dict[str, Any]:
     return _random_env_rate("affenv/ArmWall-v0", steps, repeats)
+
+
+def case_paired(steps: int, repeats: int) -> dict[str, Any]:
+    """ArmWall-v0 and Reacher-v5 timed alternately in one process, repeat by repeat.
+
+    The VM's speed drifts by tens of percent within minutes; a ratio of two cases timed a
+    minute apart inherits that drift. Here each ArmWall repeat is divided by the Reacher
+    repeat right before it, and the median of those ratios is reported.
+    """
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {"skipped": "mujoco not installed: pip install -e '.[bench]'"}
+    runners = {env_id: _random_env_runner(env_id, steps)
+               for env_id in ("Reacher-v5", "affenv/ArmWall-v0")}
+    for run in runners.values():
+        run()  # warm-up
+    pairs = [(runners["Reacher-v5"](), runners["affenv/ArmWall-v0"]())
+             for _ in range(repeats)]
+    ratios = [armwall / reacher for reacher, armwall in pairs]
+    return {"ratio_median": statistics.median(ratios), "ratios": ratios,
+            "reacher_steps_per_s": [r for r, _ in pairs],
+            "armwall_steps_per_s": [a for _, a in pairs]}
 
 
 def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
@@ -277,6 +307,7 @@ _CASE_FUNCS = {
     "reacher": case_reacher,
     "pymunk_floor": case_pymunk_floor,
     "armwall": case_armwall,
+    "paired": case_paired,
     "closed_loop": case_closed_loop,
     "batched": case_batched,
     "residual": case_residual,
@@ -322,7 +353,12 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
     s: dict[str, Any] = {}
     if armwall and reacher:
         s["armwall_vs_reacher"] = armwall / reacher
-        s["target_armwall_2x_reacher"] = armwall / reacher >= 2.0
+    paired = results.get("paired", {}).get("ratio_median")
+    if paired:
+        s["armwall_vs_reacher_paired"] = paired
+    if paired or (armwall and reacher):
+        # The paired ratio (alternating repeats in one process) is the one drift cannot bias.
+        s["target_armwall_2x_reacher"] = (paired or armwall / reacher) >= 2.0
     if armwall and floor:
         s["armwall_vs_floor"] = armwall / floor
     cl = results.get("closed_loop", {})
@@ -356,6 +392,10 @@ def format_table(results: dict[str, Any]) -> str:
             continue
         if "skipped" in r or "error" in r:
             rows.append(f"| {case} | {r.get('skipped') or r.get('error')} | {mem_s} |")
+        elif "ratio_median" in r:
+            rows.append(f"| {case}: ArmWall-v0 / Reacher-v5, alternating repeats | "
+                        f"{r['ratio_median']:.2f} (median of {len(r['ratios'])} pairs) | "
+                        f"{mem_s} |")
         elif "steps_per_s" in r:
             rows.append(f"| {case} | {r['steps_per_s']:,.0f} env steps/s | {mem_s} |")
         else:

@@ -85,23 +85,23 @@ class ImpedanceReference:
 
     def step(self, tau_e: tuple[float, float] | list[float], dt: float) -> None:
         """Advance the offset by ``dt`` (s) under the measured force ``tau_e`` (N)."""
-        e, de = self.e, self.de
+        (e0, e1), (de0, de1) = self.e, self.de
         b, k, a = self._b, self._k, self._a
-        f0 = tau_e[0] - (b[0] * de[0] + b[1] * de[1]) - (k[0] * e[0] + k[1] * e[1])
-        f1 = tau_e[1] - (b[2] * de[0] + b[3] * de[1]) - (k[2] * e[0] + k[3] * e[1])
+        f0 = tau_e[0] - (b[0] * de0 + b[1] * de1) - (k[0] * e0 + k[1] * e1)
+        f1 = tau_e[1] - (b[2] * de0 + b[3] * de1) - (k[2] * e0 + k[3] * e1)
         dde0 = a[0] * f0 + a[1] * f1
         dde1 = a[2] * f0 + a[3] * f1
-        de0 = de[0] + dt * dde0
-        de1 = de[1] + dt * dde1
-        self.e = [e[0] + dt * de0, e[1] + dt * de1]
+        de0 = de0 + dt * dde0
+        de1 = de1 + dt * dde1
+        self.e = [e0 + dt * de0, e1 + dt * de1]
         self.de = [de0, de1]
         self.dde = [dde0, dde1]
 
     def reference(self, x_d, xdot_d, xddot_d):
         """``(x_r, xdot_r, xddot_r)`` from the desired state and the current offset."""
-        e, de, dde = self.e, self.de, self.dde
+        (e0, e1), (de0, de1), (dde0, dde1) = self.e, self.de, self.dde
         return (
-            (x_d[0] - e[0], x_d[1] - e[1]),
-            (xdot_d[0] - de[0], xdot_d[1] - de[1]),
-            (xddot_d[0] - dde[0], xddot_d[1] - dde[1]),
+            (x_d[0] - e0, x_d[1] - e1),
+            (xdot_d[0] - de0, xdot_d[1] - de1),
+            (xddot_d[0] - dde0, xddot_d[1] - dde1),
         )

@@ -114,6 +114,7 @@ class ArmWorld:
         self.dt = dt
         self.ee_radius = ee_radius
         self._tip_local = (params.link_lengths[1], 0.0)
+        self._viscous = any(params.joint_viscous_friction)
         self._compliant = wall is not None and wall.model == "compliant"
         self._rigid = wall is not None and wall.model == "rigid"
         self._build()
@@ -240,8 +241,8 @@ class ArmWorld:
         the step (N, base frame) and ``in_contact`` whether the tip touched the wall.
         """
         link1, link2 = self.link1, self.link2
-        b1, b2 = self.params.joint_viscous_friction
-        if b1 or b2:
+        if self._viscous:
+            b1, b2 = self.params.joint_viscous_friction
             w1 = link1.angular_velocity
             dw = link2.angular_velocity - w1
             torque1 -= b1 * w1

@@ -489,8 +489,9 @@ class ArmContactEnv(gym.Env):
         saturated = False
         if cartesian:
             bound = self.max_force
-            f0 = min(max(a0, -bound), bound)
-            f1 = min(max(a1, -bound), bound)
+            # Comparisons rather than min/max calls: this runs every step (inputs finite).
+            f0 = a0 if -bound <= a0 <= bound else math.copysign(bound, a0)
+            f1 = a1 if -bound <= a1 <= bound else math.copysign(bound, a1)
             saturated = f0 != a0 or f1 != a1
         for _ in range(self.frame_skip):
             j11, j12, j21, j22 = self._jac
@@ -499,8 +500,8 @@ class ArmContactEnv(gym.Env):
                 t2 = j12 * f0 + j22 * f1
             else:
                 t1, t2 = a0, a1
-            c1 = min(max(t1, -limit), limit)
-            c2 = min(max(t2, -limit), limit)
+            c1 = t1 if -limit <= t1 <= limit else math.copysign(limit, t1)
+            c2 = t2 if -limit <= t2 <= limit else math.copysign(limit, t2)
             if c1 != t1 or c2 != t2:
                 saturated = True
             if commands is not None:  # input delay: apply the command of d steps ago
