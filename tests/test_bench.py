@@ -11,7 +11,7 @@ from affenv import bench
 
 
 def test_bench_tiny_run_writes_expected_json(tmp_path):
-    cases = ["pymunk_floor", "armwall", "closed_loop", "residual"]
+    cases = ["pymunk_floor", "armwall", "paired", "closed_loop", "residual"]
     if importlib.util.find_spec("mujoco") is not None:
         cases.insert(0, "reacher")
     out = tmp_path / "bench.json"
@@ -28,6 +28,8 @@ def test_bench_tiny_run_writes_expected_json(tmp_path):
     for name in bench.CLOSED_LOOP_CONTROLLERS:
         assert results["closed_loop"][name]["realtime_factor"] > 0
     assert "skipped" in results["residual"] or results["residual"]["steps_per_s"] > 0
+    paired = results["paired"]
+    assert "skipped" in paired or (len(paired["ratios"]) == 1 and paired["ratio_median"] > 0)
     assert "armwall_vs_floor" in report["summary"]
     if "reacher" in cases:
         assert report["summary"]["armwall_vs_reacher"] > 0
