@@ -147,8 +147,17 @@ def test_vector_env_workers_match_one_process():
 
 
 def test_vector_env_render_rgb_array():
+    """Frames (with the x_d and x_r traces) equal the single environment's."""
     envs = gym.make_vec("affenv/ArmWall-v0", num_envs=2, render_mode="rgb_array")
+    single = gym.make("affenv/ArmWall-v0", render_mode="rgb_array")
     envs.reset(seed=0)
+    single.reset(seed=0)
+    action = np.float32([5.0, 20.0])
+    for _ in range(300):
+        envs.step(np.tile(action, (2, 1)))
+        single.step(action)
     frames = envs.render()
     assert len(frames) == 2 and frames[0].ndim == 3 and frames[0].dtype == np.uint8
+    np.testing.assert_array_equal(frames[1], single.render())
+    assert len(envs.unwrapped.envs[0].traces[0]) == len(single.unwrapped.traces[0]) > 10
     envs.close()

@@ -454,11 +454,8 @@ class ArmContactEnv(gym.Env):
             obs = self._last_obs.copy()  # the last finite observation
         info = self._info(array) if not terminated else self._failure_info()
         info["reward_tracking"], info["reward_effort"] = self._reward_terms
-        if self.render_mode is not None:
-            if self._step_count % self._trace_every == 0:
-                self._record_traces()
-            if self.render_mode == "human":
-                self.render()
+        if self.render_mode == "human":
+            self.render()
         # obs is a fresh array each step; _last_obs keeps a reference only for failures.
         return obs, reward, terminated, truncated, info
 
@@ -576,6 +573,8 @@ class ArmContactEnv(gym.Env):
         self._reward_terms = (tracking if math.isfinite(tracking) else -self.tracking_weight,
                               effort if math.isfinite(effort) else 0.0)
         truncated = (not terminated) and self._step_count * dt >= self.duration - 0.5 * dt
+        if self.render_mode is not None and self._step_count % self._trace_every == 0:
+            self._record_traces()
         return values, reward, terminated, truncated
 
     def _failure_info(self) -> dict[str, Any]:
