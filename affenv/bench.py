@@ -9,8 +9,9 @@ then times ``--repeats`` repeats and reports the median. Cases:
 ``pymunk_floor``   a bare pymunk loop of the same arm in wall contact: step, read the
                    joint state, write torques, nothing else (the floor).
 ``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
-``paired``         ArmWall-v0 and Reacher-v5 alternating repeat by repeat in one process:
-                   the ratio that drift of the machine's speed cannot bias.
+``paired``         ArmWall-v0 and Reacher-v5 alternating repeat by repeat in one process
+                   (order swapped every pair): a ratio that the machine's drifting speed
+                   does not bias.
 ``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
 ``batched``        64 environments with a batched AFFTCFIC: gymnasium's ``sync`` and
                    ``async`` vector envs, affenv's ``native`` vector env (one process, and
@@ -148,7 +149,9 @@ def case_paired(steps: int, repeats: int) -> dict[str, Any]:
 
     The VM's speed drifts by tens of percent within minutes; a ratio of two cases timed a
     minute apart inherits that drift. Here each ArmWall repeat is divided by the Reacher
-    repeat right before it, and the median of those ratios is reported.
+    repeat next to it, the order alternating from pair to pair (Reacher first, then ArmWall
+    first) so that a steady drift does not favour either, and the median of those ratios is
+    reported.
     """
     try:
         import mujoco  # noqa: F401
@@ -158,8 +161,15 @@ def case_paired(steps: int, repeats: int) -> dict[str, Any]:
                for env_id in ("Reacher-v5", "affenv/ArmWall-v0")}
     for run in runners.values():
         run()  # warm-up
-    pairs = [(runners["Reacher-v5"](), runners["affenv/ArmWall-v0"]())
-             for _ in range(repeats)]
+    pairs = []
+    for k in range(repeats):
+        if k % 2 == 0:
+            reacher = runners["Reacher-v5"]()
+            armwall = runners["affenv/ArmWall-v0"]()
+        else:
+            armwall = runners["affenv/ArmWall-v0"]()
+            reacher = runners["Reacher-v5"]()
+        pairs.append((reacher, armwall))
     ratios = [armwall / reacher for reacher, armwall in pairs]
     return {"ratio_median": statistics.median(ratios), "ratios": ratios,
             "reacher_steps_per_s": [r for r, _ in pairs],
@@ -357,7 +367,7 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
     if paired:
         s["armwall_vs_reacher_paired"] = paired
     if paired or (armwall and reacher):
-        # The paired ratio (alternating repeats in one process) is the one drift cannot bias.
+        # The paired ratio (alternating repeats in one process) is the one drift biases least.
         s["target_armwall_2x_reacher"] = (paired or armwall / reacher) >= 2.0
     if armwall and floor:
         s["armwall_vs_floor"] = armwall / floor
@@ -373,13 +383,16 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
     b = results.get("batched", {})
     if "native" in b:
         native = b["native"]["realtime_factor"]
-        s["batched_native_vs_sync"] = native / b["sync"]["realtime_factor"]
-        s["target_batched_50x_realtime"] = native >= 50.0
-        s["async_faster_than_sync"] = (b["async"]["realtime_factor"]
-                                       > b["sync"]["realtime_factor"])
+        sync = b["sync"]["realtime_factor"]
+        s["batched_native_vs_sync"] = native / sync
+        # The one-core target, met (or not) by the native vector env; gymnasium's sync too.
+        s["target_batched_50x_realtime_native"] = native >= 50.0
+        s["batched_50x_realtime_gymnasium_sync"] = sync >= 50.0
+        # The two-core target: per-step-synchronised modes, and independent processes.
+        s["async_faster_than_sync"] = b["async"]["realtime_factor"] > sync
         s["native_workers_faster_than_native"] = b["native_workers"]["realtime_factor"] > native
         if "two_processes" in b:
-            s["target_two_cores_faster"] = b["two_processes"]["realtime_factor"] > native
+            s["two_processes_faster_than_native"] = b["two_processes"]["realtime_factor"] > native
     return s
 
 

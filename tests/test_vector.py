@@ -161,3 +161,79 @@ def test_vector_env_render_rgb_array():
     np.testing.assert_array_equal(frames[1], single.render())
     assert len(envs.unwrapped.envs[0].traces[0]) == len(single.unwrapped.traces[0]) > 10
     envs.close()
+
+
+def test_vector_env_float64_actions_and_masked_reset_match_sync():
+    """Actions reach the sub-environments as given (float64 too); reset_mask as in Sync."""
+    native = gym.make_vec("affenv/ArmWall-v0", num_envs=3, start_noise=0.05)
+    sync = gym.make_vec("affenv/ArmWall-v0", num_envs=3, vectorization_mode="sync",
+                        start_noise=0.05)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-30.0, 30.0, size=(40, 3, 2))  # float64
+    mask = np.array([True, False, True])
+    for envs in (native, sync):
+        envs.reset(seed=[4, 5, 6])
+    for k, action in enumerate(actions):
+        if k == 20:
+            a = native.reset(seed=[7, None, 8], options={"reset_mask": mask.copy()})
+            b = sync.reset(seed=[7, None, 8], options={"reset_mask": mask.copy()})
+            np.testing.assert_array_equal(a[0], b[0])
+            _equal_info(a[1], b[1])
+        out_a, out_b = native.step(action), sync.step(action)
+        for x, y in zip(out_a[:4], out_b[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        _equal_info(out_a[4], out_b[4])
+
+
+def test_vector_env_call_get_set_attr():
+    envs = ArmVectorEnv(3, num_workers=2, duration=2.0)
+    try:
+        assert envs.get_attr("duration") == (2.0, 2.0, 2.0)
+        envs.set_attr("duration", [1.0, 2.0, 3.0])
+        assert envs.call("config")[2]["duration"] == 3.0
+        assert envs.call("_start_joint_angles", (0.4, 1.0))[1] == envs.envs[0]._start_q
+        with pytest.raises(ValueError, match="set_attr"):
+            envs.set_attr("duration", [1.0])
+    finally:
+        envs.close()
+
+
+def test_vector_env_errors_keep_workers_in_step():
+    """A bad action is refused before any env steps; a worker's error reaches the caller and
+    the next step still gets its own results."""
+    envs = ArmVectorEnv(4, num_workers=2)
+    reference = ArmVectorEnv(4)
+    try:
+        envs.reset(seed=0)
+        reference.reset(seed=0)
+        bad = np.zeros((4, 2))
+        bad[3, 0] = np.nan
+        with pytest.raises(ValueError, match=r"rows \[3\]"):
+            envs.step(bad)
+        with pytest.raises(AttributeError):
+            envs.call("no_such_attribute")
+        a, b = envs.step(np.ones((4, 2))), reference.step(np.ones((4, 2)))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[4]["t"].tolist() == [1e-3] * 4
+    finally:
+        envs.close()
+        reference.close()
+    envs.close()  # twice is fine
+    with pytest.raises(ValueError, match="wall_x"):
+        ArmVectorEnv(2, num_workers=2, wall_x=5.0)
+
+
+def test_vector_env_non_finite_reward_keeps_the_observation():
+    """A step whose state is finite but whose reward overflows terminates with that state."""
+    kwargs = {"effort_weight": 1e306, "max_force": 1e4}
+    native = gym.make_vec("affenv/ArmWall-v0", num_envs=2, **kwargs)
+    sync = gym.make_vec("affenv/ArmWall-v0", num_envs=2, vectorization_mode="sync", **kwargs)
+    action = np.full((2, 2), 5e3, dtype=np.float32)
+    native.reset(seed=0)
+    sync.reset(seed=0)
+    a, b = native.step(action), sync.step(action)
+    for x, y in zip(a[:4], b[:4], strict=True):
+        np.testing.assert_array_equal(x, y)
+    _equal_info(a[4], b[4])
+    assert a[2].all() and a[4]["failure"][0] == "non-finite reward"
+    assert not np.array_equal(a[0][0, 2:4], np.zeros(2))  # the new state, not the reset one

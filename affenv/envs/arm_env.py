@@ -186,7 +186,7 @@ class ArmContactEnv(gym.Env):
         self.target_impedance = TargetImpedance(target_mass, target_damping, target_stiffness)
         self._reference = ImpedanceReference(self.target_impedance)
         self._human: HumanProfile | None = None
-        # Whether a subclass applies an external force (skips a call per step otherwise).
+        # Whether a subclass overrides _external_force (skips a call per step otherwise).
         self._pushed = type(self)._external_force is not ArmContactEnv._external_force
 
         if action_mode == "cartesian_force":
@@ -310,7 +310,7 @@ class ArmContactEnv(gym.Env):
         # Until the delay has elapsed the sensors report their first sample.
         observed = buffer[0] if len(buffer) <= self._sensor_delay_steps else buffer.popleft()
         q1, q2, dq1, dq2, fx, fy = observed
-        l1, l2 = self.arm_params.link_lengths
+        l1, l2 = self._link_lengths
         x, y, vx, vy, *_ = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
         self._obs_q, self._obs_dq = (q1, q2), (dq1, dq2)
         self._obs_x, self._obs_xdot = (x, y), (vx, vy)
@@ -463,7 +463,8 @@ class ArmContactEnv(gym.Env):
         """The physics and task of one step: ``(values, reward, terminated, truncated)``.
 
         ``values`` are the plain floats of ``_VALUE_KEYS`` (observation, then info), or
-        ``None`` if they are not finite. ``self._reward_terms`` holds the reward's tracking
+        ``None`` if they are not finite (a failure with finite values, a non-finite reward,
+        still returns them). ``self._reward_terms`` holds the reward's tracking
         and effort terms. :meth:`step` and :class:`affenv.envs.vector.ArmVectorEnv` build
         their observations and info from these.
         """
@@ -553,12 +554,14 @@ class ArmContactEnv(gym.Env):
             else:
                 self._tau = (0.0, 0.0)
 
-        values = self._state_values()
+        values: tuple[float, ...] | None = self._state_values()
         terminated = self._failure is not None
         # A sum of floats is finite only if every term is (or it overflowed: also bad).
         if not terminated and not math.isfinite(sum(values)):
             self._failure = "non-finite observation"
             terminated = True
+        if terminated:
+            values = None  # the state is not finite: report the last finite observation
         ex = self._x[0] - self._ref[0][0]
         ey = self._x[1] - self._ref[0][1]
         tracking = -self.tracking_weight * (ex * ex + ey * ey)
@@ -569,13 +572,12 @@ class ArmContactEnv(gym.Env):
             terminated = True
         if terminated:
             reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
-            values = None
         self._reward_terms = (tracking if math.isfinite(tracking) else -self.tracking_weight,
                               effort if math.isfinite(effort) else 0.0)
         truncated = (not terminated) and self._step_count * dt >= self.duration - 0.5 * dt
         if self.render_mode is not None and self._step_count % self._trace_every == 0:
             self._record_traces()
-        return values, reward, terminated, truncated
+        return values, float(reward), terminated, truncated
 
     def _failure_info(self) -> dict[str, Any]:
         info = self._info()

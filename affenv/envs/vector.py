@@ -20,12 +20,13 @@ sub-environment and pays a message per sub-environment and step.
 from __future__ import annotations
 
 import multiprocessing as mp
+import traceback
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
+from gymnasium.vector.utils import CloudpickleWrapper, batch_space
 
 from affenv.envs.arm_env import _INFO_KEYS, _VALUE_KEYS, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
@@ -100,14 +101,16 @@ class _Group:
                 stepped[i] = False
                 continue
             row, rewards[i], terminated, truncated = env._advance(actions[i])
-            if row is None:  # failed: the last finite observation, zeros for the rest
+            if row is None:  # not finite: the last finite observation, zeros for the rest
                 values[i] = previous[i]
                 values[i, OBSERVATION_SIZE:] = np.nan_to_num(
                     np.array(env._state_values()[OBSERVATION_SIZE:]), nan=0.0, posinf=0.0,
                     neginf=0.0)
-                failures[i] = env._failure
             else:
                 values[i] = row
+            if env.render_mode == "human":
+                env.render()
+            failures[i] = env._failure
             terminations[i] = terminated
             truncations[i] = truncated
             scalars[i] = (env.time, env._in_contact, env._saturated, *env._reward_terms)
@@ -119,25 +122,50 @@ class _Group:
     def render(self) -> tuple[Any, ...]:
         return tuple(env.render() for env in self.envs)
 
+    def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
+        out = []
+        for env in self.envs:
+            attr = getattr(env, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def set_attr(self, name: str, values: list[Any]) -> None:
+        for env, value in zip(self.envs, values, strict=True):
+            setattr(env, name, value)
+
     def close(self) -> None:
         for env in self.envs:
             env.close()
 
 
-def _worker(conn: Any, env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any]) -> None:
-    """A worker process: one :class:`_Group`, one command and one reply per message."""
-    group = _Group(env_class, n, kwargs)
+def _worker(conn: Any, payload: CloudpickleWrapper) -> None:
+    """A worker process: one :class:`_Group`; one reply (a result or the exception, with its
+    traceback) per command, so that the replies stay in step with the commands."""
+    env_class, n, kwargs = payload.fn
     try:
-        while True:
-            command, payload = conn.recv()
-            if command in ("step", "reset", "render"):
-                conn.send(getattr(group, command)(*payload))
-            elif command == "close":
-                group.close()
-                conn.send(None)
-                return
-    except Exception as err:  # report to the main process instead of hanging it
-        conn.send(err)
+        group = _Group(env_class, n, kwargs)
+    except Exception as err:  # reported by the constructor in the main process
+        conn.send(_WorkerError(err, traceback.format_exc()))
+        return
+    conn.send("ready")
+    while True:
+        command, args = conn.recv()
+        if command == "close":
+            group.close()
+            conn.send(None)
+            return
+        try:
+            conn.send(getattr(group, command)(*args))
+        except Exception as err:
+            conn.send(_WorkerError(err, traceback.format_exc()))
+
+
+@dataclass
+class _WorkerError:
+    """An exception raised in a worker, with its formatted traceback."""
+
+    error: Exception
+    traceback: str
 
 
 def _concatenate(batches: list[_Batch], offsets: list[int]) -> _Batch:
@@ -173,14 +201,14 @@ class ArmVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, env_class: type[ArmContactEnv] | None = None,
                  num_workers: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         if env_class is None:
-                env_class = ArmWallEnv
+            env_class = ArmWallEnv
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if not (isinstance(num_workers, (int, np.integer)) and 1 <= num_workers <= num_envs):
             raise ValueError(f"num_workers must be an integer in [1, num_envs = {num_envs}], "
                              f"got {num_workers!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array' for a vector env, got "
+        if render_mode not in (None, "rgb_array", "human"):
+            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got "
                              f"{render_mode!r}")
         if not (isinstance(env_class, type) and issubclass(env_class, ArmContactEnv)
                 and env_class.step is ArmContactEnv.step):
@@ -198,40 +226,76 @@ class ArmVectorEnv(VectorEnv):
         probe = self._group.envs[0]
         self._pipes: list[Any] = []
         self._processes: list[Any] = []
+        self._closed_workers = True
         if self.num_workers > 1:
             ctx = mp.get_context("spawn")
             for size in sizes[1:]:
                 parent, child = ctx.Pipe()
-                process = ctx.Process(target=_worker, args=(child, env_class, size, kwargs),
-                                      daemon=True)
+                # cloudpickle, as gymnasium's AsyncVectorEnv: kwargs may hold lambdas.
+                process = ctx.Process(target=_worker, daemon=True, args=(
+                    child, CloudpickleWrapper((env_class, size, kwargs))))
                 process.start()
                 child.close()
                 self._pipes.append(parent)
                 self._processes.append(process)
+            self._closed_workers = False
+            try:
+                self._receive_all()  # "ready", or the error a worker's construction raised
+            except Exception:
+                self.close_extras()
+                raise
         self.single_observation_space = probe.observation_space
         self.single_action_space = probe.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = dict(self.metadata, render_fps=probe.metadata["render_fps"])
         self.spec = None
-        self._closed_workers = False
+        self._closed_workers = not self._pipes
 
     # ------------------------------------------------------------------ plumbing
     def _run(self, command: str, payloads: list[tuple[Any, ...]]) -> list[Any]:
-        """``command`` on every chunk: the workers' start first, chunk 0 runs meanwhile."""
+        """``command`` on every chunk: the workers' start first, chunk 0 runs meanwhile.
+
+        Every worker's reply is read even if chunk 0 or a worker fails, so that the next
+        command gets its own replies; the first error is then raised.
+        """
+        if self._closed_workers and self._pipes:
+            raise RuntimeError("the vector env is closed")
         for pipe, payload in zip(self._pipes, payloads[1:], strict=True):
             pipe.send((command, payload))
-        replies = [getattr(self._group, command)(*payloads[0])]
+        error: BaseException | None = None
+        try:
+            local = getattr(self._group, command)(*payloads[0])
+        except Exception as err:
+            error = err
+        try:
+            replies = self._receive_all()
+        except Exception as err:
+            error = error or err
+        if error is not None:
+            raise error
+        return [local, *replies]
+
+    def _receive_all(self) -> list[Any]:
+        replies, error = [], None
         for k, pipe in enumerate(self._pipes):
             try:
                 reply = pipe.recv()
             except (EOFError, OSError) as err:
-                raise RuntimeError(f"vector env worker {k + 1} exited (exit code "
-                                   f"{self._processes[k].exitcode}); see its traceback above"
-                                   ) from err
-            if isinstance(reply, Exception):
-                raise reply
+                self._processes[k].join(timeout=1)
+                reply = _WorkerError(RuntimeError(
+                    f"vector env worker {k + 1} exited (exit code "
+                    f"{self._processes[k].exitcode})"), "")
+                reply.error.__cause__ = err
+            if isinstance(reply, _WorkerError):
+                if error is None:
+                    error = reply.error
+                    if reply.traceback and hasattr(error, "add_note"):  # Python >= 3.11
+                        error.add_note(f"in vector env worker {k + 1}:\n{reply.traceback}")
+                continue
             replies.append(reply)
+        if error is not None:
+            raise error
         return replies
 
     def _chunks(self, values: list[Any] | np.ndarray | None) -> list[Any]:
@@ -294,21 +358,47 @@ class ArmVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
         """One step of every sub-environment; ``actions`` of shape ``(num_envs, 2)``."""
-        actions = np.asarray(actions, dtype=np.float32)
+        actions = np.asarray(actions)  # each row reaches its env as given, as in SyncVectorEnv
         if actions.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got "
                              f"{actions.shape}")
+        # Checked here, before any sub-environment steps (they would raise one by one).
+        try:
+            finite = bool(np.isfinite(actions.astype(float)).all())
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be numbers, got dtype {actions.dtype}") from None
+        if not finite:
+            rows = np.flatnonzero(~np.isfinite(actions.astype(float)).all(axis=1)).tolist()
+            raise ValueError(f"actions must be finite (no NaN or inf); rows {rows} are not")
         batch = _concatenate(self._run("step", [(a,) for a in self._chunks(actions)]),
                              self._offsets)
         obs, info = self._assemble(batch, step=True)
         return obs, batch.rewards, batch.terminations, batch.truncations, info
 
-    def render(self) -> tuple[Any, ...] | None:
-        """One ``rgb_array`` frame per sub-environment (``render_mode="rgb_array"``)."""
-        if self.render_mode is None:
-            return None
+    def render(self) -> tuple[Any, ...]:
+        """Each sub-environment's ``render()``: a frame per sub-environment for
+        ``render_mode="rgb_array"`` (as ``SyncVectorEnv``)."""
         return tuple(frame for part in self._run("render", [()] * self.num_workers)
                      for frame in part)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """``getattr(env, name)(*args, **kwargs)`` (or the attribute itself if it is not
+        callable) for every sub-environment, as ``SyncVectorEnv.call``."""
+        return tuple(v for part in self._run("call", [(name, args, kwargs)] * self.num_workers)
+                     for v in part)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """The attribute ``name`` of every sub-environment."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``name`` on every sub-environment: one value for all, or one per environment."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr needs one value or num_envs = {self.num_envs} values, "
+                             f"got {len(values)}")
+        self._run("set_attr", [(name, list(chunk)) for chunk in self._chunks(list(values))])
 
     def close_extras(self, **kwargs: Any) -> None:
         self._group.close()
