@@ -41,6 +41,7 @@ _INFO_KEYS = ("x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e_mea
               "tau", "torque", "x", "xdot", "tau_e", "q", "dq")
 _VALUE_KEYS = _OBS_KEYS + _INFO_KEYS
 _INFO_ROWS = slice(len(_OBS_KEYS), None)
+_N_VALUES = 2 * len(_VALUE_KEYS)
 assert 2 * len(_OBS_KEYS) == OBSERVATION_SIZE
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
@@ -362,9 +363,11 @@ class ArmContactEnv(gym.Env):
     def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
-            values = np.array(self._state_values())
+            values = np.fromiter(self._state_values(), float, _N_VALUES)
+        # strict=False: the lengths match by construction, and zip's strict check on an
+        # array iterator costs 0.7 us per step.
         info: dict[str, Any] = dict(zip(_INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
-                                        strict=True))
+                                        strict=False))
         info["t"] = self._step_count * self.dt_physics
         info["in_contact"] = self._in_contact
         info["saturated"] = self._saturated
@@ -447,7 +450,7 @@ class ArmContactEnv(gym.Env):
     def step(self, action: Any):
         values, reward, terminated, truncated = self._advance(action)
         if values is not None:
-            array = np.array(values)
+            array = np.fromiter(values, float, _N_VALUES)  # faster than np.array on a tuple
             obs = array[:OBSERVATION_SIZE].astype(np.float32)
             self._last_obs = obs
         else:

@@ -28,13 +28,12 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import CloudpickleWrapper, batch_space
 
-from affenv.envs.arm_env import _INFO_KEYS, _VALUE_KEYS, ArmContactEnv
+from affenv.envs.arm_env import _INFO_KEYS, _N_VALUES, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.observation import OBSERVATION_SIZE
 
-_N_VALUES = 2 * len(_VALUE_KEYS)
 # Column ranges of the value array for each info entry of shape (2,).
 _INFO_COLUMNS = {key: slice(OBSERVATION_SIZE + 2 * i, OBSERVATION_SIZE + 2 * i + 2)
                  for i, key in enumerate(_INFO_KEYS)}
