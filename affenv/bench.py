@@ -10,8 +10,8 @@ then times ``--repeats`` repeats and reports the median. Cases:
                    joint state, write torques, nothing else (the floor).
 ``armwall``        ``affenv/ArmWall-v0`` through ``gym.make``, random actions.
 ``paired``         ArmWall-v0 and Reacher-v5 alternating repeat by repeat in one process
-                   (order swapped every pair): a ratio that the machine's drifting speed
-                   does not bias.
+                   (order swapped every pair), so that a steady drift of the machine's
+                   speed cancels out of the ratio.
 ``closed_loop``    one environment, each controller's ``predict`` plus ``step``.
 ``batched``        64 environments with a batched AFFTCFIC: gymnasium's ``sync`` and
                    ``async`` vector envs, affenv's ``native`` vector env (one process, and

@@ -237,3 +237,32 @@ def test_vector_env_non_finite_reward_keeps_the_observation():
     _equal_info(a[4], b[4])
     assert a[2].all() and a[4]["failure"][0] == "non-finite reward"
     assert not np.array_equal(a[0][0, 2:4], np.zeros(2))  # the new state, not the reset one
+
+
+class _FailsInWorkers(affenv.envs.ArmWallEnv):
+    """Builds in the main process, raises in a worker process."""
+
+    def __init__(self, **kwargs):
+        import multiprocessing
+
+        if multiprocessing.parent_process() is not None:
+            raise KeyError("boom in worker")
+        super().__init__(**kwargs)
+
+
+def test_vector_env_worker_errors_at_construction_and_after_close():
+    with pytest.raises(KeyError, match="boom in worker"):
+        ArmVectorEnv(2, env_class=_FailsInWorkers, num_workers=2)
+    import multiprocessing
+
+    assert not multiprocessing.active_children()
+    envs = ArmVectorEnv(2, num_workers=2)
+    envs.set_attr("my_function", lambda t: 2 * t)  # needs cloudpickle to reach the worker
+    assert envs.call("my_function", 1.0) == (2.0, 2.0)
+    envs.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        envs.step(np.zeros((2, 2)))
+    single = ArmVectorEnv(2)
+    single.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        single.reset()

@@ -466,10 +466,10 @@ class ArmContactEnv(gym.Env):
         """The physics and task of one step: ``(values, reward, terminated, truncated)``.
 
         ``values`` are the plain floats of ``_VALUE_KEYS`` (observation, then info), or
-        ``None`` if they are not finite (a failure with finite values, a non-finite reward,
-        still returns them). ``self._reward_terms`` holds the reward's tracking
-        and effort terms. :meth:`step` and :class:`affenv.envs.vector.ArmVectorEnv` build
-        their observations and info from these.
+        ``None`` after a physics failure (divergence) or a non-finite state: the caller then
+        reports the last observation. A non-finite reward alone still returns the values.
+        ``self._reward_terms`` holds the reward's tracking and effort terms. :meth:`step` and
+        :class:`affenv.envs.vector.ArmVectorEnv` build their observations and info from these.
         """
         if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
             a0, a1 = action.tolist()
@@ -564,7 +564,7 @@ class ArmContactEnv(gym.Env):
             self._failure = "non-finite observation"
             terminated = True
         if terminated:
-            values = None  # the state is not finite: report the last finite observation
+            values = None  # diverged or not finite: the caller reports the last observation
         ex = self._x[0] - self._ref[0][0]
         ey = self._x[1] - self._ref[0][1]
         tracking = -self.tracking_weight * (ex * ex + ey * ey)

@@ -20,10 +20,13 @@ sub-environment and pays a message per sub-environment and step.
 from __future__ import annotations
 
 import multiprocessing as mp
+import pickle
+import signal
 import traceback
 from dataclasses import dataclass
 from typing import Any
 
+import cloudpickle
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import CloudpickleWrapper, batch_space
@@ -140,6 +143,8 @@ class _Group:
 def _worker(conn: Any, payload: CloudpickleWrapper) -> None:
     """A worker process: one :class:`_Group`; one reply (a result or the exception, with its
     traceback) per command, so that the replies stay in step with the commands."""
+    # Ctrl-C goes to the main process, which then shuts the workers down.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     env_class, n, kwargs = payload.fn
     try:
         group = _Group(env_class, n, kwargs)
@@ -148,15 +153,32 @@ def _worker(conn: Any, payload: CloudpickleWrapper) -> None:
         return
     conn.send("ready")
     while True:
-        command, args = conn.recv()
+        try:
+            command, args = pickle.loads(conn.recv_bytes())
+        except (EOFError, OSError):
+            return  # the main process closed the pipe (shut down after an interruption)
         if command == "close":
             group.close()
             conn.send(None)
             return
         try:
-            conn.send(getattr(group, command)(*args))
+            reply = getattr(group, command)(*args)
         except Exception as err:
+            reply = _WorkerError(err, traceback.format_exc())
+        try:
+            conn.send(reply)
+        except (EOFError, OSError):
+            return
+        except Exception as err:  # a result that does not pickle
             conn.send(_WorkerError(err, traceback.format_exc()))
+
+
+def _dumps(message: Any) -> bytes:
+    """pickle, or cloudpickle for what pickle refuses (lambdas, local functions)."""
+    try:
+        return pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, AttributeError, TypeError):
+        return cloudpickle.dumps(message)
 
 
 @dataclass
@@ -190,12 +212,13 @@ class ArmVectorEnv(VectorEnv):
         num_envs: number of sub-environments (>= 1).
         env_class: the environment class (default :class:`affenv.envs.ArmWallEnv`).
         num_workers: processes that step them, this one included (default 1: no worker).
-        render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per
-            sub-environment).
+        render_mode: ``None``, ``"rgb_array"`` (``render()`` returns one frame per
+            sub-environment) or ``"human"`` (every sub-environment draws each step).
         **kwargs: keyword arguments of every sub-environment (see the environment's class).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP,
+                "render_modes": ["human", "rgb_array"]}
 
     def __init__(self, num_envs: int, env_class: type[ArmContactEnv] | None = None,
                  num_workers: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -226,6 +249,7 @@ class ArmVectorEnv(VectorEnv):
         self._pipes: list[Any] = []
         self._processes: list[Any] = []
         self._closed_workers = True
+        self._broken: str | None = None
         if self.num_workers > 1:
             ctx = mp.get_context("spawn")
             for size in sizes[1:]:
@@ -256,24 +280,50 @@ class ArmVectorEnv(VectorEnv):
         """``command`` on every chunk: the workers' start first, chunk 0 runs meanwhile.
 
         Every worker's reply is read even if chunk 0 or a worker fails, so that the next
-        command gets its own replies; the first error is then raised.
+        command gets its own replies; the first error is then raised. An interruption
+        (Ctrl-C) while workers are busy leaves their replies unaccounted for: the workers
+        are then shut down and the env refuses further calls.
         """
-        if self._closed_workers and self._pipes:
+        if self.closed:
             raise RuntimeError("the vector env is closed")
-        for pipe, payload in zip(self._pipes, payloads[1:], strict=True):
-            pipe.send((command, payload))
-        error: BaseException | None = None
+        if self._broken:
+            raise RuntimeError(f"the vector env is unusable: {self._broken}; make a new one")
+        # Serialised before anything is sent, so that a payload that does not pickle fails
+        # here for every worker alike (cloudpickle, as for the constructor, for lambdas).
+        messages = [_dumps((command, payload)) for payload in payloads[1:]]
         try:
-            local = getattr(self._group, command)(*payloads[0])
-        except Exception as err:
-            error = err
-        try:
-            replies = self._receive_all()
-        except Exception as err:
-            error = error or err
+            for k, (pipe, message) in enumerate(zip(self._pipes, messages, strict=True)):
+                try:
+                    pipe.send_bytes(message)
+                except OSError as err:
+                    raise self._exited(k, err) from err
+            error: Exception | None = None
+            try:
+                local = getattr(self._group, command)(*payloads[0])
+            except Exception as err:
+                error = err
+            try:
+                replies = self._receive_all()
+            except Exception as err:
+                error = error or err
+        except BaseException as err:  # an interruption, or a worker gone mid-command
+            if self._pipes:
+                self._broken = f"{type(err).__name__} during {command!r}"
+                self._shutdown_workers(graceful=False)
+            raise
+        if self._broken:
+            self._shutdown_workers(graceful=False)
         if error is not None:
             raise error
         return [local, *replies]
+
+    def _exited(self, k: int, cause: BaseException) -> RuntimeError:
+        self._broken = f"worker {k + 1} exited"
+        self._processes[k].join(timeout=1)
+        err = RuntimeError(f"vector env worker {k + 1} exited (exit code "
+                           f"{self._processes[k].exitcode})")
+        err.__cause__ = cause
+        return err
 
     def _receive_all(self) -> list[Any]:
         replies, error = [], None
@@ -281,11 +331,7 @@ class ArmVectorEnv(VectorEnv):
             try:
                 reply = pipe.recv()
             except (EOFError, OSError) as err:
-                self._processes[k].join(timeout=1)
-                reply = _WorkerError(RuntimeError(
-                    f"vector env worker {k + 1} exited (exit code "
-                    f"{self._processes[k].exitcode})"), "")
-                reply.error.__cause__ = err
+                raise self._exited(k, err) from err
             if isinstance(reply, _WorkerError):
                 if error is None:
                     error = reply.error
@@ -401,18 +447,25 @@ class ArmVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._group.close()
-        if not self._closed_workers:
-            self._closed_workers = True
-            for pipe in self._pipes:
+        self._shutdown_workers(graceful=True)
+
+    def _shutdown_workers(self, graceful: bool) -> None:
+        if self._closed_workers:
+            return
+        self._closed_workers = True
+        for pipe in self._pipes:
+            if graceful:
                 try:
-                    pipe.send(("close", None))
+                    pipe.send_bytes(_dumps(("close", None)))
                     pipe.recv()
-                except (BrokenPipeError, EOFError, OSError):
+                except (OSError, EOFError):
                     pass
-            for process in self._processes:
+            pipe.close()
+        for process in self._processes:
+            process.join(timeout=5 if graceful else 0.5)
+            if process.is_alive():
+                process.terminate()
                 process.join(timeout=5)
-                if process.is_alive():
-                    process.terminate()
 
     @property
     def envs(self) -> list[ArmContactEnv]:
