@@ -211,9 +211,8 @@ class ArmWorld:
 
     def tip_state(self) -> tuple[float, float, float, float]:
         """True tip position (m) and velocity (m/s) of link 2's distal end."""
-        local = (self.params.link_lengths[1], 0.0)
-        pos = self.link2.local_to_world(local)
-        vel = self.link2.velocity_at_local_point(local)
+        pos = self.link2.local_to_world(self._tip_local)
+        vel = self.link2.velocity_at_local_point(self._tip_local)
         return pos.x, pos.y, vel.x, vel.y
 
     def pivot_gap(self) -> float:

@@ -273,7 +273,6 @@ class ArmVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = dict(self.metadata, render_fps=probe.metadata["render_fps"])
         self.spec = None
-        self._closed_workers = not self._pipes
 
     # ------------------------------------------------------------------ plumbing
     def _run(self, command: str, payloads: list[tuple[Any, ...]]) -> list[Any]:
