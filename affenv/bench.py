@@ -176,29 +176,37 @@ def case_paired(steps: int, repeats: int) -> dict[str, Any]:
             "armwall_steps_per_s": [a for _, a in pairs]}
 
 
-def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
+def closed_loop_runner(controller_name: str, steps: int) -> Callable[[], float]:
+    """A function that runs ``steps`` closed-loop steps of one baseline on
+    ``affenv/ArmWall-v0`` (``predict`` plus ``step``, from a reset) and returns simulated
+    seconds per wall second."""
     import gymnasium as gym
 
     import affenv  # noqa: F401
     from baselines import CONTROLLERS
 
+    env = gym.make("affenv/ArmWall-v0")
+    controller = CONTROLLERS[controller_name].from_env(env)
+
+    def run() -> float:
+        obs, _ = env.reset(seed=0)
+        controller.reset()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            action, _ = controller.predict(obs)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                obs, _ = env.reset()
+                controller.reset()
+        return steps * env.unwrapped.dt / (time.perf_counter() - t0)
+
+    return run
+
+
+def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in CLOSED_LOOP_CONTROLLERS:
-        env = gym.make("affenv/ArmWall-v0")
-        controller = CONTROLLERS[name].from_env(env)
-
-        def run(env=env, controller=controller) -> float:
-            obs, _ = env.reset(seed=0)
-            controller.reset()
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                action, _ = controller.predict(obs)
-                obs, _, terminated, truncated, _ = env.step(action)
-                if terminated or truncated:
-                    obs, _ = env.reset()
-                    controller.reset()
-            return steps * env.unwrapped.dt / (time.perf_counter() - t0)
-
+        run = closed_loop_runner(name, steps)
         median, rates = _median_rate(run, repeats)
         out[name] = {"realtime_factor": median, "repeats": rates}
     return out

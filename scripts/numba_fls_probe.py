@@ -14,12 +14,12 @@ Run: ``python scripts/numba_fls_probe.py`` (about a minute).
 from __future__ import annotations
 
 import statistics
-import time
 
 import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401
+from affenv.bench import closed_loop_runner
 from baselines import AFFTCFIC
 from baselines.adaptive import FuzzyTerms
 
@@ -102,22 +102,8 @@ def _use(compiled: bool) -> None:
 
 
 def _closed_loop_rate(steps: int = 10_000, repeats: int = 5) -> float:
-    env = gym.make("affenv/ArmWall-v0")
-    controller = AFFTCFIC.from_env(env)
-
-    def run() -> float:
-        obs, _ = env.reset(seed=0)
-        controller.reset()
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            action, _ = controller.predict(obs)
-            obs, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                obs, _ = env.reset()
-                controller.reset()
-        return steps * env.unwrapped.dt / (time.perf_counter() - t0)
-
-    run()
+    run = closed_loop_runner("AFFTCFIC", steps)  # the benchmark's own closed loop
+    run()  # warm-up
     return statistics.median(run() for _ in range(repeats))
 
 
