@@ -212,11 +212,11 @@ def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
     return out
 
 
-def _batched_controller(n_envs: int) -> Any:
-    """The batched AFFTCFIC (dt and force bound of affenv/ArmWall-v0's defaults)."""
+def _batched_controller(envs: Any) -> Any:
+    """The batched AFFTCFIC with the period and force bound of the vector env ``envs``."""
     from baselines import AFFTCFIC
 
-    return AFFTCFIC(dt=1e-3, action_bound=np.full(2, 1000.0))
+    return AFFTCFIC.from_env(envs)
 
 
 def _vector_loop(envs: Any, controller: Any, steps: int) -> float:
@@ -244,7 +244,7 @@ def _make_vector(n_envs: int, mode: str) -> Any:
 def _process_worker(conn: Any, n_envs: int, steps: int) -> None:
     """A process with its own native vector env and batched controller: one loop per 'go'."""
     envs = _make_vector(n_envs, "native")
-    controller = _batched_controller(n_envs)
+    controller = _batched_controller(envs)
     while conn.recv() == "go":
         conn.send(_vector_loop(envs, controller, steps))
     envs.close()
@@ -271,12 +271,13 @@ def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
     import multiprocessing as mp
 
     out: dict[str, Any] = {"n_envs": n_envs}
-    sim_seconds = steps * n_envs * 1e-3
     for mode in BATCHED_MODES[:4]:
         envs = _make_vector(n_envs, mode)
-        controller = _batched_controller(n_envs)
+        controller = _batched_controller(envs)
+        # simulated seconds per repeat: the controller's period is the env step
+        sim_seconds = steps * n_envs * controller.dt
 
-        def run(envs=envs, controller=controller) -> float:
+        def run(envs=envs, controller=controller, sim_seconds=sim_seconds) -> float:
             return sim_seconds / _vector_loop(envs, controller, steps)
 
         median, rates = _median_rate(run, repeats)

@@ -3,11 +3,19 @@
 One off-screen Surface serves both render modes: ``rgb_array`` reads its pixels and
 ``human`` blits it to a window. Without a display (no ``DISPLAY``/``WAYLAND_DISPLAY``)
 SDL's dummy video driver is used, so ``human`` mode runs headless (nothing is shown).
+
+``human`` mode keeps to real time: the environment renders after every step, each step is
+``env.dt`` of simulated time (``metadata["render_fps"] = round(1 / env.dt)`` steps per
+second), and the renderer waits until the wall clock has caught up with the simulation; it
+draws at most :data:`HUMAN_MAX_FPS` frames per second of wall time and skips the rest (a
+1 kHz environment would otherwise spend more time drawing than simulating).
 """
 
 from __future__ import annotations
 
+import math
 import os
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,6 +35,11 @@ _PIXELS_PER_M = SCREEN_SIZE / _VIEW_SPAN
 # Contact-force arrow length per newton (m/N).
 _ARROW_M_PER_N = 0.02
 _ARROW_MAX_M = 0.6
+#: Most frames drawn per second of wall time in ``human`` mode.
+HUMAN_MAX_FPS = 60
+# If the loop falls this far (s) behind real time (a slow policy, a pause between
+# episodes), the schedule restarts from now instead of rushing to catch up.
+_MAX_LAG = 0.1
 
 _BACKGROUND = (250, 250, 250)
 _LINK = (60, 60, 70)
@@ -49,17 +62,37 @@ class ArmRenderer:
         self.human = human
         self.surface = pygame.Surface((SCREEN_SIZE, SCREEN_SIZE))
         self.window = None
-        self.clock = None
         if human:
             if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
                 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
             pygame.display.init()
             self.window = pygame.display.set_mode((SCREEN_SIZE, SCREEN_SIZE))
             pygame.display.set_caption("affenv")
-            self.clock = pygame.time.Clock()
             self.fps = env.metadata["render_fps"]
+            self._start = time.perf_counter()  # wall time of frame 0 of the schedule
+            self._frames = 0  # render calls since then, one per env step
+            self._last_drawn = -math.inf
+
+    def _keep_real_time(self) -> bool:
+        """Wait until the wall clock reaches this step's time; True if a frame is due."""
+        self._frames += 1
+        due = self._start + self._frames / self.fps
+        now = time.perf_counter()
+        if now > due + _MAX_LAG:  # behind: restart the schedule here
+            self._start, self._frames, due = now, 0, now
+        elif due - now > 1e-3:
+            time.sleep(due - now)
+            now = due
+        if now - self._last_drawn < 1.0 / HUMAN_MAX_FPS:
+            return False
+        self._last_drawn = now
+        return True
 
     def render(self, env: ArmContactEnv) -> np.ndarray | None:
+        if self.human:
+            pygame.event.pump()
+            if not self._keep_real_time():
+                return None
         surf = self.surface
         surf.fill(_BACKGROUND)
         if env.wall is not None:
@@ -98,10 +131,8 @@ class ArmRenderer:
             pygame.draw.circle(surf, _FORCE, end, 5)
 
         if self.human:
-            pygame.event.pump()
             self.window.blit(surf, (0, 0))
             pygame.display.flip()
-            self.clock.tick(self.fps)
             return None
         return np.transpose(pygame.surfarray.array3d(surf), (1, 0, 2)).copy()
 

@@ -19,7 +19,7 @@ import numpy as np
 
 # Per-step info entries recorded (float64 arrays of shape (2,) unless noted).
 RECORDED_KEYS = ("x", "xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
-                 "tau_e", "tau", "torque", "q", "dq")
+                 "tau_e", "tau", "torque", "q", "qdot")
 RECORDED_FLAGS = ("in_contact", "saturated")
 
 

@@ -93,9 +93,66 @@ def as_positive_scalar(name: str, value: float, *, allow_zero: bool = False) -> 
     return v
 
 
+def _is_vector_env(env: Any) -> bool:
+    """A Gymnasium vector env (or vector wrapper) or a stable-baselines3 ``VecEnv``."""
+    from gymnasium.vector import VectorEnv
+
+    if isinstance(env, VectorEnv):
+        return True
+    # SB3's VecEnv and VecEnvWrapper (duck-typed: stable-baselines3 is an optional extra)
+    return all(hasattr(env, name) for name in ("num_envs", "get_attr", "env_method"))
+
+
+def env_attribute(env: Any, name: str) -> Any:
+    """Attribute ``name`` of the environment behind ``env``.
+
+    ``env`` may be a single environment (wrapped or not: ``env.unwrapped.<name>``), a
+    Gymnasium vector env or vector wrapper (``gym.make_vec``, ``SyncVectorEnv``,
+    ``AsyncVectorEnv``, affenv's native vector env) or a stable-baselines3 ``VecEnv``
+    (``make_vec_env``, ``DummyVecEnv``, ``SubprocVecEnv``, ``VecNormalize``, ...). For a vector
+    env every sub-environment must hold the same value (a controller runs at one period).
+
+    Raises:
+        ValueError: the attribute is missing, or the sub-environments differ in it.
+    """
+    if _is_vector_env(env):
+        from gymnasium.vector import VectorEnv
+
+        base = env.unwrapped if isinstance(env, VectorEnv) else env
+        getter = getattr(base, "get_attr", None)
+        if getter is None:
+            raise ValueError(f"the vector environment {type(base).__name__} has no get_attr(); "
+                             f"cannot read its sub-environments' `{name}`")
+        try:
+            values = list(getter(name))
+        except AttributeError:
+            raise ValueError(f"the sub-environments have no `{name}`") from None
+        if not values:
+            raise ValueError("the vector environment has no sub-environments")
+        first = values[0]
+        if any(not _same(v, first) for v in values[1:]):
+            raise ValueError(f"the sub-environments differ in {name}: {values}; build one "
+                             f"controller per setting")
+        return first
+    value = getattr(getattr(env, "unwrapped", env), name, None)
+    if value is None:
+        raise ValueError(f"the environment has no `unwrapped.{name}`")
+    return value
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.array_equal(a, b))
+    except Exception:  # pragma: no cover - objects without a usable equality
+        return a is b
+
+
 def action_bound_from_env(env: Any) -> FloatArray | None:
-    """The symmetric force bound (N, shape ``(2,)``) of ``env.action_space``, or ``None``."""
-    space = getattr(env, "action_space", None)
+    """The symmetric force bound (N, shape ``(2,)``) of the env's action space (of one
+    sub-environment for a vector env: ``single_action_space``), or ``None``."""
+    space = getattr(env, "single_action_space", None)
+    if space is None:
+        space = getattr(env, "action_space", None)  # a single env, or an SB3 VecEnv
     high = getattr(space, "high", None)
     if high is None:
         return None
@@ -106,10 +163,12 @@ def action_bound_from_env(env: Any) -> FloatArray | None:
 
 
 def dt_from_env(env: Any) -> float:
-    """The control period ``env.unwrapped.dt`` in s."""
-    dt = getattr(getattr(env, "unwrapped", env), "dt", None)
-    if dt is None:
-        raise ValueError("the environment has no `unwrapped.dt` (control period in s)")
+    """The control period ``env.unwrapped.dt`` in s; for a Gymnasium vector env or an SB3
+    ``VecEnv``, that of its sub-environments (see :func:`env_attribute`)."""
+    try:
+        dt = env_attribute(env, "dt")
+    except ValueError as err:
+        raise ValueError(f"{err} (the control period in s is needed)") from None
     return float(dt)
 
 

@@ -5,9 +5,12 @@ Reproduces the paper's simulation study (Figs. 4 to 8) by default::
     affenv-eval --out results/
 
 writes ``results/fig4_tracking.png`` (x and y against x_d and x_r), ``fig5_errors.png``
-(x - x_r), ``fig6_force.png`` (contact force), ``fig7_control.png`` (control input tau),
-``fig8_alpha.png`` (AFFTCFIC's alpha against x_1c), ``metrics.json`` (controller name ->
-metrics, with the configuration used) and ``metrics.md``. Figures show the first seed.
+(x - x_r, with the millimetre errors after 2 s in a second panel), ``fig6_force.png``
+(contact force), ``fig7_control.png`` (control input tau), ``fig8_alpha.png`` (AFFTCFIC's
+alpha against x_1c), ``metrics.json`` (controller name -> metrics, with the configuration
+used) and ``metrics.md``. Figures show the first seed. Besides the paper's three controllers
+and the Oracle, the default run has ``AFFTCFIC-tuned``, the paper's controller with the
+faster differentiator documented in docs/reproduction.md (``R1 = 50``, ``R2 = 5``).
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +32,45 @@ import affenv
 from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
 from affenv.reporting import jsonable, package_versions
 from affenv.rollout import Rollout, run_episode
-from baselines import CONTROLLERS
+from baselines import CONTROLLERS, AFFTCFICConfig, Controller
 
-DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
+
+@dataclass(frozen=True)
+class Variant:
+    """A named controller configuration: ``base`` (a key of :data:`CONTROLLERS`) built with
+    ``config``; ``note`` says in metrics.md why it differs from the base: a format string
+    filled with the run's numbers (``{base_impacts}``, ``{base_contact}``, ``{base_peak}``
+    and the same for ``variant_``), or stated without them if the base was not run."""
+
+    base: str
+    config: Any
+    note: str
+    note_without_base: str
+
+
+#: named variants that affenv-eval runs like controllers
+VARIANTS: dict[str, Variant] = {
+    "AFFTCFIC-tuned": Variant(
+        "AFFTCFIC", AFFTCFICConfig(r1=50.0, r2=5.0),
+        "AFFTCFIC-tuned is AFFTCFIC with the command filter's Levant gains raised from the "
+        "paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
+        "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
+        "alpha through the contact transients and the arm bounces off the wall (here "
+        "{base_impacts} impacts, {base_contact} s in contact, peak force {base_peak} N), with "
+        "the faster filter it mostly stays on it ({variant_impacts} impacts, "
+        "{variant_contact} s, {variant_peak} N).",
+        "AFFTCFIC-tuned is AFFTCFIC with the command filter's Levant gains raised from the "
+        "paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
+        "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
+        "alpha through the contact transients and the arm bounces off the wall."),
+}
+#: a contact that begins after at least this long (s) off the wall counts as an impact (a
+#: tip that flickers on the surface for a step or two as it leaves does not)
+IMPACT_GAP = 0.01
+DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle")
+#: the environments affenv-eval runs: those whose action is the Cartesian force (N) the
+#: baselines compute (a residual environment's action is the residual in [-1, 1])
+EVAL_ENV_IDS = [env_id for env_id in affenv.ENV_IDS if "Residual" not in env_id]
 # Columns of metrics.md: (key, header, format).
 TABLE_COLUMNS = (
     ("rms_error_x", "RMS e_x (mm)", 1e3),
@@ -39,6 +80,8 @@ TABLE_COLUMNS = (
     ("max_error_x_after_2s", "max e_x >2s (mm)", 1e3),
     ("max_error_y_after_2s", "max e_y >2s (mm)", 1e3),
     ("settling_time", "settle 5mm (s)", 1.0),
+    ("impacts", "impacts", 1.0),
+    ("contact_time", "in contact (s)", 1.0),
     ("peak_contact_force", "peak F (N)", 1.0),
     ("mean_contact_force", "mean F (N)", 1.0),
     ("force_overshoot", "F overshoot (N)", 1.0),
@@ -49,7 +92,8 @@ TABLE_COLUMNS = (
     ("failures", "failures", 1.0),
     ("wall_seconds_per_sim_second", "wall s / sim s", 1.0),
 )
-_COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue", "Oracle": "tab:green"}
+_COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
+           "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -72,32 +116,79 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+def controller_names() -> list[str]:
+    """Every name affenv-eval accepts: the controllers and the named variants."""
+    return [*CONTROLLERS, *VARIANTS]
+
+
 def resolve_controllers(names: list[str]) -> list[str]:
-    by_lower = {k.lower(): k for k in CONTROLLERS}
+    by_lower = {k.lower(): k for k in controller_names()}
     out = []
     for name in names:
         key = by_lower.get(name.lower())
         if key is None:
             raise argparse.ArgumentTypeError(
-                f"unknown controller {name!r}; choose from {sorted(CONTROLLERS)}")
-        out.append(key)
+                f"unknown controller {name!r}; choose from {controller_names()}")
+        if key not in out:
+            out.append(key)
     return out
+
+
+def build_controller(name: str, env: Any) -> Controller:
+    """The controller or variant ``name`` with the period and force bound of ``env``."""
+    variant = VARIANTS.get(name)
+    if variant is None:
+        return CONTROLLERS[name].from_env(env)
+    return CONTROLLERS[variant.base].from_env(env, variant.config)
+
+
+def count_impacts(in_contact: np.ndarray, dt: float) -> int:
+    """Number of times contact begins after at least :data:`IMPACT_GAP` s without contact
+    (``in_contact`` sampled every ``dt`` s; a run that starts in contact counts one)."""
+    contact = np.flatnonzero(np.asarray(in_contact, dtype=bool))
+    if contact.size == 0:
+        return 0
+    gaps = np.diff(contact) - 1  # samples without contact between two contact samples
+    return 1 + int(np.count_nonzero(gaps * dt >= IMPACT_GAP))
+
+
+def variant_notes(results: dict[str, Any]) -> list[str]:
+    """metrics.md's sentence for each variant in ``results``."""
+    notes = []
+    for name in results:
+        variant = VARIANTS.get(name)
+        if variant is None:
+            continue
+        if variant.base not in results:
+            notes.append(variant.note_without_base)
+            continue
+        values = {}
+        for who, key in (("base", variant.base), ("variant", name)):
+            m = results[key]["metrics"]
+            values[f"{who}_impacts"] = _num(m.get("impacts"), 1.0, ".3g")
+            values[f"{who}_contact"] = _num(m.get("contact_time"), 1.0, ".2f")
+            values[f"{who}_peak"] = _num(m.get("peak_contact_force"), 1.0, ".0f")
+        notes.append(variant.note.format(**values))
+    return notes
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="affenv-eval", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS),
-                        help=f"controllers to run, from {sorted(CONTROLLERS)}")
-    parser.add_argument("--env", default="affenv/ArmWall-v0", help="environment ID")
+                        help=f"controllers to run, from {controller_names()}")
+    parser.add_argument("--env", default="affenv/ArmWall-v0",
+                        help=f"environment ID, one of {EVAL_ENV_IDS} (residual environments: "
+                             f"affenv-eval-residual)")
     parser.add_argument("--env-kwargs", default="{}", type=json.loads,
                         help='JSON dict of environment kwargs, e.g. \'{"wall": "compliant"}\'')
     parser.add_argument("--seeds", default="0", type=parse_seeds,
                         help='seeds: "0", "0,1,2" or "0-29"')
     parser.add_argument("--scenario", default=None,
                         help="scenario preset drawn per seed: nominal, easy, medium, hard")
-    parser.add_argument("--reference", default="AFFTCFIC",
-                        help="controller the paired differences are taken against")
+    parser.add_argument("--reference", default=None,
+                        help="controller the paired differences are taken against, one of "
+                             "--controllers (default: AFFTCFIC if run, else the first)")
     parser.add_argument("--dt", type=float, default=None, help="physics time step (s)")
     parser.add_argument("--duration", type=float, default=None, help="episode length (s)")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
@@ -117,7 +208,7 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
     first: dict[str, Rollout] = {}
     jobs = [(name, seed) for name in controllers for seed in seeds]
     per_seed: dict[str, list[dict[str, Any]]] = {name: [] for name in controllers}
-    built = {name: CONTROLLERS[name].from_env(env) for name in controllers}
+    built = {name: build_controller(name, env) for name in controllers}
     bar = tqdm(jobs, desc="affenv-eval", unit="episode", disable=not progress)
     for name, seed in bar:
         bar.set_postfix_str(f"{name} seed {seed}")
@@ -130,6 +221,9 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
             failure = f"controller diverged: {err}"
         if rollout is not None:
             metrics = episode_metrics(rollout, impedance)
+            metrics["impacts"] = count_impacts(rollout["in_contact"], rollout.dt)
+            metrics["contact_time"] = float(np.count_nonzero(rollout["in_contact"][1:])
+                                            * rollout.dt)
             first.setdefault(name, rollout)
         else:
             metrics = {"failure": failure}
@@ -146,6 +240,7 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
             "metrics": summary,
             "per_seed": runs,
             "controller": name,
+            "base_controller": VARIANTS[name].base if name in VARIANTS else name,
             "controller_config": built[name].config if hasattr(built[name], "config") else None,
             "env_id": env_id,
             "env_kwargs": env_kwargs,
@@ -245,88 +340,279 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
               "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds; "
               "paired differences are controller minus reference on the same seeds "
               "(negative: better than the reference); CVaR10 is the mean of the worst 10 % "
-              "of seeds."]
+              "of seeds; impacts: times contact begins after at least "
+              f"{1e3 * IMPACT_GAP:g} ms off the wall."]
+    notes = variant_notes(results)
+    if notes:
+        lines += ["", *notes]
     text = "\n".join(lines) + "\n"
     path.write_text(text)
     return text
 
 
-def write_figures(rollouts: dict[str, Rollout], out: Path) -> list[Path]:
+# ------------------------------------------------------------------ figures
+#: the errors of Fig. 5's second panel are those after this time (s), in mm
+ZOOM_AFTER = 2.0
+#: Fig. 5's second panel is linear within +- this (mm) and logarithmic beyond
+ZOOM_LINEAR_MM = 10.0
+#: Fig. 7's left panels show the start transient up to this time (s)
+START_TRANSIENT = 0.5
+#: Fig. 7's moving averages (s) over the step-to-step chatter: after the start transient
+#: and in it
+SMOOTHING = 0.02
+START_SMOOTHING = 0.005
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
+    return plt
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = out / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
 
+def _color(name: str) -> str | None:
+    return _COLORS.get(name)
+
+
+def _legend_outside(fig, handles=None, labels=None) -> None:
+    """One legend for the figure, to the right of the axes (it covers no data)."""
+    if handles is None:
+        handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, frameon=False)
+
+
+def _moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average over ``window`` samples (shorter at the ends)."""
+    if window <= 1 or values.size < window:
+        return values
+    kernel = np.ones(window)
+    total = np.convolve(values, kernel, mode="same")
+    count = np.convolve(np.ones_like(values), kernel, mode="same")
+    return total / count
+
+
+def figure_tracking(rollouts: dict[str, Rollout], wall_x: float | None = None):
+    """Fig. 4: x and y of every controller against its x_r and the shared x_d."""
+    from matplotlib.lines import Line2D
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True, layout="constrained")
     any_roll = next(iter(rollouts.values()))
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for axis, ax in enumerate(axes):
-        ax.plot(any_roll.t, any_roll["x_d"][:, axis], "k--", lw=1.2, label="x_d")
+        ax.plot(any_roll.t, any_roll["x_d"][:, axis], "k--", lw=1.2)
         for name, r in rollouts.items():
-            c = _COLORS.get(name)
-            ax.plot(r.t, r["x_r"][:, axis], ":", color=c, lw=1.0, label=f"x_r ({name})")
-            ax.plot(r.t, r["x"][:, axis], color=c, lw=1.3, label=name)
+            c = _color(name)
+            ax.plot(r.t, r["x_r"][:, axis], ":", color=c, lw=1.0)
+            ax.plot(r.t, r["x"][:, axis], color=c, lw=1.3)
+        if axis == 0 and wall_x is not None:
+            ax.axhline(wall_x, color="0.5", lw=3, alpha=0.35)
         ax.set_ylabel(f"{'xy'[axis]} (m)")
         ax.grid(alpha=0.3)
     axes[0].set_title("Fig. 4: tracking (solid: x, dotted: x_r, dashed: x_d)")
-    axes[0].legend(fontsize=7, ncol=3)
     axes[-1].set_xlabel("t (s)")
-    save(fig, "fig4_tracking.png")
+    handles = [Line2D([], [], color=_color(n), lw=1.6) for n in rollouts]
+    labels = list(rollouts)
+    handles += [Line2D([], [], color="k", lw=1.3), Line2D([], [], color="k", ls=":"),
+                Line2D([], [], color="k", ls="--")]
+    labels += ["x (end-effector)", "x_r (reference)", "x_d (desired)"]
+    if wall_x is not None:
+        handles.append(Line2D([], [], color="0.5", lw=3, alpha=0.35))
+        labels.append(f"wall, x = {wall_x:g} m")
+    _legend_outside(fig, handles, labels)
+    return fig
 
-    def per_axis(title: str, ylabel: str, signal, filename: str) -> None:
-        """One panel per Cartesian axis, one line per controller; ``signal(r, axis)``
-        returns the (t, values) to draw."""
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for axis, ax in enumerate(axes):
-            for name, r in rollouts.items():
-                ax.plot(*signal(r, axis), color=_COLORS.get(name), label=name)
-            ax.set_ylabel(ylabel.format(a="xy"[axis]))
-            ax.grid(alpha=0.3)
-        axes[0].set_title(title)
-        axes[0].legend(fontsize=8)
-        axes[-1].set_xlabel("t (s)")
-        save(fig, filename)
 
-    per_axis("Fig. 5: tracking error x - x_r", "{a} - {a}_r (m)",
-             lambda r, axis: (r.t, r["x"][:, axis] - r["x_r"][:, axis]), "fig5_errors.png")
+def figure_errors(rollouts: dict[str, Rollout]):
+    """Fig. 5: x - x_r over the run (m) and, where the run is longer than
+    :data:`ZOOM_AFTER`, after it in mm on a scale set by those late errors."""
+    plt = _pyplot()
+    end = max(float(r.t[-1]) for r in rollouts.values())
+    zoom = end > ZOOM_AFTER + 0.1
+    fig, axes = plt.subplots(2, 2 if zoom else 1, figsize=(12 if zoom else 9.5, 6),
+                             sharex="col", squeeze=False, layout="constrained",
+                             width_ratios=[1, 1.4] if zoom else None)
+    for axis in range(2):
+        ax = axes[axis, 0]
+        for name, r in rollouts.items():
+            ax.plot(r.t, r["x"][:, axis] - r["x_r"][:, axis], color=_color(name), label=name)
+        ax.set_ylabel(f"{'xy'[axis]} - {'xy'[axis]}_r (m)")
+        ax.grid(alpha=0.3)
+        if not zoom:
+            continue
+        ax.axvspan(ZOOM_AFTER, end, color="0.9", zorder=0)
+        ax = axes[axis, 1]
+        late_max = 0.0
+        for name, r in rollouts.items():
+            late = r.t >= ZOOM_AFTER
+            err_mm = 1e3 * (r["x"][late, axis] - r["x_r"][late, axis])
+            ax.plot(r.t[late], err_mm, color=_color(name), lw=1.0)
+            late_max = max(late_max, float(np.abs(err_mm).max()) if err_mm.size else 0.0)
+        ax.axhline(0.0, color="0.5", lw=0.6, zorder=0)
+        ax.set_xlim(ZOOM_AFTER, end)
+        bound = 1.08 * late_max if late_max > 0 else 1.0
+        if bound > 2 * ZOOM_LINEAR_MM:  # millimetres stay readable next to centimetres
+            ax.set_yscale("symlog", linthresh=ZOOM_LINEAR_MM, linscale=1.5)
+            ticks = [v for v in (5, 10, 20, 50, 100, 200, 500, 1000) if v <= bound]
+            ax.set_yticks([-v for v in ticks[::-1]] + [0] + ticks)
+            ax.set_yticklabels([f"{-v:g}" for v in ticks[::-1]] + ["0"]
+                               + [f"{v:g}" for v in ticks])
+            ax.minorticks_off()
+        ax.set_ylim(-bound, bound)
+        ax.set_ylabel(f"{'xy'[axis]} - {'xy'[axis]}_r (mm)")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 5: tracking error x - x_r")
+    if zoom:
+        axes[0, 0].set_title("whole run (m)", fontsize=10)
+        axes[0, 1].set_title(f"after {ZOOM_AFTER:g} s, shaded on the left (mm; linear within "
+                             f"+-{ZOOM_LINEAR_MM:g} mm, logarithmic beyond)", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    _legend_outside(fig)
+    return fig
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+
+def figure_force(rollouts: dict[str, Rollout]):
+    """Fig. 6: the contact force along x."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9.5, 3.6), layout="constrained")
     for name, r in rollouts.items():
-        ax.plot(r.t, r["tau_e"][:, 0], color=_COLORS.get(name), label=name)
+        ax.plot(r.t, r["tau_e"][:, 0], color=_color(name), label=name, lw=1.2)
     ax.set_title("Fig. 6: contact force tau_e along x")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("tau_e,x (N)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    save(fig, "fig6_force.png")
+    _legend_outside(fig)
+    return fig
 
-    # The first sample is the reset, before any command.
-    per_axis("Fig. 7: control input (Cartesian force)", "tau_{a} (N)",
-             lambda r, axis: (r.t[1:], r["tau"][1:, axis]), "fig7_control.png")
 
+def figure_control(rollouts: dict[str, Rollout]):
+    """Fig. 7: the control input tau. Each controller's signal at every step is drawn faint
+    underneath (AFFTCFIC's chatters by about +-10 N, the tuned variant's more) and its
+    moving average on top, so that no chatter band hides the smooth controllers. Left: the
+    start transient (a short average); right: the rest of the run."""
+    plt = _pyplot()
+    end = max(float(r.t[-1]) for r in rollouts.values())
+    split = end > START_TRANSIENT + 0.1
+    panels = ([(0.0, START_TRANSIENT, START_SMOOTHING), (START_TRANSIENT, end, SMOOTHING)]
+              if split else [(0.0, end, START_SMOOTHING)])
+    fig, axes = plt.subplots(2, len(panels), figsize=(12 if split else 9.5, 6),
+                             sharex="col", squeeze=False, layout="constrained",
+                             width_ratios=[1, 3] if split else None)
+    for axis in range(2):
+        for col, (lo, hi, smoothing) in enumerate(panels):
+            ax = axes[axis, col]
+            for i, (name, r) in enumerate(rollouts.items()):
+                t, tau = r.t[1:], r["tau"][1:, axis]  # the first sample is the reset
+                shown = (t >= lo) & (t <= hi)
+                window = max(1, round(smoothing / r.dt))
+                ax.plot(t[shown], tau[shown], color=_color(name), lw=0.5, alpha=0.25,
+                        zorder=1, label=f"_raw {name}")
+                # the first controllers (the paper's PD and AFIC) on top where lines coincide
+                ax.plot(t[shown], _moving_average(tau, window)[shown], color=_color(name),
+                        lw=1.3, zorder=3 + 0.1 * (len(rollouts) - i), label=name)
+            ax.set_xlim(lo, hi)
+            ax.grid(alpha=0.3)
+        axes[axis, 0].set_ylabel(f"tau_{'xy'[axis]} (N)")
+    fig.suptitle("Fig. 7: control input tau (Cartesian force); faint: every step, solid: "
+                 "moving average")
+    if split:
+        axes[0, 0].set_title(f"start, 0-{START_TRANSIENT:g} s ({1e3 * START_SMOOTHING:g} ms "
+                             f"average)", fontsize=10)
+        axes[0, 1].set_title(f"from {START_TRANSIENT:g} s ({1e3 * SMOOTHING:g} ms average)",
+                             fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    _legend_outside(fig)
+    return fig
+
+
+def figure_alpha(rollouts: dict[str, Rollout]):
+    """Fig. 8: the virtual control alpha against the command filter's x_1c, one column
+    per controller that has a command filter; ``None`` if none has."""
     filtered = {n: r for n, r in rollouts.items() if "x_1c" in r.diagnostics}
-    if filtered:
-        name, r = next(iter(filtered.items()))
-        t = r.t[:-1] if len(r.diagnostics["alpha"]) == len(r.t) - 1 else r.t
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for axis, ax in enumerate(axes):
-            ax.plot(t, r.diagnostics["alpha"][:, axis], "k", lw=1.2, label="alpha")
-            ax.plot(t, r.diagnostics["x_1c"][:, axis], "--", color="tab:blue", label="x_1c")
+    if not filtered:
+        return None
+    plt = _pyplot()
+    cols = len(filtered)
+    fig, axes = plt.subplots(2, cols, figsize=(5.5 * cols + 1.5, 6), sharex=True,
+                             squeeze=False, layout="constrained")
+    for col, (name, r) in enumerate(filtered.items()):
+        alpha, x_1c = r.diagnostics["alpha"], r.diagnostics["x_1c"]
+        t = r.t[:-1] if len(alpha) == len(r.t) - 1 else r.t
+        gap = np.sqrt(np.mean((x_1c - alpha) ** 2)) / max(np.sqrt(np.mean(alpha ** 2)), 1e-12)
+        for axis in range(2):
+            ax = axes[axis, col]
+            ax.plot(t, alpha[:, axis], "k", lw=1.2, label="alpha")
+            ax.plot(t, x_1c[:, axis], "--", color=_color(name) or "tab:blue",
+                    label="x_1c (dashed)")
             ax.set_ylabel(f"axis {'xy'[axis]} (m/s)")
             ax.grid(alpha=0.3)
-        axes[0].set_title(f"Fig. 8: virtual control alpha and filtered x_1c ({name})")
-        axes[0].legend(fontsize=8)
-        axes[-1].set_xlabel("t (s)")
-        save(fig, "fig8_alpha.png")
+        axes[0, col].set_title(f"{name}: RMS(x_1c - alpha) = {gap:.0%} of RMS(alpha)",
+                               fontsize=10)
+        axes[-1, col].set_xlabel("t (s)")
+    fig.suptitle("Fig. 8: virtual control alpha and filtered x_1c")
+    _legend_outside(fig)
+    return fig
+
+
+def write_figures(rollouts: dict[str, Rollout], out: Path,
+                  wall_x: float | None = None) -> list[Path]:
+    """Figs. 4 to 8 of the first seed's rollouts, as PNG files in ``out``."""
+    plt = _pyplot()
+    paths = []
+    figures = [("fig4_tracking.png", figure_tracking(rollouts, wall_x)),
+               ("fig5_errors.png", figure_errors(rollouts)),
+               ("fig6_force.png", figure_force(rollouts)),
+               ("fig7_control.png", figure_control(rollouts)),
+               ("fig8_alpha.png", figure_alpha(rollouts))]
+    for name, fig in figures:
+        if fig is None:
+            continue
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
     return paths
+
+
+def _check_environment(parser: argparse.ArgumentParser, env_id: str,
+                       env_kwargs: dict[str, Any]) -> float | None:
+    """Build the environment once, so that bad kwargs are a usage error before any output
+    exists; returns its wall position (m) or None."""
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except (ValueError, TypeError) as err:  # bad values name the parameter; unknown names
+        parser.error(f"--env {env_id} with {json.dumps(env_kwargs)}: {err}")
+    wall = getattr(env.unwrapped, "wall", None)
+    env.close()
+    return None if wall is None else float(wall.position)
+
+
+def _prepare_output(parser: argparse.ArgumentParser, out: Path) -> list[Path]:
+    """Create the output folder (and check that it is writable) before the run, so that an
+    unusable ``--out`` fails at once. Returns the folders created, for removal if the run
+    fails."""
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {out}: exists and is not a folder")
+    created = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as err:
+        _remove_empty(created)
+        parser.error(f"--out {out}: cannot write there ({err.strerror or err})")
+    return created
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in folders:  # deepest first
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -334,13 +620,24 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         controllers = resolve_controllers(args.controllers)
-        reference = resolve_controllers([args.reference])[0]
+        reference = (None if args.reference is None
+                     else resolve_controllers([args.reference])[0])
     except argparse.ArgumentTypeError as err:
         parser.error(str(err))
+    if reference is None:
+        reference = "AFFTCFIC" if "AFFTCFIC" in controllers else controllers[0]
+    elif reference not in controllers:
+        parser.error(f"--reference {reference} is not among --controllers {controllers}; add "
+                     f"it to --controllers or choose one of them")
     if not isinstance(args.env_kwargs, dict):
         parser.error("--env-kwargs must be a JSON object")
-    if args.env not in affenv.ENV_IDS:
-        parser.error(f"--env must be one of {affenv.ENV_IDS}, got {args.env!r}")
+    if args.env not in EVAL_ENV_IDS:
+        if args.env in affenv.ENV_IDS:  # a residual environment: its action is no force
+            parser.error(f"--env {args.env} is a residual-RL environment (its action is a "
+                         f"residual in [-1, 1], not the force the baselines compute); evaluate "
+                         f"agents on it with affenv-eval-residual. valid: {EVAL_ENV_IDS}")
+        parser.error(f"--env must be one of {EVAL_ENV_IDS}, got {args.env!r}. valid: "
+                     f"{EVAL_ENV_IDS}")
     env_kwargs = dict(args.env_kwargs)
     if args.dt is not None:
         env_kwargs["dt"] = args.dt
@@ -348,22 +645,23 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["duration"] = args.duration
     if args.scenario is not None:
         env_kwargs["scenario"] = args.scenario
-    args.out.mkdir(parents=True, exist_ok=True)
+    wall_x = _check_environment(parser, args.env, env_kwargs)
+    created = _prepare_output(parser, args.out)
     start = time.perf_counter()
     try:
         results, first = evaluate(controllers, args.env, env_kwargs, args.seeds,
-                                  progress=not args.no_progress,
-                                  reference=reference)
-    except ValueError as err:  # bad environment kwargs name the parameter
-        parser.error(str(err))
-    results = jsonable(results)
-    for entry in results.values():
-        entry["versions"] = package_versions()
-    (args.out / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
-    title = f"{args.env} {json.dumps(env_kwargs)} seeds {args.seeds[0]}..{args.seeds[-1]}"
-    table = write_table(results, args.out / "metrics.md", title)
-    if not args.no_figures and first:
-        write_figures(first, args.out)
+                                  progress=not args.no_progress, reference=reference)
+        results = jsonable(results)
+        for entry in results.values():
+            entry["versions"] = package_versions()
+        (args.out / "metrics.json").write_text(json.dumps(results, indent=2) + "\n")
+        title = f"{args.env} {json.dumps(env_kwargs)} seeds {args.seeds[0]}..{args.seeds[-1]}"
+        table = write_table(results, args.out / "metrics.md", title)
+        if not args.no_figures and first:
+            write_figures(first, args.out, wall_x)
+    except BaseException:
+        _remove_empty(created)  # a run that wrote nothing leaves no folder behind
+        raise
     print(table)
     print(f"wrote {args.out}/ in {time.perf_counter() - start:.1f} s")
     return 0

@@ -46,7 +46,7 @@ def test_step_types_and_info(env_id):
     assert obs.shape[0] >= OBSERVATION_SIZE
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
-    for key in ("q", "dq", "x", "xdot", "x_r", "xdot_r", "tau_e", "tau", "torque"):
+    for key in ("q", "qdot", "x", "xdot", "x_r", "xdot_r", "tau_e", "tau", "torque"):
         assert info[key].dtype == np.float64 and info[key].shape == (2,), key
     assert isinstance(info["in_contact"], bool) and isinstance(info["saturated"], bool)
     assert np.isclose(reward, info["reward_tracking"] + info["reward_effort"])
@@ -66,9 +66,9 @@ def test_start_state_is_the_paper_cartesian_start():
 
 def test_reset_options_set_joint_state():
     env = make("affenv/ArmFree-v0")
-    _, info = env.reset(options={"q": [0.5, 1.0], "dq": [0.2, -0.1]})
+    _, info = env.reset(options={"q": [0.5, 1.0], "qdot": [0.2, -0.1]})
     np.testing.assert_allclose(info["q"], [0.5, 1.0], atol=1e-12)
-    np.testing.assert_allclose(info["dq"], [0.2, -0.1], atol=1e-12)
+    np.testing.assert_allclose(info["qdot"], [0.2, -0.1], atol=1e-12)
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"qq": [0, 0]})
 
@@ -130,12 +130,13 @@ def test_pickle_round_trip(env_id):
         o1, r1, *_ = env.step(a)
         o2, r2, *_ = clone.step(a)
     np.testing.assert_array_equal(o1, o2)
-    # Mid-run pickles stay finite and close (joint warm-starts are not pickled by pymunk).
+    # Mid-run pickles are exact too (rebuilt from the reset and replayed: pymunk does not
+    # pickle its solver's warm start).
     clone = pickle.loads(pickle.dumps(env))
     for a in actions:
         o1, *_ = env.step(a)
         o2, *_ = clone.step(a)
-    np.testing.assert_allclose(o1, o2, atol=1e-3)
+    np.testing.assert_array_equal(o1, o2)
     assert clone.render().shape == (500, 500, 3)
 
 
@@ -173,7 +174,7 @@ def test_render_wall_and_force_arrow_visible(wall):
     env = make("affenv/ArmWall-v0", wall=wall, render_mode="rgb_array", trajectory="fixed_point")
     _, info = env.reset(options={"start_position": (0.75, 0.8)})
     for _ in range(300):  # push into the wall, gravity compensated
-        _, _, gravity = cartesian_dynamics(info["q"], info["dq"], env.unwrapped.arm_params)
+        _, _, gravity = cartesian_dynamics(info["q"], info["qdot"], env.unwrapped.arm_params)
         hold_y = 200.0 * (0.8 - info["x"][1]) - 30.0 * info["xdot"][1]
         *_, info = env.step((gravity + [40.0, hold_y]).astype(np.float32))
     assert info["tau_e"][0] > 30.0

@@ -21,7 +21,7 @@ def test_evaluate_writes_figures_and_metrics(tmp_path, capsys):
         path = out / f"{name}.png"
         assert path.exists() and path.stat().st_size > 10_000
     metrics = json.loads((out / "metrics.json").read_text())
-    assert set(metrics) == {"PD", "AFIC", "AFFTCFIC", "Oracle"}
+    assert set(metrics) == {"PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle"}
     entry = metrics["AFFTCFIC"]
     assert entry["metrics"]["n_seeds"] == 2 and len(entry["per_seed"]) == 2
     assert entry["controller_config"]["k1"] == 6.0

@@ -10,7 +10,10 @@ reward, start state and episode end.
 
 from __future__ import annotations
 
+import copy
 import math
+import warnings
+from array import array
 from collections import deque
 from dataclasses import asdict, replace
 from typing import Any
@@ -31,14 +34,14 @@ ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
 _SINGULAR_DET = 1e-9
 # ArmContactEnv._state_values: the 22 observed floats, then the info entries, each a pair.
-# The info keys "x", "xdot", "tau_e", "q", "dq" are the plant's true values; the observation
+# The info keys "x", "xdot", "tau_e", "q", "qdot" are the plant's true values; the observation
 # holds the measured ones (they differ only under a scenario's sensor noise or delay). The
 # reference and force reading appear twice (in the observation and in info) so that the
 # info rows are one contiguous range, iterated as views without a copy.
 _OBS_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
-             "tau_e_measured", "obs_q", "obs_dq")
+             "tau_e_measured", "obs_q", "obs_qdot")
 _INFO_KEYS = ("x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e_measured",
-              "tau", "torque", "x", "xdot", "tau_e", "q", "dq")
+              "tau", "torque", "x", "xdot", "tau_e", "q", "qdot")
 _VALUE_KEYS = _OBS_KEYS + _INFO_KEYS
 _INFO_ROWS = slice(len(_OBS_KEYS), None)
 _N_VALUES = 2 * len(_VALUE_KEYS)
@@ -47,6 +50,10 @@ assert 2 * len(_OBS_KEYS) == OBSERVATION_SIZE
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
+#: Largest physics step (s) accepted. Measured (docs/environments.md, "The time step"): at
+#: 4 ms zero action, PD and AFFTCFIC all hold a full 10 s episode on the default wall with
+#: the pivots closed within 0.6 mm; AFFTCFIC opens a pivot at 4.5 ms, zero action at 10 ms.
+MAX_DT = 4e-3
 
 
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -75,7 +82,8 @@ class ArmContactEnv(gym.Env):
         wall_stiffness: N/m, compliant wall only.
         wall_damping: N s/m, compliant wall only.
         wall_friction: Coulomb friction coefficient along the wall.
-        dt: physics time step in s (default 1e-3, the paper's 1 kHz).
+        dt: physics time step in s (default 1e-3, the paper's 1 kHz), at most
+            :data:`MAX_DT` = 4e-3 (the largest step measured to hold the joints together).
         frame_skip: physics steps per environment step (the action is held).
         duration: episode length in s before truncation (default 10, the paper's).
         trajectory: ``"circle"`` (the paper's), ``"figure_eight"``, ``"fixed_point"`` or a
@@ -97,10 +105,20 @@ class ArmContactEnv(gym.Env):
             ``"medium"``, ``"hard"``) or a :class:`affenv.scenarios.ScenarioDistribution`:
             perturbations of plant, sensors, actuators and contact drawn at every reset
             from the seed (``reset(options={"scenario": {...}})`` pins one exactly).
-        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``. ``metadata["render_fps"]``
+            is ``round(1 / env.dt)`` per instance (Gymnasium's convention): one frame per
+            env step plays in real time. ``human`` mode keeps to real time (it skips drawing
+            frames beyond 60 per second); for a real-time video of a 1 kHz environment wrap
+            it in :class:`affenv.wrappers.RenderEvery`.
+
+    Snapshots: ``pickle`` and ``copy.deepcopy`` are exact. pymunk does not pickle its
+    solver's warm-start state, so a copy rebuilds the episode from its start (the random
+    state and options of the last ``reset``) and replays the actions taken since; this costs
+    16 bytes per step of memory (the action log) and the replay's time at unpickling.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    # render_fps is set per instance to round(1 / dt); 1000 is that of the defaults.
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1000}
 
     def __init__(
         self,
@@ -146,11 +164,15 @@ class ArmContactEnv(gym.Env):
         self._link_lengths = arm_params.link_lengths
 
         self.dt_physics = _positive("dt", dt)
-        if self.dt_physics > 0.02:
-            raise ValueError(f"dt must be in (0, 0.02] s for a stable contact simulation, got {dt}")
+        if self.dt_physics > MAX_DT:
+            raise ValueError(f"dt must be in (0, {MAX_DT}] s: larger physics steps open the "
+                             f"arm's joints within a 10 s episode (docs/environments.md); got "
+                             f"{dt}. For a slower control rate, use frame_skip")
         if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
             raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
         self.frame_skip = int(frame_skip)
+        # Gymnasium's convention (as MuJoCo's Reacher-v5): one frame per env step in real time.
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.dt))}
         self.duration = _positive("duration", duration)
         self.max_force = _positive("max_force", max_force)
         self.torque_limit = _positive("torque_limit", torque_limit)
@@ -205,6 +227,10 @@ class ArmContactEnv(gym.Env):
         self._trace_every = max(1, round(0.01 / self.dt))
         self.traces: tuple[deque, deque] = (deque(maxlen=_TRACE_LENGTH),
                                              deque(maxlen=_TRACE_LENGTH))
+        # For exact snapshots: how the episode began (None: as constructed; else the random
+        # state and options of the last reset) and the actions since, two floats per step.
+        self._episode_start: tuple[dict[str, Any], dict[str, Any]] | None = None
+        self._action_log = array("d")
         self._reset_state(self._start_q, (0.0, 0.0))
 
     # ------------------------------------------------------------------ properties
@@ -375,16 +401,19 @@ class ArmContactEnv(gym.Env):
         return info
 
     def _validate_action(self, action: Any) -> tuple[float, float]:
-        if type(action) is np.ndarray and action.shape == (2,):  # the common case, fast
+        if (type(action) is np.ndarray and action.shape == (2,)
+                and action.dtype.kind in "fiu"):  # the common case, fast
             a0, a1 = action.tolist()
             if math.isfinite(a0) and math.isfinite(a1):
                 return float(a0), float(a1)
         try:
-            a0, a1 = (float(v) for v in np.reshape(action, -1))
+            values = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"action must have shape (2,), got {np.shape(action)}") from None
-        if np.ndim(action) != 1:
-            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+            unit = "N" if self.action_mode == "cartesian_force" else "N m"
+            raise ValueError(f"action must be two numbers ({unit}), got {action!r}") from None
+        if values.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {values.shape}")
+        a0, a1 = values.tolist()
         if not (math.isfinite(a0) and math.isfinite(a1)):
             raise ValueError(f"action must be finite (no NaN or inf), got {[a0, a1]}")
         return a0, a1
@@ -395,10 +424,31 @@ class ArmContactEnv(gym.Env):
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Reset to the start state; ``options`` may set ``"q"`` and ``"dq"`` (rad, rad/s)
-        or ``"start_position"`` (m)."""
+        """Reset to the start state; ``options`` may set ``"q"`` and ``"qdot"`` (rad,
+        rad/s), or ``"start_position"`` (m), and ``"scenario"`` (see the class docstring)."""
         super().reset(seed=seed)
         options = dict(options or {})
+        if "dq" in options:  # the name before "qdot" (info and observation say qdot)
+            if "qdot" in options:
+                raise ValueError("reset options 'qdot' and 'dq' (its deprecated name) were both "
+                                 "given; use 'qdot'")
+            warnings.warn("reset option 'dq' is deprecated; use 'qdot'", DeprecationWarning,
+                          stacklevel=2)
+            options["qdot"] = options.pop("dq")
+        # What an exact snapshot replays from (see __setstate__): the random state before
+        # this reset's draws and a private copy of the options.
+        start = (self.np_random.bit_generator.state, copy.deepcopy(options))
+        self._start_episode(options)
+        self._episode_start = start
+        self._action_log = array("d")
+        if self.render_mode == "human":
+            self.render()
+        info = self._info()
+        info["scenario"] = self._scenario.as_dict()
+        return self._last_obs.copy(), info
+
+    def _start_episode(self, options: dict[str, Any]) -> None:
+        """The state changes of :meth:`reset` after seeding (consumes ``options``)."""
         if "q" in options:
             q = np.asarray(options.pop("q"), dtype=float)
             if q.shape != (2,) or not np.all(np.isfinite(q)):
@@ -411,9 +461,10 @@ class ArmContactEnv(gym.Env):
                 position = (position[0] + noise[0], position[1] + noise[1])
             q0 = (self._start_q if position == self.start_position
                   else self._start_joint_angles(tuple(position)))
-        dq = np.asarray(options.pop("dq", (0.0, 0.0)), dtype=float)
-        if dq.shape != (2,) or not np.all(np.isfinite(dq)):
-            raise ValueError(f"options['dq'] must be two finite joint rates in rad/s, got {dq}")
+        qdot = np.asarray(options.pop("qdot", (0.0, 0.0)), dtype=float)
+        if qdot.shape != (2,) or not np.all(np.isfinite(qdot)):
+            raise ValueError(f"options['qdot'] must be two finite joint rates in rad/s, "
+                             f"got {qdot}")
         pinned = options.pop("scenario", None)
         if pinned is None:
             scenario = (NOMINAL if self.scenario_distribution.name == "nominal" else
@@ -429,17 +480,12 @@ class ArmContactEnv(gym.Env):
         self._apply_scenario(scenario)
         self._reset_options(options)
         if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; valid: 'q', 'dq', "
+            raise ValueError(f"unknown reset options {sorted(options)}; valid: 'q', 'qdot', "
                              f"'start_position', 'scenario'{self._extra_option_names()}")
-        self._reset_state(q0, (float(dq[0]), float(dq[1])))
+        self._reset_state(q0, (float(qdot[0]), float(qdot[1])))
         for trace in self.traces:
             trace.clear()
         self._record_traces()
-        if self.render_mode == "human":
-            self.render()
-        info = self._info()
-        info["scenario"] = self._scenario.as_dict()
-        return self._last_obs.copy(), info
 
     def _reset_options(self, options: dict[str, Any]) -> None:
         """Hook for subclasses: consume their own reset options and draw randomness."""
@@ -473,13 +519,20 @@ class ArmContactEnv(gym.Env):
         """
         if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
             a0, a1 = action.tolist()
-            if not (math.isfinite(a0) and math.isfinite(a1)):
+            try:
+                valid = math.isfinite(a0) and math.isfinite(a1)
+            except TypeError:  # not numbers (an array of strings)
+                valid = False
+            if not valid:
                 a0, a1 = self._validate_action(action)  # raises the error
         else:
             a0, a1 = self._validate_action(action)
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
+        log = self._action_log  # for exact snapshots (__setstate__ replays it)
+        log.append(a0)
+        log.append(a1)
         world = self._world
         reference = self._reference
         cartesian = self.action_mode == "cartesian_force"
@@ -611,7 +664,87 @@ class ArmContactEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
+    # ------------------------------------------------------------------ snapshots
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle; a new one draws on demand
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Exact restore: pymunk pickles its bodies but not its solver's warm-start state
+        (the joints' and contacts' accumulated impulses), so a space unpickled mid-episode
+        steps differently. The episode is therefore rebuilt from its start and the logged
+        actions replayed; the result is checked bit for bit against the pickled bodies and
+        random state. If they differ (the environment was changed behind its back during
+        the episode), the pickled state is used as it is, with a warning."""
+        if not state.get("_action_log"):  # no step since the world was built: nothing lost
+            self.__dict__.update(state)
+            return
+        replayed = type(self).__new__(type(self))
+        replayed.__dict__.update(state)
+        try:
+            replayed._replay_from(state)
+            exact = _same_episode_state(replayed, state)
+        except Exception as err:  # pragma: no cover - a replay that cannot run
+            exact, reason = False, f"{type(err).__name__}: {err}"
+        else:
+            reason = "the replayed state differs from the pickled one"
+        if exact:
+            self.__dict__.update(replayed.__dict__)
+        else:
+            warnings.warn(f"{type(self).__name__}: the snapshot could not be made exact by "
+                          f"replay ({reason}; was the environment modified during the "
+                          f"episode?); continuing from the pickled state, whose pymunk solver "
+                          f"has lost its warm start", UserWarning, stacklevel=2)
+            self.__dict__.update(state)
+
+    def _replay_from(self, state: dict[str, Any]) -> None:
+        """Rebuild the episode of ``state`` from its start in fresh objects, then replay its
+        action log (the objects of ``state`` are left untouched)."""
+        world = state["_world"]
+        self._world = ArmWorld(world.params, world.wall, self.dt_physics, self.ee_radius)
+        self._reference = copy.deepcopy(state["_reference"])
+        self.traces = (deque(maxlen=_TRACE_LENGTH), deque(maxlen=_TRACE_LENGTH))
+        self._action_log = array("d")
+        start = state["_episode_start"]
+        self._np_random = copy.deepcopy(state.get("_np_random"))
+        if start is None:  # stepped without a reset: from the state the constructor made
+            self._apply_scenario(NOMINAL)
+            self._reset_state(self._start_q, (0.0, 0.0))
+        else:
+            rng_state, options = start
+            self._np_random.bit_generator.state = rng_state
+            self._start_episode(copy.deepcopy(options))
+        actions = state["_action_log"]
+        action = np.empty(2)
+        for k in range(0, len(actions), 2):
+            action[0], action[1] = actions[k], actions[k + 1]
+            values, *_ = self._advance(action)
+            if values is not None:  # as step() keeps the last finite observation
+                self._last_obs = np.fromiter(values, float, _N_VALUES)[
+                    :OBSERVATION_SIZE].astype(np.float32)
+
+
+def _same_floats(a: Any, b: Any) -> bool:
+    """Bit-for-bit equal sequences of floats (NaN equal to NaN)."""
+    a, b = tuple(a), tuple(b)
+    if len(a) != len(b):
+        return False
+    return all(x == y or (x != x and y != y) for x, y in zip(a, b, strict=True))
+
+
+def _same_episode_state(env: ArmContactEnv, state: dict[str, Any]) -> bool:
+    """Whether the replayed ``env`` matches the pickled ``state``: both links' pose and
+    velocity, the step count, the failure and the random generator."""
+    for name in ("link1", "link2"):
+        mine, theirs = getattr(env._world, name), getattr(state["_world"], name)
+        if not _same_floats((*mine.position, *mine.velocity, mine.angle, mine.angular_velocity),
+                            (*theirs.position, *theirs.velocity, theirs.angle,
+                             theirs.angular_velocity)):
+            return False
+    rng, pickled_rng = env._np_random, state.get("_np_random")
+    if (rng is None) != (pickled_rng is None) or (
+            rng is not None and rng.bit_generator.state != pickled_rng.bit_generator.state):
+        return False
+    return (env._step_count == state["_step_count"] and env._failure == state["_failure"]
+            and np.array_equal(env._last_obs, state["_last_obs"], equal_nan=True))

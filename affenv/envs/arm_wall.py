@@ -26,7 +26,7 @@ class ArmWallEnv(ArmContactEnv):
     ``elbow_sign = -1`` branch (``q ~ (2.19, -2.00)`` rad; the paper's printed
     ``q(0) = (pi/2, -pi/2)`` puts the end-effector at (1, 1), behind the wall). With
     ``start_noise > 0`` the start is drawn uniformly within that half-width (m) from the
-    seed. ``reset(options={"q": [q1, q2], "dq": [dq1, dq2]})`` sets any joint state.
+    seed. ``reset(options={"q": [q1, q2], "qdot": [qdot1, qdot2]})`` sets any joint state.
 
     ## Arguments
 
