@@ -373,7 +373,7 @@ class ArmContactEnv(gym.Env):
 
     def _state_values(self) -> tuple[float, ...]:
         """Plain floats in the order of ``_VALUE_KEYS``: the 22 observed entries, then the
-        reference, the force reading, tau, torque and the true x, xdot, tau_e, q, dq."""
+        reference, the force reading, tau, torque and the true x, xdot, tau_e, q, qdot."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref
         tau_e_measured = self._tau_e_measured
