@@ -24,7 +24,8 @@ MEASURED = {
     "Oracle": (0.0198e-3, 0.00412e-3, 11.0),
 }
 
-pytestmark = pytest.mark.slow
+# Not marked slow: the seven runs take about 10 s, and they belong in the quick loop (the
+# mutation check, scripts/mutation_check.py, runs only that).
 
 
 @pytest.mark.parametrize("name", list(MEASURED))

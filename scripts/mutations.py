@@ -1,0 +1,219 @@
+"""The committed list of semantic mutations that the quick suite must kill.
+
+Each entry plants one deliberate bug as one exact textual replacement in one file of the
+package: ``old`` must occur exactly once in ``path`` (``tests/test_mutation_list.py`` checks
+this for the current code, so the list cannot rot silently when the code is edited: update
+the entry's text with the code). ``scripts/mutation_check.py`` applies them one at a time to a
+copy of the repository and runs the quick suite; ``docs/testing.md`` has the latest table.
+
+Entries are grouped by subject; ``why`` says what the bug means physically. The first 20
+are the bugs of the issue "Tests that catch a wrong law" (the 13 the suite already killed
+and the 7 it did not), written against the current code; the rest are added.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Mutation(NamedTuple):
+    name: str
+    path: str
+    old: str
+    new: str
+    why: str
+
+
+MUTATIONS: tuple[Mutation, ...] = (
+    # ---------------------------------------------------------------- the issue's list
+    Mutation(
+        "contact_force_sign", "affenv/envs/arm_env.py",
+        "self._tau_e = (-cx, -cy)", "self._tau_e = (cx, cy)",
+        "tau_e reported as the force on the arm instead of the force the arm exerts"),
+    Mutation(
+        "impedance_damping_stiffness_swapped", "affenv/impedance.py",
+        "self._b = impedance.damping.ravel().tolist()\n"
+        "        self._k = impedance.stiffness.ravel().tolist()",
+        "self._b = impedance.stiffness.ravel().tolist()\n"
+        "        self._k = impedance.damping.ravel().tolist()",
+        "B_d and K_d swapped in the impedance reference (3)"),
+    Mutation(
+        "impedance_reference_ignores_force", "affenv/envs/arm_env.py",
+        "reference.step(self._tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
+        "tau_e dropped from (3): x_r never yields to the wall"),
+    Mutation(
+        "force_mapped_with_jacobian", "affenv/envs/arm_env.py",
+        "t1 = j11 * f0 + j21 * f1\n                t2 = j12 * f0 + j22 * f1",
+        "t1 = j11 * f0 + j12 * f1\n                t2 = j21 * f0 + j22 * f1",
+        "Cartesian force mapped to joint torques with J instead of J^T"),
+    Mutation(
+        "signed_power_unsigned", "baselines/common.py",
+        "return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0",
+        "return abs(v) ** beta",
+        "the finite-time power |v|^beta without its sign (the single-env float path)"),
+    Mutation(
+        "levant_gains_swapped", "baselines/levant.py",
+        "float(r1), float(r2), float(dt), dim, \\",
+        "float(r2), float(r1), float(dt), dim, \\",
+        "R1 and R2 of the differentiator (7) swapped"),
+    Mutation(
+        "weight_rate_sign", "baselines/adaptive.py",
+        "drive *= -gamma", "drive *= gamma",
+        "the updating laws (17)-(19) with the opposite sign (readable and fused paths)"),
+    Mutation(
+        "pd_without_derivative", "baselines/pd.py",
+        "return [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)",
+        "return [-k1 * (a.x - a.x_r)",
+        "PD without its damping term"),
+    Mutation(
+        "reward_without_effort", "affenv/envs/arm_env.py",
+        "reward = tracking + effort", "reward = tracking",
+        "the base env's reward without its effort term"),
+    Mutation(
+        "residual_half_scaled", "affenv/envs/arm_residual.py",
+        "residual = np.zeros(2) if self.base_only else a * self.residual_bound",
+        "residual = np.zeros(2) if self.base_only else 0.5 * a * self.residual_bound",
+        "the agent's residual applied at half its documented scale"),
+    Mutation(
+        "payload_ignored", "affenv/model.py",
+        "mp = self.payload_mass", "mp = 0.0",
+        "the end-effector payload left out of the plant"),
+    Mutation(
+        "rms_after_2s_over_all_time", "affenv/metrics.py",
+        'm[f"rms_error_{name}_after_2s"] = _rms(err[late, axis])',
+        'm[f"rms_error_{name}_after_2s"] = _rms(err[:, axis])',
+        "the 'after 2 s' RMS error taken over the whole run"),
+    Mutation(
+        "autoreset_returns_previous_observation", "affenv/envs/vector.py",
+        "_, info = env.reset()\n                values[i] = env._state_values()",
+        "_, info = env.reset()\n                values[i] = previous[i]",
+        "the vector env's autoreset step returns the last observation of the old episode"),
+    Mutation(
+        "afic_estimate_subtracted", "baselines/afic.py",
+        "tau = [-k2 * w + ff * a.tau_e + e - z", "tau = [-k2 * w + ff * a.tau_e - e - z",
+        "AFIC's fuzzy estimate Dhat alpha_dot + Chat alpha + Ghat subtracted from the force"),
+    Mutation(
+        "fused_update_sign", "baselines/adaptive.py",
+        "self.weights += self.dt * weight_rate(", "self.weights -= self.dt * weight_rate(",
+        "the updating laws' sign flipped only in the controllers' fused path"),
+    Mutation(
+        "residual_change_penalty_on_action", "affenv/envs/arm_residual.py",
+        "change = effective - self._prev_effective", "change = effective",
+        "the residual change penalty computed on a instead of a - a_prev"),
+    Mutation(
+        "residual_force_cost_over_scale_once", "affenv/envs/arm_residual.py",
+        "return track, force / force_scale**2", "return track, force / force_scale",
+        "the residual env's contact-force cost divided by force_scale, not its square"),
+    Mutation(
+        "tracking_reward_without_y", "affenv/envs/arm_env.py",
+        "tracking = -self.tracking_weight * (ex * ex + ey * ey)",
+        "tracking = -self.tracking_weight * (ex * ex)",
+        "the base env's tracking reward without the y error"),
+    Mutation(
+        "compensation_driven_by_alpha_minus_x1c", "baselines/afftcfic.py",
+        "[c - al for c, al in zip(x1c, alpha, strict=True)]",
+        "[al - c for c, al in zip(x1c, alpha, strict=True)]",
+        "AFFTCFIC's compensation signal (12) driven by alpha - x_1c instead of x_1c - alpha"),
+    Mutation(
+        "fused_terms_signals_swapped", "baselines/adaptive.py",
+        "np.tile([6, 7], l_d), np.tile([4, 5], l_d)",
+        "np.tile([4, 5], l_d), np.tile([6, 7], l_d)",
+        "the fused FLS terms multiply Dhat by x_1c and Chat by xdot_1c"),
+    # ---------------------------------------------------------------- added: AFFTCFIC
+    Mutation(
+        "afftcfic_fls_inputs_swapped", "baselines/afftcfic.py",
+        "x1c,\n                                         x1c_dot, self._one)",
+        "x1c_dot,\n                                         x1c, self._one)",
+        "AFFTCFIC passes xdot_1c as s_C and x_1c as s_D (inputs and signals of (16))"),
+    Mutation(
+        "afftcfic_kr_sign", "baselines/afftcfic.py",
+        "- kr * sign(w)", "+ kr * sign(w)",
+        "the robust term K_r sign(v2) of (16) with the wrong sign"),
+    Mutation(
+        "afftcfic_without_s2", "baselines/afftcfic.py",
+        "e - v - s2 * signed_power(w, beta) - kr", "e - v - kr",
+        "the finite-time term S2 v2^beta dropped from (16)"),
+    Mutation(
+        "afftcfic_without_v1_coupling", "baselines/afftcfic.py",
+        "+ ff * a.tau_e + e - v - s2", "+ ff * a.tau_e + e - s2",
+        "the backstepping coupling -v1 dropped from (16)"),
+    Mutation(
+        "afftcfic_s1_sign", "baselines/afftcfic.py",
+        "xdot_r - s1 * signed_power(v, beta)", "xdot_r + s1 * signed_power(v, beta)",
+        "the finite-time term of the virtual control (11) with the wrong sign"),
+    Mutation(
+        "afftcfic_v1_ignores_xi1", "baselines/afftcfic.py",
+        "v1 = [z - xi for z, xi in zip(z1, xi1, strict=True)]",
+        "v1 = [z + 0.0 * xi for z, xi in zip(z1, xi1, strict=True)]",
+        "v1 = z1 (the compensation signal never enters the law)"),
+    Mutation(
+        "afftcfic_without_force_feedforward", "baselines/afftcfic.py",
+        "tau = [-k2 * z + ff * a.tau_e + e", "tau = [-k2 * z + e",
+        "the +tau_e feed-forward of (16) dropped"),
+    Mutation(
+        "levant_derivative_is_phi2", "baselines/levant.py",
+        'return phi1, (iota1 if self.output == "iota1" else phi2), iota1',
+        "return phi1, phi2, iota1",
+        "xdot_1c taken as phi2 (the literal text) instead of iota1 (Lemma 4)"),
+    Mutation(
+        "levant_linear_not_sqrt", "baselines/levant.py",
+        "return -r1 * sqrt(abs(err)) * sign(err) + phi2",
+        "return -r1 * abs(err) * sign(err) + phi2",
+        "Delta of (7) without its square root"),
+    Mutation(
+        "levant_phi2_sign", "baselines/levant.py",
+        "phi2 - dt * r2 * sign(phi2 - iota1)", "phi2 + dt * r2 * sign(phi2 - iota1)",
+        "phi2_dot of (7) with the wrong sign"),
+    Mutation(
+        "levant_starts_at_zero", "baselines/levant.py",
+        "self._phi1 = list(alpha)", "self._phi1 = [0.0] * self.dim",
+        "the filter starts at x_1c = 0 instead of alpha(0) (single-env path)"),
+    Mutation(
+        "compensation_h1_sign", "baselines/compensation.py",
+        "return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)",
+        "return -k1 * xi1 + xi2 + filter_error + h1 * sign(xi1)",
+        "the h1 sign(xi1) term of (12) with the wrong sign"),
+    Mutation(
+        "compensation_without_k1", "baselines/compensation.py",
+        "return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)",
+        "return xi2 + filter_error - h1 * sign(xi1)",
+        "the -K1 xi1 term of (12) dropped"),
+    # ---------------------------------------------------------------- added: FLS and AFIC
+    Mutation(
+        "sigma_leakage_dropped", "baselines/adaptive.py",
+        "drive += sigma * weights", "drive += 0.0 * weights",
+        "the sigma-modification of (17)-(19) dropped"),
+    Mutation(
+        "fused_basis_width_halved", "baselines/fuzzy.py",
+        "inv_w = np.array([[1.0 / b.mean_width] for b in bases])",
+        "inv_w = np.array([[2.0 / b.mean_width] for b in bases])",
+        "the fused basis bank uses half the documented Gaussian widths"),
+    Mutation(
+        "basis_mean_offset_sign", "baselines/fuzzy.py",
+        "self.mean_offset = float(-np.sum(offsets / scales) / dim)",
+        "self.mean_offset = float(np.sum(offsets / scales) / dim)",
+        "the rule centres' offsets applied with the wrong sign"),
+    Mutation(
+        "afic_alpha_dot_without_reference_acceleration", "baselines/afic.py",
+        "alpha_dot = [-k1 * (a.xdot - a.xdot_r) + a.xddot_r",
+        "alpha_dot = [-k1 * (a.xdot - a.xdot_r)",
+        "AFIC's alpha_dot without xddot_r"),
+    Mutation(
+        "afic_without_z1_coupling", "baselines/afic.py",
+        "tau = [-k2 * w + ff * a.tau_e + e - z", "tau = [-k2 * w + ff * a.tau_e + e",
+        "AFIC's backstepping coupling -z1 dropped"),
+    Mutation(
+        "oracle_without_gravity", "baselines/oracle.py",
+        "tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + g",
+        "tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + 0.0 * g",
+        "the Oracle without its gravity term"),
+    # ---------------------------------------------------------------- added: residual env
+    Mutation(
+        "residual_tracking_cost_against_x_d", "affenv/envs/arm_residual.py",
+        'step_cost(info["x"] - info["x_r"], r,', 'step_cost(info["x"] - info["x_d"], r,',
+        "the residual env's tracking cost against x_d instead of the reference x_r"),
+    Mutation(
+        "residual_acceleration_not_over_dt", "affenv/envs/arm_residual.py",
+        'xddot = (info["xdot"] - xdot_prev) / dt', 'xddot = info["xdot"] - xdot_prev',
+        "the backward-difference acceleration of the force cost not divided by dt"),
+)
