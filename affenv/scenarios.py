@@ -231,14 +231,39 @@ PRESETS: dict[str, ScenarioDistribution] = {
 }
 
 
-def make_distribution(spec: str | ScenarioDistribution | None) -> ScenarioDistribution:
-    """A preset by name, a ready distribution, or ``None`` for the nominal one."""
+@dataclass(frozen=True)
+class ScenarioMixture:
+    """A distribution that first picks one of ``components`` uniformly, then draws from it
+    (both from the environment's ``np_random``)."""
+
+    name: str
+    components: tuple[ScenarioDistribution, ...]
+
+    def sample(self, rng: np.random.Generator, nominal_wall_x: float | None) -> Scenario:
+        """Draw one scenario: the component first, then its parameters."""
+        component = self.components[int(rng.integers(len(self.components)))]
+        return component.sample(rng, nominal_wall_x)
+
+
+#: The training distribution of the residual agents (``scenario="train"``): each reset picks
+#: ``easy``, ``medium`` or ``hard`` with equal chance and draws from it, so a policy trained
+#: on it meets every graded preset. Training and held-out evaluation are separated by their
+#: reset seeds (``agents.evaluation``), not by the distribution.
+TRAINING = ScenarioMixture("train", (PRESETS["easy"], PRESETS["medium"], PRESETS["hard"]))
+#: every named distribution that ``scenario=`` accepts: the presets and ``"train"``
+DISTRIBUTIONS: dict[str, ScenarioDistribution | ScenarioMixture] = {**PRESETS, "train": TRAINING}
+
+
+def make_distribution(spec: str | ScenarioDistribution | ScenarioMixture | None
+                      ) -> ScenarioDistribution | ScenarioMixture:
+    """A named distribution (:data:`DISTRIBUTIONS`), a ready one, or ``None`` for the
+    nominal one."""
     if spec is None:
         return PRESETS["nominal"]
-    if isinstance(spec, ScenarioDistribution):
+    if isinstance(spec, (ScenarioDistribution, ScenarioMixture)):
         return spec
     try:
-        return PRESETS[spec]
+        return DISTRIBUTIONS[spec]
     except (KeyError, TypeError):
-        raise ValueError(f"scenario must be one of {sorted(PRESETS)}, a ScenarioDistribution "
-                         f"or None, got {spec!r}") from None
+        raise ValueError(f"scenario must be one of {sorted(DISTRIBUTIONS)}, a "
+                         f"ScenarioDistribution or None, got {spec!r}") from None

@@ -57,9 +57,26 @@ class ZeroInitPPOPolicy(ActorCriticPolicy):
 
 
 class _ZeroWarmupMixin:
-    """Replaces SB3's uniform random warm-up actions by a zero residual."""
+    """Replaces SB3's uniform random warm-up actions by a zero residual, and keeps the actor
+    still for ``actor_burn_in`` agent steps after the warm-up while the critic learns
+    (Silver et al. 2018's critic burn-in: the actor's learning rate is 0 until then);
+    ``actor_learning_rate`` (if set) is the actor's learning rate after that, so the actor
+    can move more slowly than the critic learns."""
 
     zero_warmup: bool = True
+    actor_burn_in: int = 0
+    actor_learning_rate: float | None = None
+
+    def _update_learning_rate(self, optimizers: Any) -> None:
+        super()._update_learning_rate(optimizers)
+        if self.num_timesteps < self.learning_starts + self.actor_burn_in:
+            lr = 0.0
+        elif self.actor_learning_rate is not None:
+            lr = self.actor_learning_rate
+        else:
+            return
+        for group in self.actor.optimizer.param_groups:
+            group["lr"] = lr
 
     def _sample_action(self, learning_starts: int, action_noise: Any = None,
                        n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -74,8 +91,12 @@ class ResidualSAC(_ZeroWarmupMixin, SAC):
     """SAC with a zero-residual warm-up (policy default: :class:`ZeroInitSACPolicy`)."""
 
     def __init__(self, policy: Any = ZeroInitSACPolicy, env: Any = None, *,
-                 zero_warmup: bool = True, **kwargs: Any) -> None:
+                 zero_warmup: bool = True, actor_burn_in: int = 0,
+                 actor_learning_rate: float | None = None, **kwargs: Any) -> None:
         self.zero_warmup = zero_warmup
+        self.actor_burn_in = int(actor_burn_in)
+        self.actor_learning_rate = (None if actor_learning_rate is None
+                                    else float(actor_learning_rate))
         super().__init__(policy, env, **kwargs)
 
 
@@ -83,8 +104,12 @@ class ResidualTD3(_ZeroWarmupMixin, TD3):
     """TD3 with a zero-residual warm-up (policy default: :class:`ZeroInitTD3Policy`)."""
 
     def __init__(self, policy: Any = ZeroInitTD3Policy, env: Any = None, *,
-                 zero_warmup: bool = True, **kwargs: Any) -> None:
+                 zero_warmup: bool = True, actor_burn_in: int = 0,
+                 actor_learning_rate: float | None = None, **kwargs: Any) -> None:
         self.zero_warmup = zero_warmup
+        self.actor_burn_in = int(actor_burn_in)
+        self.actor_learning_rate = (None if actor_learning_rate is None
+                                    else float(actor_learning_rate))
         super().__init__(policy, env, **kwargs)
 
 
@@ -100,12 +125,16 @@ ALGORITHMS: dict[str, type] = {"sac": ResidualSAC, "td3": ResidualTD3, "ppo": Re
 
 
 class ZeroPolicy:
-    """The base controller alone inside a residual environment: always a zero residual."""
+    """Always the zero action (``action_dim`` entries): the base alone for a force
+    residual, the default gains for an impedance correction."""
+
+    def __init__(self, action_dim: int = 2) -> None:
+        self.action_dim = int(action_dim)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation)
-        shape = (2,) if obs.ndim == 1 else (obs.shape[0], 2)
+        shape = (self.action_dim,) if obs.ndim == 1 else (obs.shape[0], self.action_dim)
         return np.zeros(shape, dtype=np.float32), state
 
 

@@ -1,14 +1,16 @@
-"""``affenv-eval-residual``: score trained agents and the base on the same held-out seeds.
+"""``affenv-eval-residual``: score residual agents, the base and the constant-gain correction
+on the same held-out seeds of each scenario preset.
 
-    affenv-eval-residual runs/sac_residual_seed0 runs/sac_scratch_seed0 --out results/residual
+    affenv-eval-residual --pretrained td3-impedance-seed0 --scenario hard --seeds 10000-10019
+    affenv-eval-residual runs/td3_residual_seed0 --scenario train medium --json out.json
 
-For each run folder (written by ``affenv-train``) the model is loaded and run with the
-run's environment kwargs on the held-out test scenarios (``agents.evaluation.TEST_SEEDS``)
-and the nominal paper scenario; the base controller alone (zero residual) runs on the same
-seeds. Writes ``results.json`` (per seed and summaries), ``results.md`` (the table of
-``docs/residual.md``: means with 95 % intervals, paired differences against the base, win
-rate, peak contact force, failures, residual share), ``learning_curve.png`` and
-``learning_curve.md`` (the EvalCallback's validation cost per evaluation).
+Every method runs in the residual env with the same scenario and seed: the base alone
+(``base_only=True``), the tuned constant-gain correction (:mod:`agents.constant_gain`) and
+each agent (a shipped one by ``--pretrained``, or run folders written by ``affenv-train``,
+with the env kwargs they were trained with). Writes ``results.json`` (per preset and method:
+per-seed metrics, means with 95 % Student-t intervals, paired differences against the
+base, win rates, failures), ``results.md`` (one table per preset) and, for run folders,
+``learning_curve.png`` / ``learning_curve.md`` (validation cost per evaluation).
 """
 
 from __future__ import annotations
@@ -23,20 +25,33 @@ from typing import Any
 import numpy as np
 
 from affenv.reporting import jsonable
-from agents.evaluation import TEST_SEEDS, evaluate_on_seeds, paired_comparison
-from agents.train import NO_BASE_KWARGS
+from agents.evaluation import (
+    PRESET_NAMES,
+    TEST_SEEDS,
+    base_kwargs_of,
+    evaluate_on_seeds,
+    paired_comparison,
+)
 
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
+BASE = "AFFTCFIC alone"
+CONSTANT = "constant-gain correction"
 
 
 def load_run(run_dir: str | Path, which: str = "last") -> tuple[Any, dict[str, Any]]:
-    """The trained model of a run folder (``"last"``: ``model.zip``; ``"best"``: the
-    EvalCallback's best on the validation seeds) and its ``config.json``."""
+    """The trained model of a run folder (``"last"``: ``model.zip``; ``"best"``: the best on
+    the validation seeds) and its ``config.json``."""
     from agents.algorithms import ALGORITHMS
 
     run_dir = Path(run_dir)
+    if not (run_dir / "config.json").is_file():
+        raise FileNotFoundError(f"{run_dir} is not a run folder of affenv-train (no "
+                                f"config.json)")
     config = json.loads((run_dir / "config.json").read_text())
-    model = ALGORITHMS[config["algo"]].load(run_dir / MODEL_FILES[which], device="cpu")
+    path = run_dir / MODEL_FILES[which]
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist")
+    model = ALGORITHMS[config["algo"]].load(path, device="cpu")
     return model, config
 
 
@@ -50,150 +65,90 @@ def _fmt(mean: float, half: float | None = None, scale: float = 1.0, digits: int
 
 
 def results_table(results: dict[str, Any]) -> str:
-    """Markdown table of the comparison (one row per policy)."""
-    header = ("| policy | cost | paired diff vs base | win rate | nominal cost | "
-              "RMS e_x >2s (mm) | RMS e_y >2s (mm) | peak F (N) | RMS imp. resid. (N) | "
-              "residual share | failures |")
-    lines = [header, "|" + "---|" * 11]
+    """Markdown table of one preset's comparison (one row per method)."""
+    header = ("| method | cost | paired diff vs base | win rate | RMS e_x >2s (mm) | "
+              "RMS e_y >2s (mm) | peak F (N) | failures |")
+    lines = [header, "|" + "---|" * 8]
     for name, entry in results.items():
         s = entry["summary"]
         pc = entry.get("paired")
         paired = (f"{pc['mean_diff']:+.3g} ± {pc['ci95']:.2g}" if pc else "0 (reference)")
         win = f"{pc['win_rate']:.2f}" if pc else "-"
-        nominal = entry["nominal"]["cost"]
         lines.append(
             f"| {name} | {_fmt(s['cost'], s['cost_ci95'])} | {paired} | {win} | "
-            f"{_fmt(nominal)} | "
             f"{_fmt(s['rms_error_x_after_2s'], s['rms_error_x_after_2s_ci95'], 1e3)} | "
             f"{_fmt(s['rms_error_y_after_2s'], s['rms_error_y_after_2s_ci95'], 1e3)} | "
             f"{_fmt(s['peak_contact_force'], s['peak_contact_force_ci95'])} | "
-            f"{_fmt(s['rms_impedance_residual'], s['rms_impedance_residual_ci95'])} | "
-            f"{_fmt(s['residual_share'], None, 1.0, 2)} | {s['failures']}/{s['n']} |")
+            f"{s['failures']}/{s['n']} |")
     return "\n".join(lines) + "\n"
 
 
-def learning_curve_table(run_dirs: list[Path], names: list[str],
-                         base_cost: float | None) -> str:
-    """Markdown table of the validation cost (mean over the EvalCallback's seeds) per
-    evaluation, one column per run."""
+def validation_curves(run_dirs: list[Path]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per run folder: agent steps and the validation cost per agent step (n_evals, seeds)."""
     curves = {}
-    for run_dir, name in zip(run_dirs, names, strict=True):
+    for run_dir in run_dirs:
         log = run_dir / "eval" / "evaluations.npz"
         if log.exists():
             data = np.load(log)
-            cfg = json.loads((run_dir / "config.json").read_text())["env_config"]
-            steps = round(cfg["inner"]["duration"] / cfg["agent_dt"])
-            curves[name] = dict(zip(data["timesteps"].tolist(),
-                                    (-data["results"] / steps).mean(axis=1).tolist(),
-                                    strict=True))
+            curves[run_dir.name] = (data["timesteps"], -data["results"] / data["ep_lengths"])
+    return curves
+
+
+def learning_curve_table(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> str:
+    """Markdown table of the mean validation cost per evaluation, one column per run."""
     if not curves:
         return ""
-    all_steps = sorted({t for c in curves.values() for t in c})
-    lines = ["| agent steps | " + " | ".join(curves) + " |", "|" + "---|" * (len(curves) + 1)]
+    by_run = {name: dict(zip(t.tolist(), c.mean(axis=1).tolist(), strict=True))
+              for name, (t, c) in curves.items()}
+    all_steps = sorted({t for c in by_run.values() for t in c})
+    lines = ["| agent steps | " + " | ".join(by_run) + " |", "|" + "---|" * (len(by_run) + 1)]
     for t in all_steps:
-        cells = [f"{c[t]:.3g}" if t in c else "" for c in curves.values()]
+        cells = [f"{c[t]:.3g}" if t in c else "" for c in by_run.values()]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
-    if base_cost is not None:
-        lines.append("| AFFTCFIC alone | " + " | ".join(f"{base_cost:.3g}" for _ in curves)
-                     + " |")
     return "\n".join(lines) + "\n"
 
 
-def learning_curves(run_dirs: list[Path], names: list[str], base_cost: float | None,
-                    path: Path) -> Path | None:
-    """Validation cost (mean over the EvalCallback's seeds) against agent steps."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    drawn = False
-    for run_dir, name in zip(run_dirs, names, strict=True):
-        log = run_dir / "eval" / "evaluations.npz"
-        if not log.exists():
-            continue
-        data = np.load(log)
-        cfg = json.loads((run_dir / "config.json").read_text())["env_config"]
-        steps = round(cfg["inner"]["duration"] / cfg["agent_dt"])  # agent steps per episode
-        cost = -data["results"] / steps  # the evaluation's cost, -return / episode steps
-        ax.errorbar(data["timesteps"], cost.mean(axis=1),
-                    yerr=cost.std(axis=1) / np.sqrt(cost.shape[1]), marker="o", capsize=3,
-                    label=name)
-        drawn = True
-    if not drawn:
-        plt.close(fig)
-        return None
-    if base_cost is not None:
-        ax.axhline(base_cost, color="k", ls="--", lw=1, label="AFFTCFIC alone (validation)")
-    ax.set_xlabel("agent steps (50 Hz)")
-    ax.set_ylabel("cost per agent step (validation seeds)")
-    ax.set_yscale("log")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def compare(run_dirs: list[str | Path], seeds: list[int], out: Path,
-            progress: bool = True, models: tuple[str, ...] = ("last",)) -> dict[str, Any]:
+def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
+            seeds: list[int], *, constant_gain: bool = True, progress: bool = True
+            ) -> dict[str, Any]:
+    """Score the base, the constant-gain correction and ``agents`` (label -> ``(model, env
+    kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one deterministic episode,
+    seed 0). Returns ``{preset: {method: {"per_seed", "summary", "paired"}}}``."""
     from agents.algorithms import ZeroPolicy
-    from agents.evaluation import VALIDATION_SEEDS
+    from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
 
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    runs = [Path(r) for r in run_dirs]
-    configs = [load_run(r)[1] for r in runs]
-    base_kwargs: dict[str, Any] = {}
-    for cfg in configs:
-        if not cfg["no_base"]:
-            base_kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k not in NO_BASE_KWARGS}
+    constant_kwargs = constant_gain_env_kwargs() if constant_gain else None
+    base_env_kwargs: dict[str, Any] = {}
+    for _, kwargs in agents.values():  # the base in the env of the first residual agent
+        if kwargs.get("base", "AFFTCFIC") is not None:
+            base_env_kwargs = base_kwargs_of(kwargs)
             break
-    results: dict[str, Any] = {"AFFTCFIC alone": evaluate_on_seeds(
-        base_kwargs, ZeroPolicy(), seeds, progress=progress, desc="base")}
-    names = []
-    jobs = [(run_dir, which) for run_dir in runs for which in models]
-    for run_dir, which in jobs:
-        model, cfg = load_run(run_dir, which)
-        label = (f"{cfg['algo'].upper()} {'from scratch' if cfg['no_base'] else 'residual'}, "
-                 f"{which} model ({run_dir.name})")
-        if which == models[0]:  # the learning curve is the run's, whichever model
-            names.append(f"{cfg['algo'].upper()} "
-                         f"{'from scratch' if cfg['no_base'] else 'residual'} "
-                         f"({run_dir.name})")
-        entry = evaluate_on_seeds(cfg["env_kwargs"], model, seeds, progress=progress,
-                                  desc=run_dir.name)
-        entry["paired"] = paired_comparison(entry["per_seed"],
-                                            results["AFFTCFIC alone"]["per_seed"])
-        entry["nominal_diff"] = entry["nominal"]["cost"] - \
-            results["AFFTCFIC alone"]["nominal"]["cost"]
-        entry["run"] = str(run_dir)
-        entry["config"] = cfg
-        report = run_dir / "report.json"
-        if report.exists():
-            rep = json.loads(report.read_text())
-            entry["train_seconds"] = rep.get("train_seconds")
-            entry["total_timesteps"] = rep.get("total_timesteps")
-        results[label] = entry
-    # The base on the validation seeds, for the learning-curve reference line.
-    n_val = max((len(cfg.get("validation_seeds", [])) for cfg in configs), default=0)
-    base_val = None
-    if n_val:
-        val = evaluate_on_seeds(base_kwargs, ZeroPolicy(), VALIDATION_SEEDS[:n_val],
-                                nominal=False, progress=False)
-        base_val = val["summary"]["cost"]
-    table = results_table(results)
-    (out / "results.md").write_text(table)
-    meta = {"seeds": seeds, "eval_seconds": time.perf_counter() - start,
-            "base_validation_cost": base_val}
-    (out / "results.json").write_text(json.dumps(jsonable({"meta": meta, **results}),
-                                                 indent=2) + "\n")
-    (out / "learning_curve.md").write_text(learning_curve_table(runs, names, base_val))
-    figure = learning_curves(runs, names, base_val, out / "learning_curve.png")
-    meta["figure"] = str(figure) if figure else None
-    return {"table": table, "results": results, "meta": meta}
+    else:
+        base_env_kwargs = base_kwargs_of({})
+    zero = ZeroPolicy(2 if base_env_kwargs.get("residual", "force") == "force" else 6)
+    out: dict[str, Any] = {}
+    for preset in presets:
+        preset_seeds = [0] if preset == "nominal" else list(seeds)
+
+        def score(kwargs: dict[str, Any], policy: Any, desc: str,
+                  preset: str = preset, preset_seeds: list[int] = preset_seeds) -> dict:
+            return evaluate_on_seeds(kwargs, policy, preset_seeds, scenario=preset,
+                                     progress=progress, desc=f"{preset}: {desc}")
+
+        rows: dict[str, Any] = {BASE: score(base_env_kwargs, zero, "base")}
+        if constant_kwargs is not None:
+            rows[CONSTANT] = score(constant_kwargs, constant_gain_policy(), "constant gains")
+        for label, (model, kwargs) in agents.items():
+            rows[label] = score(kwargs, model, label)
+        for label, entry in rows.items():
+            if label != BASE:
+                entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
+        if constant_kwargs is not None:
+            for label in agents:
+                rows[label]["paired_vs_constant"] = paired_comparison(
+                    rows[label]["per_seed"], rows[CONSTANT]["per_seed"])
+        out[preset] = rows
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -204,20 +159,71 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(prog="affenv-eval-residual", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("runs", nargs="+", help="run folders written by affenv-train")
-    p.add_argument("--seeds", type=parse_seeds,
-                   default=list(TEST_SEEDS), help='held-out scenario seeds, e.g. "10000-10019"')
-    p.add_argument("--out", type=Path, default=Path("results/residual"))
+    p.add_argument("runs", nargs="*", type=Path, help="run folders written by affenv-train")
+    p.add_argument("--pretrained", nargs="+", default=[],
+                   help="shipped agents (agents.pretrained.names())")
+    p.add_argument("--scenario", nargs="+", default=list(PRESET_NAMES), choices=PRESET_NAMES,
+                   help="scenario presets to score on")
+    p.add_argument("--seeds", type=parse_seeds, default=list(TEST_SEEDS),
+                   help='held-out scenario seeds, e.g. "10000-10019" (>= 10000)')
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder for results.json, results.md and learning curves")
+    p.add_argument("--json", type=Path, default=None, help="also write the results here")
     p.add_argument("--models", nargs="+", choices=sorted(MODEL_FILES), default=["last"],
-                   help="which saved model of each run to score")
+                   help="which saved model of each run folder to score")
+    p.add_argument("--no-constant-gain", action="store_true",
+                   help="leave out the constant-gain correction")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     if any(s < 10_000 for s in args.seeds):
-        p.error("test seeds must be >= 10000 (seeds below are used for training)")
-    res = compare(args.runs, args.seeds, args.out, progress=not args.no_progress,
-                  models=tuple(args.models))
-    print(res["table"])
-    print(f"wrote {args.out}/ in {res['meta']['eval_seconds']:.0f} s")
+        p.error("--seeds must be >= 10000 (seeds below are used for training)")
+    for path, flag in ((args.out, "--out"), (args.json, "--json")):
+        if path is not None and flag == "--out" and path.exists() and not path.is_dir():
+            p.error(f"--out {path} exists and is not a folder")
+        if path is not None and flag == "--json" and path.is_dir():
+            p.error(f"--json {path} is a folder; give a file name")
+    agents: dict[str, tuple[Any, dict[str, Any]]] = {}
+    run_dirs: list[Path] = []
+    try:
+        from agents import pretrained
+
+        for name in args.pretrained:
+            model, _ = pretrained.load(name)
+            agents[f"{name} (shipped)"] = (model, pretrained.config(name)["env_kwargs"])
+        for run_dir in args.runs:
+            for which in args.models:
+                model, cfg = load_run(run_dir, which)
+                kind = "from scratch" if cfg["no_base"] else "residual"
+                agents[f"{cfg['algo'].upper()} {kind}, {which} ({run_dir.name})"] = (
+                    model, cfg["env_kwargs"])
+            run_dirs.append(run_dir)
+    except (FileNotFoundError, ValueError, LookupError) as err:
+        p.error(str(err))
+    if not agents and args.no_constant_gain:
+        p.error("nothing to compare: give run folders or --pretrained, or keep the "
+                "constant-gain correction")
+    start = time.perf_counter()
+    results = compare(agents, args.scenario, args.seeds,
+                      constant_gain=not args.no_constant_gain, progress=not args.no_progress)
+    meta = {"seeds": args.seeds, "presets": args.scenario,
+            "eval_seconds": time.perf_counter() - start}
+    text = "".join(f"\n### scenario `{preset}`\n\n" + results_table(rows)
+                   for preset, rows in results.items())
+    payload = json.dumps(jsonable({"meta": meta, "results": results}), indent=1) + "\n"
+    print(text)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "results.md").write_text(text)
+        (args.out / "results.json").write_text(payload)
+        curves = validation_curves(run_dirs)
+        if curves:
+            (args.out / "learning_curve.md").write_text(learning_curve_table(curves))
+        print(f"wrote {args.out}/")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(payload)
+        print(f"wrote {args.json}")
+    print(f"{meta['eval_seconds']:.0f} s")
     return 0
 
 

@@ -1,10 +1,10 @@
 """Score residual agents and the base controller on the same scenario seeds.
 
-Every policy runs inside the residual environment (the base alone is :class:`ZeroPolicy`,
-which reproduces the base controller bit for bit), with ``record=True`` so that the
+Every policy runs inside the residual environment (the base alone is the same env with
+``base_only=True``), with ``record=True`` so that the
 physics-rate episode is scored by :func:`affenv.metrics.episode_metrics`, exactly as
-``affenv-eval`` scores the baselines. The headline score is the episode's mean cost per
-agent step, ``-return / agent steps``: the reward's own cost, failures included.
+``affenv-eval`` scores the baselines. The headline score is the episode's mean evaluation
+cost per agent step (``info["cost"]``), failures included.
 """
 
 from __future__ import annotations
@@ -20,11 +20,13 @@ from affenv.metrics import episode_metrics
 from affenv.rollout import Rollout
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
-#: below TRAIN_SEED_LIMIT); the nominal paper scenario is evaluated in addition.
+#: below TRAIN_SEED_LIMIT); each preset of PRESET_NAMES is scored on them.
 TEST_SEEDS = tuple(range(10_000, 10_020))
 #: validation scenarios for the EvalCallback (model selection), disjoint from TEST_SEEDS
 VALIDATION_SEEDS = tuple(range(20_000, 20_010))
 TRAIN_SEED_LIMIT = 10_000
+#: the scenario distributions every comparison is reported on
+PRESET_NAMES = ("train", "nominal", "easy", "medium", "hard")
 
 
 def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
@@ -53,13 +55,14 @@ def residual_share(rollout: Rollout) -> float:
 def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
                        options: dict[str, Any] | None = None) -> dict[str, Any]:
     """One deterministic episode of ``policy`` in a residual env made with ``record=True``:
-    the episode metrics, the cost, the return, the residual share and the scenario."""
+    the episode metrics, the cost (the mean of ``info["cost"]`` per agent step, failures
+    included), the return, the residual share and the scenario."""
     unwrapped: ArmResidualEnv = env.unwrapped
     if not unwrapped.record:
         raise ValueError("run_scored_episode needs a residual env made with record=True")
     obs, info = env.reset(seed=seed, options=options)
     scenario = info.get("scenario", {})
-    ret, steps = 0.0, 0
+    ret, cost = 0.0, 0.0
     state, start = None, np.array([True])
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start,
@@ -67,14 +70,14 @@ def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
         start = np.array([False])
         obs, reward, terminated, truncated, info = env.step(action)
         ret += reward
-        steps += 1
+        cost += info["cost"]
         if terminated or truncated:
             break
     rollout = unwrapped.physics_rollout()
     m = episode_metrics(rollout, unwrapped.target_impedance)
     m.update(rollout_cost(rollout, unwrapped))
     m["return"] = ret
-    m["cost"] = -ret / unwrapped.episode_steps
+    m["cost"] = cost / unwrapped.episode_steps
     m["residual_share"] = residual_share(rollout)
     m["seed"] = seed
     m["scenario"] = scenario
@@ -130,20 +133,35 @@ def summarize(per_seed: list[dict]) -> dict[str, Any]:
 
 
 def evaluate_on_seeds(env_kwargs: dict[str, Any], policy: Any, seeds: Any,
-                      nominal: bool = True, env_id: str = "affenv/ArmWallResidual-v0",
+                      scenario: str = "train", env_id: str = "affenv/ArmWallResidual-v0",
                       progress: bool = False, desc: str = "eval") -> dict[str, Any]:
-    """Score ``policy`` on the held-out scenario ``seeds`` (``scenarios="train"``
-    distribution) and, with ``nominal``, on the nominal paper scenario (``nominal`` key)."""
+    """Score ``policy`` in the residual env ``env_id(**env_kwargs, scenario=scenario)`` on
+    the reset ``seeds``: ``{"per_seed": [...], "summary": {...}}``."""
     from tqdm import tqdm
 
-    kwargs = {k: v for k, v in env_kwargs.items() if k not in ("scenarios", "record")}
-    env = gym.make(env_id, scenarios="train", record=True, **kwargs)
+    kwargs = {k: v for k, v in env_kwargs.items() if k not in ("scenario", "record")}
+    env = gym.make(env_id, scenario=scenario, record=True, **kwargs)
     per_seed = [run_scored_episode(env, policy, int(s))
                 for s in tqdm(list(seeds), desc=desc, disable=not progress)]
     env.close()
-    out: dict[str, Any] = {"per_seed": per_seed, "summary": summarize(per_seed)}
-    if nominal:
-        env = gym.make(env_id, scenarios="nominal", record=True, **kwargs)
-        out["nominal"] = run_scored_episode(env, policy, 0)
-        env.close()
-    return out
+    return {"per_seed": per_seed, "summary": summarize(per_seed)}
+
+
+def base_kwargs_of(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The kwargs of the same residual env with the base alone (``base_only=True``)."""
+    return {**env_kwargs, "base_only": True}
+
+
+def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0
+                       ) -> dict[str, float]:
+    """Interquartile mean (the mean of the middle 50 %, ``scipy.stats.trim_mean(v, 0.25)``)
+    and a 95 % percentile-bootstrap interval over runs (rliable's convention for results
+    across training seeds)."""
+    from scipy.stats import trim_mean
+
+    v = np.asarray(values, dtype=float)
+    iqm = float(trim_mean(v, 0.25))
+    rng = np.random.default_rng(seed)
+    boot = [trim_mean(rng.choice(v, v.size), 0.25) for _ in range(n_boot)]
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return {"iqm": iqm, "ci_low": float(lo), "ci_high": float(hi), "n": int(v.size)}

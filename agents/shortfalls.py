@@ -16,7 +16,7 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-from affenv.envs.arm_residual import NOMINAL_SCENARIO, step_cost
+from affenv.envs.arm_residual import step_cost
 from agents.algorithms import ZeroPolicy
 from agents.evaluation import run_scored_episode
 
@@ -49,49 +49,16 @@ def window_costs(env, rollout) -> tuple[float, float]:
     return float(cost[early].mean()), float(cost[~early].mean())
 
 
-class LinearResidual:
-    """A fixed residual ``-kp (x - x_r) - kd (xdot - xdot_r)`` (N), in the residual env's
-    normalised action units: what a residual could do without learning."""
-
-    def __init__(self, kp: float = 1000.0, kd: float = 50.0, bound: float = 30.0) -> None:
-        self.kp, self.kd, self.bound = kp, kd, bound
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        o = np.asarray(observation, dtype=float)
-        force = -self.kp * (o[0:2] - o[4:6]) - self.kd * (o[2:4] - o[6:8])
-        return np.clip(force / self.bound, -1, 1).astype(np.float32), state
-
-
-def linear_residual_check(seeds=tuple(range(20_000, 20_006))) -> None:
-    """The base against :class:`LinearResidual` on validation seeds and the nominal case."""
-    from agents.evaluation import evaluate_on_seeds, paired_comparison
-
-    base = evaluate_on_seeds({}, ZeroPolicy(), seeds)
-    lin = evaluate_on_seeds({}, LinearResidual(), seeds)
-    pc = paired_comparison(lin["per_seed"], base["per_seed"])
-    print(f"seeds {seeds[0]}-{seeds[-1]}: base cost {base['summary']['cost']:.3g}, linear "
-          f"residual {lin['summary']['cost']:.3g}, paired {pc['mean_diff']:+.3g} ± "
-          f"{pc['ci95']:.2g}, win rate {pc['win_rate']:.2f}; nominal: base "
-          f"{base['nominal']['cost']:.3g}, linear residual {lin['nominal']['cost']:.3g}")
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.shortfalls", description=__doc__)
     p.add_argument("--base", default="AFFTCFIC")
-    p.add_argument("--linear-residual", action="store_true",
-                   help="instead: score a fixed linear residual (Kp 1000 N/m, Kd 50 N s/m, "
-                        "30 N bound) against the base on validation seeds 20000-20005")
     args = p.parse_args(argv)
-    if args.linear_residual:
-        linear_residual_check()
-        return 0
     lines = ["| scenario | cost | cost t < 2 s | cost t > 2 s | RMS e_x >2s (mm) | "
              "RMS e_y >2s (mm) | peak F (N) | RMS imp. resid. (N) |", "|" + "---|" * 8]
     for name, kwargs in FACTORS:
-        scenario = {**NOMINAL_SCENARIO, **kwargs}
-        wall = scenario.pop("wall", None)
-        env = gym.make("affenv/ArmWallResidual-v0", record=True, base=args.base,
-                       **({"wall": wall} if wall else {}))
+        scenario = dict(kwargs)  # scenario parameters; the wall model and start noise are
+        env_kwargs = {k: scenario.pop(k) for k in ("wall", "start_noise") if k in scenario}
+        env = gym.make("affenv/ArmWallResidual-v0", record=True, base=args.base, **env_kwargs)
         m = run_scored_episode(env, ZeroPolicy(), seed=1, options={"scenario": scenario})
         early, late = window_costs(env, env.unwrapped.physics_rollout())
         lines.append(

@@ -27,18 +27,26 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ENV_ID = "affenv/ArmWallResidual-v0"
 #: environment kwargs of a run without a base: the agent's action is the whole command,
 #: up to +-100 N per axis
-NO_BASE_KWARGS = {"base": None, "residual_scale": 1.0}
+NO_BASE_KWARGS = {"base": None, "residual": "force", "residual_scale": 1.0}
+#: the recommended configuration (docs/residual.md): TD3 setting an impedance correction
+RECOMMENDED = "td3_impedance"
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The ``run`` and ``algorithm`` sections of an algorithm's YAML file."""
+    """The ``run``, ``env`` (residual-env kwargs) and ``algorithm`` sections of a YAML file
+    (default ``agents/hyperparams/<algo>.yaml``)."""
     import yaml
 
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"hyperparameter file {path} does not exist (--hyperparams "
+                                f"takes a YAML file; shipped: "
+                                f"{sorted(f.name for f in HYPERPARAMS_DIR.glob('*.yaml'))})")
     data = yaml.safe_load(path.read_text())
     if not isinstance(data, dict) or "algorithm" not in data:
         raise ValueError(f"{path}: expected a mapping with an 'algorithm' section")
     data.setdefault("run", {})
+    data.setdefault("env", {})
     data["path"] = str(path)
     return data
 
@@ -58,7 +66,8 @@ def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
         from stable_baselines3.common.noise import NormalActionNoise
 
         std = float(hyperparams["run"].get("action_noise_std", 0.1))
-        kwargs["action_noise"] = NormalActionNoise(np.zeros(2), np.full(2, std))
+        dim = int(np.prod(env.action_space.shape))
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), np.full(dim, std))
     return ALGORITHMS[algo](env=env, seed=seed, device="cpu", verbose=verbose,
                             tensorboard_log=tensorboard_log, **kwargs)
 
@@ -67,20 +76,25 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
           name: str | None = None, hyperparams: dict[str, Any] | None = None,
           total_timesteps: int | None = None, env_kwargs: dict[str, Any] | None = None,
           no_base: bool = False, tensorboard: bool = False, progress_bar: bool = True,
-          final_eval: bool = True, n_test: int | None = None, verbose: int = 0
-          ) -> dict[str, Any]:
-    """Train one agent and write its run folder; returns the report (``report.json``)."""
+          final_eval: bool = True, n_test: int | None = None, overwrite: bool = False,
+          verbose: int = 0) -> dict[str, Any]:
+    """Train one agent and write its run folder; returns the report (``report.json``).
+
+    A run folder that already holds files is refused unless ``overwrite`` (then it is
+    emptied first), so that two runs never mix in one folder."""
+    import gymnasium as gym
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.env_util import make_vec_env
 
     import affenv  # noqa: F401  (registers the IDs)
     from agents.algorithms import ZeroPolicy
-    from agents.callbacks import HeldOutEvalCallback, SeedCycle
+    from agents.callbacks import ValidationCostCallback
     from agents.evaluation import (
         TEST_SEEDS,
         TRAIN_SEED_LIMIT,
         VALIDATION_SEEDS,
+        base_kwargs_of,
         evaluate_on_seeds,
         paired_comparison,
     )
@@ -96,36 +110,39 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if not (0 <= seed and seed + n_envs <= TRAIN_SEED_LIMIT):
         raise ValueError(f"training seeds seed..seed+n_envs-1 must lie below "
                          f"{TRAIN_SEED_LIMIT} (held-out scenario seeds start there)")
-    kwargs = dict(env_kwargs or {})
+    if n_test is not None and not 1 <= n_test <= len(TEST_SEEDS):
+        raise ValueError(f"n_test must lie in [1, {len(TEST_SEEDS)}] (the held-out test "
+                         f"seeds), got {n_test}")
+    kwargs = {**hp.get("env", {}), **(env_kwargs or {})}
     if no_base:
         kwargs.update(NO_BASE_KWARGS)
-    name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
-    run_dir = Path(out) / name
-    run_dir.mkdir(parents=True, exist_ok=True)
+    kwargs.setdefault("scenario", "train")
+    if kwargs.get("impedance") == "tuned":  # centred on the tuned constant gains
+        from agents.constant_gain import constant_gain_env_kwargs
 
-    train_env = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
-                             env_kwargs={**kwargs, "scenarios": "train"})
-    n_val = int(run_cfg.get("n_eval_episodes", 4))
+        kwargs["impedance"] = constant_gain_env_kwargs()["impedance"]
+    name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
+    run_dir = prepare_run_dir(Path(out) / name, overwrite)
+
+    train_env = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=kwargs)
+    n_val = int(run_cfg.get("n_eval_episodes", 10))
     val_seeds = VALIDATION_SEEDS[:n_val]
-    eval_env = make_vec_env(ENV_ID, n_envs=1, seed=0, env_kwargs={**kwargs, "scenarios": "train"},
-                            wrapper_class=SeedCycle, wrapper_kwargs={"seeds": val_seeds})
+    eval_env = gym.make(ENV_ID, **kwargs)
     model = make_model(algo, train_env, hp, seed,
                        tensorboard_log=str(run_dir / "tb") if tensorboard else None,
                        verbose=verbose)
     eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
     callbacks = CallbackList([
-        HeldOutEvalCallback(eval_env, n_eval_episodes=len(val_seeds), eval_freq=eval_freq,
-                            log_path=str(run_dir / "eval"),
-                            best_model_save_path=str(run_dir / "best"),
-                            deterministic=True, verbose=0),
+        ValidationCostCallback(eval_env, val_seeds, eval_freq=eval_freq,
+                               log_path=run_dir / "eval", best_model_save_path=run_dir / "best"),
         CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
                            str(run_dir / "checkpoints"), name_prefix="model"),
     ])
     config = {
         "algo": algo, "seed": seed, "env_id": ENV_ID, "env_kwargs": kwargs,
         "no_base": no_base, "hyperparams": hp, "run": run_cfg,
-        "train_scenarios": f"scenarios='train', reset seeds {seed}..{seed + n_envs - 1} "
-                           f"then continuing streams",
+        "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
+                           f"{seed}..{seed + n_envs - 1} then continuing streams",
         "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
         "env_config": train_env.env_method("config", indices=0)[0],
     }
@@ -152,17 +169,37 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
         t0 = time.perf_counter()
         agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent")
-        base_kwargs = {k: v for k, v in kwargs.items() if k not in NO_BASE_KWARGS}
-        base = evaluate_on_seeds(base_kwargs, ZeroPolicy(), seeds, progress=progress_bar,
-                                 desc="base")
+        base_kwargs = base_kwargs_of({k: v for k, v in kwargs.items()
+                                      if k not in NO_BASE_KWARGS})
+        zero = ZeroPolicy(2 if base_kwargs.get("residual", "force") == "force" else 6)
+        base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base")
+        nominal = {
+            "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal")["per_seed"][0],
+            "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal")["per_seed"][0],
+        }
         report.update(
-            test_seeds=list(seeds), agent=agent, base=base,
+            test_seeds=list(seeds), agent=agent, base=base, nominal=nominal,
             paired_cost=paired_comparison(agent["per_seed"], base["per_seed"]),
-            nominal_cost_diff=agent["nominal"]["cost"] - base["nominal"]["cost"],
+            nominal_cost_diff=nominal["agent"]["cost"] - nominal["base"]["cost"],
             eval_seconds=time.perf_counter() - t0,
         )
     (run_dir / "report.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     return report
+
+
+def prepare_run_dir(run_dir: Path, overwrite: bool) -> Path:
+    """Create ``run_dir``; refuse one that holds files unless ``overwrite`` (then empty it)."""
+    import shutil
+
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"run folder {run_dir} exists and is not a folder")
+    if run_dir.is_dir() and any(run_dir.iterdir()):
+        if not overwrite:
+            raise FileExistsError(f"run folder {run_dir} already holds a run; choose another "
+                                  f"--name or --out, or pass --overwrite to replace it")
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -185,19 +222,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--no-final-eval", action="store_true",
                    help="skip the held-out test evaluation in report.json")
-    p.add_argument("--n-test", type=int, default=None, help="held-out test seeds (max 20)")
+    p.add_argument("--n-test", type=int, default=None, help="held-out test seeds (1 to 20)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing run folder of the same name")
     p.add_argument("--verbose", type=int, default=0)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    hp = load_hyperparams(args.algo, args.hyperparams)
-    report = train(args.algo, seed=args.seed, out=args.out, name=args.name, hyperparams=hp,
-                   total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
-                   no_base=args.no_base, tensorboard=args.tensorboard,
-                   progress_bar=not args.no_progress, final_eval=not args.no_final_eval,
-                   n_test=args.n_test, verbose=args.verbose)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.n_test is not None and not 1 <= args.n_test <= 20:
+        parser.error(f"--n-test must lie in [1, 20] (the held-out test seeds), got {args.n_test}")
+    if not isinstance(args.env_kwargs, dict):
+        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    try:
+        hp = load_hyperparams(args.algo, args.hyperparams)
+        report = train(args.algo, seed=args.seed, out=args.out, name=args.name, hyperparams=hp,
+                       total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
+                       no_base=args.no_base, tensorboard=args.tensorboard,
+                       progress_bar=not args.no_progress, final_eval=not args.no_final_eval,
+                       n_test=args.n_test, overwrite=args.overwrite, verbose=args.verbose)
+    except (FileExistsError, FileNotFoundError, ValueError) as err:
+        parser.error(str(err))
     line = (f"{report['name']}: {report['total_timesteps']} steps in "
             f"{report['train_seconds']:.0f} s ({report['agent_steps_per_second']:.0f} steps/s)")
     if "paired_cost" in report:

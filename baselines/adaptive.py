@@ -89,6 +89,30 @@ def vector_weight_rate(weights: FloatArray, phi: FloatArray, v2: FloatArray, gam
     return weight_rate(weights, phi, v2, gamma, sigma)
 
 
+class ObservableState:
+    """Mixin for controllers whose internal adaptive state a learner may observe.
+
+    ``STATE_KEYS`` names signals of the last :meth:`predict` call; :meth:`internal_state`
+    returns them as ``name -> array (n, 2)`` (x and y axis), the values that produced the
+    last command. Units are those of the controller's docstring.
+    """
+
+    STATE_KEYS: tuple[str, ...] = ()
+
+    def internal_state(self) -> dict[str, NDArray[np.float64]]:
+        """The named internal signals of the last call, each of shape ``(n, 2)``."""
+        diagnostics = self._diagnostics
+        if not diagnostics:
+            raise RuntimeError(f"{type(self).__name__}.internal_state() needs a predict() call "
+                               f"first")
+        out = {}
+        for key in self.STATE_KEYS:
+            value = diagnostics[key]  # per-axis values, or already rows (n, 2)
+            out[key] = (np.array(value, dtype=float).reshape(-1, 2)
+                        if isinstance(value, np.ndarray) else rows_of(value))
+        return out
+
+
 class AdaptiveFuzzyModel:
     """The three FLS weight sets of one controller, for ``n`` independent rows.
 

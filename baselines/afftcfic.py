@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from affenv.observation import Observation
-from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms
+from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms, ObservableState
 from baselines.common import (
     AxisValue,
     Controller,
@@ -72,10 +72,16 @@ class AFFTCFICConfig(AdaptiveFuzzyConfig):
     differentiator_output: Output = "iota1"
 
 
-class AFFTCFIC(Controller):
-    """The paper's controller, eq. (7), (11), (12), (16)-(19)."""
+class AFFTCFIC(ObservableState, Controller):
+    """The paper's controller, eq. (7), (11), (12), (16)-(19).
+
+    :meth:`internal_state` exposes ``g_hat`` (the gravity estimate ``Ghat``, N), ``xi1``
+    (the compensation signal of (12), m), ``v1`` (the compensated error, m) and ``z2`` (the
+    velocity error against the filtered command, m/s) of the last call.
+    """
 
     name = "AFFTCFIC"
+    STATE_KEYS = ("g_hat", "xi1", "v1", "z2")
 
     def __init__(self, config: AFFTCFICConfig | None = None, dt: float = 1e-3,
                  action_bound: ArrayLike | None = None) -> None:

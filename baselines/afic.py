@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from affenv.observation import Observation
-from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms
+from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms, ObservableState
 from baselines.common import (
     AxisValue,
     Controller,
@@ -49,10 +49,15 @@ class AFICConfig(AdaptiveFuzzyConfig):
     k2: Gain = 8.0
 
 
-class AFIC(Controller):
-    """Adaptive fuzzy backstepping impedance controller (reconstruction of [17])."""
+class AFIC(ObservableState, Controller):
+    """Adaptive fuzzy backstepping impedance controller (reconstruction of [17]).
+
+    :meth:`internal_state` exposes ``g_hat`` (the gravity estimate, N), ``z1`` (m) and
+    ``z2`` (m/s) of the last call.
+    """
 
     name = "AFIC"
+    STATE_KEYS = ("g_hat", "z1", "z2")
 
     def __init__(self, config: AFICConfig | None = None, dt: float = 1e-3,
                  action_bound: ArrayLike | None = None) -> None:

@@ -25,6 +25,7 @@ from baselines.common import (
     action_bound_from_env,
     axes_of,
     dt_from_env,
+    env_attribute,
     rows_of,
 )
 
@@ -61,7 +62,7 @@ class Oracle(Controller):
     def from_env(cls, env: Any, config: OracleConfig | None = None) -> Oracle:
         """Controller with ``dt``, the force bound and the true arm parameters of ``env``."""
         return cls(config, dt=dt_from_env(env), action_bound=action_bound_from_env(env),
-                   params=env.unwrapped.arm_params)
+                   params=env_attribute(env, "arm_params"))
 
     def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
         kp, kv = self.kp, self.kv

@@ -10,7 +10,7 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
-from affenv.envs.arm_residual import draw_scenario
+from affenv.envs.arm_residual import ImpedanceCorrection
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
 from agents.algorithms import (
@@ -69,7 +69,7 @@ def test_zero_residual_reproduces_base_bit_for_bit(env_id, base_cls, base):
     plain = base_cls(**kwargs)
     ref = run_episode(plain, CONTROLLERS[base].from_env(plain), seed=inner_seed(5))
     assert len(ref.t) == len(ours.t) == 2001
-    for key in ("x", "xdot", "x_r", "tau_e", "tau", "torque", "q", "dq"):
+    for key in ("x", "xdot", "x_r", "tau_e", "tau", "torque", "q", "qdot"):
         assert np.array_equal(ours[key], ref[key]), key
     assert np.array_equal(ours.t, ref.t)
 
@@ -128,34 +128,96 @@ def test_action_and_sum_are_clipped():
         env.step(np.array([np.nan, 0.0], np.float32))
 
 
-def test_reward_is_minus_the_evaluation_cost():
+def test_info_cost_is_the_evaluation_cost_and_reward_its_clipped_negative():
     env = gym.make("affenv/ArmWallResidual-v0", record=True, duration=3.0)
     m = run_scored_episode(env, ZeroPolicy(), seed=0)
     cost = rollout_cost(env.unwrapped.physics_rollout(), env.unwrapped)
     assert m["cost"] == pytest.approx(cost["cost_tracking"] + cost["cost_force"], rel=1e-9)
     assert m["residual_share"] == 0.0 and m["cost_force"] > 0  # contact from t = 2.1 s
+    # the start offset costs far more than cost_clip per physics step: the reward is
+    # clipped there, the evaluation cost is not
+    env1 = gym.make("affenv/ArmWallResidual-v0", cost_clip=5.0, **SHORT)
+    env1.reset(seed=0)
+    _, reward, *_, info = env1.step(np.zeros(2, np.float32))
+    assert info["cost"] > 5.0 and -5.0 <= reward < 0
+    assert info["cost"] == pytest.approx(info["cost_tracking"] + info["cost_force"])
     # a constant residual pays its size penalty on top
     env2 = gym.make("affenv/ArmWallResidual-v0", record=True, residual_weight=0.5,
                     change_weight=0.0, **SHORT)
     rewards, info = run_residual(env2, ConstantPolicy([0.2, 0.0]), seed=0)
     assert info["reward_effort"] == pytest.approx(-0.5 * 0.04)
     assert rewards[-1] == pytest.approx(info["reward_tracking"] + info["reward_effort"])
+    assert info["cost"] == pytest.approx(info["cost_tracking"] + info["cost_force"] + 0.02)
 
 
-def test_observation_layout_and_ablation():
-    env = gym.make("affenv/ArmWallResidual-v0", **SHORT)
+def test_base_only_is_the_base_whatever_the_action():
+    ref = gym.make("affenv/ArmWallResidual-v0", record=True, duration=2.0, scenario="medium")
+    run_residual(ref, ZeroPolicy(), seed=4)
+    for residual, action in (("force", [0.7, -0.3]), ("impedance", [0.5] * 6)):
+        env = gym.make("affenv/ArmWallResidual-v0", record=True, duration=2.0,
+                       scenario="medium", residual=residual, base_only=True)
+        rewards, info = run_residual(env, ConstantPolicy(action), seed=4)
+        a, b = env.unwrapped.physics_rollout(), ref.unwrapped.physics_rollout()
+        assert np.array_equal(a["x"], b["x"]) and np.array_equal(a["tau"], b["tau"])
+        assert np.all(a.diagnostics["residual"] == 0) and info["reward_effort"] == 0
+        assert run_scored_episode(env, ConstantPolicy(action), seed=4)["cost"] == \
+            run_scored_episode(ref, ZeroPolicy(), seed=4)["cost"]
+
+
+def test_impedance_correction_at_the_physics_rate():
+    imp = ImpedanceCorrection(kp=(1500.0, 600.0), kd=(40.0, 60.0), feedforward=(2.0, -1.0),
+                              kp_span=1000.0, kd_span=50.0, feedforward_span=10.0,
+                              correction_bound=25.0)
+    a = np.array([0.2, -0.8, 0.5, -1.0, -0.5, 0.1], np.float32)
+    kp, kd, ff = imp.gains(a.astype(float))
+    np.testing.assert_allclose(kp, [1700.0, 0.0], atol=1e-4)  # clipped at zero
+    np.testing.assert_allclose(kd, [65.0, 10.0])
+    np.testing.assert_allclose(ff, [-3.0, 0.0], atol=1e-6)
+    zero = ImpedanceCorrection().gains(np.zeros(6))
+    assert [z.tolist() for z in zero] == [[1000.0, 1000.0], [50.0, 50.0], [0.0, 0.0]]
+    env = gym.make("affenv/ArmWallResidual-v0", record=True, residual="impedance",
+                   impedance=imp, duration=3.0)
+    assert env.action_space.shape == (6,)
+    run_residual(env, ConstantPolicy(a), seed=0)
+    r = env.unwrapped.physics_rollout()
+    # the correction of physics step k uses the state observed (float32) after step k - 1
+    def seen(key):
+        return r[key][:-1].astype(np.float32).astype(float)
+
+    expected = kp * (seen("x_r") - seen("x")) + kd * (seen("xdot_r") - seen("xdot")) + ff
+    expected = np.clip(expected, -25.0, 25.0)
+    np.testing.assert_allclose(r.diagnostics["residual"], expected, rtol=1e-12, atol=1e-12)
+    assert np.any(np.abs(expected) == 25.0)  # the bound was reached
+    mid = r.diagnostics["residual"][1000:1020, 0]  # one agent step, unsaturated
+    assert np.all(np.abs(mid) < 25.0) and len(np.unique(mid)) == 20  # per physics step
+    with pytest.raises(ValueError, match="kp must"):
+        ImpedanceCorrection(kp=(-10.0, 1.0))
+
+
+def test_observation_layout_scales_and_ablation():
+    env = gym.make("affenv/ArmWallResidual-v0", residual="impedance", duration=3.0)
     obs, info = env.reset(seed=0)
-    assert obs.shape == (28,) and obs.dtype == np.float32
-    np.testing.assert_allclose(obs[:2], info["x"], atol=1e-6)
-    np.testing.assert_allclose(obs[16:18], info["tau_e"] / 100.0, atol=1e-6)
-    np.testing.assert_allclose(obs[22:24], (info["x"] - info["x_r"]) / 0.02, atol=1e-4)
-    np.testing.assert_allclose(obs[24:26], (info["xdot"] - info["xdot_r"]) / 0.2, atol=1e-4)
-    np.testing.assert_allclose(obs[26:], info["base_command"] / 100.0, rtol=1e-6)
-    env = gym.make("affenv/ArmWallResidual-v0", observe_base_command=False, **SHORT)
-    assert env.reset(seed=0)[0].shape == (26,)
-    env = gym.make("affenv/ArmWallResidual-v0", observe_base_command=False,
-                   observe_error=False, **SHORT)
-    assert env.reset(seed=0)[0].shape == (22,)
+    names = env.unwrapped.observation_names()
+    assert obs.shape == (len(names),) == env.observation_space.shape == (31,)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    o = dict(zip(names, obs.tolist(), strict=True))
+    assert o["e_x"] == pytest.approx((info["x"][0] - info["x_r"][0]) / 0.02, abs=1e-4)
+    assert o["base_y"] == pytest.approx(info["base_command"][1] / 100.0, abs=1e-6)
+    assert (o["sin_t"], o["cos_t"], o["t_fraction"]) == (0.0, 1.0, 0.0)
+    while not info["in_contact"]:  # into contact (from about t = 2.1 s)
+        obs, _, _, _, info = env.step(np.zeros(6, np.float32))
+    o = dict(zip(names, obs.tolist(), strict=True))
+    assert o["tau_e_x"] == pytest.approx(info["tau_e"][0] / 40.0, rel=1e-5) != 0
+    state = env.unwrapped.controller.internal_state()
+    assert o["g_hat_y"] == pytest.approx(state["g_hat"][0, 1], rel=1e-5) != 0
+    assert o["xi1_x"] == pytest.approx(state["xi1"][0, 0] / 0.01, rel=1e-5)
+    assert o["t_fraction"] == pytest.approx(info["t"] / 3.0, rel=1e-6) and info["t"] > 2
+    assert np.all(np.abs(obs) <= 10.0)
+    small = gym.make("affenv/ArmWallResidual-v0", observe_base_command=False,
+                     observe_base_state=False, observe_phase=False, **SHORT)
+    assert small.reset(seed=0)[0].shape == (14,)  # 12 state entries + the previous action
+    pd = gym.make("affenv/ArmWallResidual-v0", base="PD", **SHORT)  # PD has no state
+    assert pd.reset(seed=0)[0].shape == (19,)
 
 
 def test_no_base_means_the_action_is_the_command():
@@ -173,14 +235,18 @@ def test_failure_terminates_with_penalty_larger_than_any_remaining_cost():
                    max_force=1e5, torque_limit=1e5, duration=2.0)
     rewards, info = run_residual(env, ConstantPolicy([1.0, -1.0]), seed=0)
     assert "joint speed" in info["failure"] and len(rewards) == 1
-    assert rewards[-1] <= -100.0 * 100  # every agent step of the episode at cost 100
+    # every agent step of the episode at the largest cost: training reward and evaluation
+    assert rewards[-1] <= -50.0 * 100 and info["cost"] >= 100.0 * 100
     with pytest.raises(RuntimeError, match="failed"):
         env.step(np.zeros(2, np.float32))
 
 
 def test_invalid_kwargs_raise():
     for kwargs, match in [({"frame_skip": 2}, "frame_skip"), ({"base": "nope"}, "base"),
-                          ({"scenarios": "x"}, "scenarios"), ({"residual_scale": 0}, "residual")]:
+                          ({"scenarios": "x"}, "scenario="), ({"residual_scale": 0}, "residual"),
+                          ({"residual": "torque"}, "residual"), ({"cost_clip": 0}, "cost_clip"),
+                          ({"scenario": "impossible"}, "scenario"),
+                          ({"impedance": {"correction_bound": -1}}, "correction_bound")]:
         with pytest.raises(ValueError, match=match):
             gym.make("affenv/ArmWallResidual-v0", **kwargs)
 
@@ -198,19 +264,46 @@ def test_pickle_mid_run_clone_stays_close():
 
 
 # ------------------------------------------------------------------ scenarios
-def test_scenarios_drawn_from_seed_and_nominal():
-    a = draw_scenario(np.random.default_rng(3))
-    assert a == draw_scenario(np.random.default_rng(3)) != draw_scenario(np.random.default_rng(4))
-    assert 0 <= a["payload_mass"] <= 1.5 and 3e3 <= a["wall_stiffness"] <= 2e4
-    env = gym.make("affenv/ArmWallResidual-v0", scenarios="train", **SHORT)
-    _, i1 = env.reset(seed=10_000)
-    _, i2 = env.reset(seed=10_000)
-    assert i1["scenario"] == i2["scenario"]
-    assert env.unwrapped.inner.arm_params.payload_mass == i1["scenario"]["payload_mass"]
-    assert env.unwrapped.inner.wall.stiffness == i1["scenario"]["wall_stiffness"]
-    nominal = gym.make("affenv/ArmWallResidual-v0", scenarios="nominal", **SHORT)
+def test_training_distribution_is_drawn_from_the_seed():
+    env = gym.make("affenv/ArmWallResidual-v0", scenario="train", **SHORT)
+    draws = [env.reset(seed=s)[1]["scenario"] for s in (10_000, 10_000, 10_001)]
+    assert draws[0] == draws[1] != draws[2]
+    inner = env.unwrapped.inner
+    assert inner.plant_params.payload_mass == draws[2]["payload_mass"]
+    assert inner.scenario.wall_stiffness == draws[2]["wall_stiffness"]
+    # the mixture meets every graded preset: torque limits of medium (<= 400) and hard
+    limits = [env.reset(seed=s)[1]["scenario"]["torque_limit"] for s in range(40)]
+    assert {None} < set(limits) | {None} and max(x or 0 for x in limits) > 200
+    nominal = gym.make("affenv/ArmWallResidual-v0", scenario="nominal", **SHORT)
     _, info = nominal.reset(seed=1)
-    assert info["scenario"]["payload_mass"] == 0 and info["scenario"]["wall_x"] == 0.8
+    assert info["scenario"]["payload_mass"] == 0 and info["scenario"]["wall_x"] is None
+
+
+@pytest.mark.parametrize("bad", [{"payload_mass": -1}, {"nonexistent": 1},
+                                 {"wall_stiffness": -100}])
+def test_rejected_pinned_scenario_is_rejected_every_time(bad):
+    """Issue 10, item 1: the second reset with the same bad scenario used to be accepted."""
+    env = gym.make("affenv/ArmWallResidual-v0", **SHORT).unwrapped
+    env.reset(seed=0)
+    for _ in range(2):
+        with pytest.raises(ValueError, match="scenario"):
+            env.reset(seed=0, options={"scenario": bad})
+    _, info = env.reset(seed=0)
+    assert info["scenario"]["payload_mass"] == 0 and env.inner.plant_params.payload_mass == 0
+
+
+def test_residual_reset_takes_the_base_envs_scenario_options():
+    env = gym.make("affenv/ArmWallResidual-v0", **SHORT).unwrapped
+    _, info = env.reset(seed=0, options={"scenario": {"sensor_delay": 0.002,
+                                                      "payload_mass": 0.5}})
+    assert info["scenario"]["sensor_delay"] == 0.002
+    assert env.inner.plant_params.payload_mass == 0.5
+    with pytest.raises(ValueError, match="options\\['scenario'\\]"):
+        env.reset(seed=0, options={"scenario": "hard"})
+    with pytest.raises(ValueError, match="complex|real"):
+        env.step(np.array([1j, 0.0]))
+    with pytest.raises(ValueError, match="real numbers"):
+        env.step(["a", "b"])
 
 
 def test_held_out_seeds_are_disjoint_from_training():
@@ -225,7 +318,7 @@ def test_held_out_seeds_are_disjoint_from_training():
 def test_seed_cycle_restarts_every_evaluation():
     from agents.callbacks import SeedCycle
 
-    env = SeedCycle(gym.make("affenv/ArmWallResidual-v0", scenarios="train", **SHORT),
+    env = SeedCycle(gym.make("affenv/ArmWallResidual-v0", scenario="train", **SHORT),
                     seeds=[20_000, 20_001])
     s = [env.reset()[1]["scenario"] for _ in range(3)]
     env.restart_seeds()
@@ -233,7 +326,7 @@ def test_seed_cycle_restarts_every_evaluation():
 
 
 # ------------------------------------------------------------------ agents
-def obs_batch(n=16, size=28):
+def obs_batch(n=16, size=27):
     return np.random.default_rng(0).normal(size=(n, size)).astype(np.float32)
 
 
@@ -327,17 +420,45 @@ def test_train_writes_run_folder(tmp_path):
     assert config["hyperparams"]["algorithm"]["learning_starts"] == 20
     assert json.loads((run / "versions.json").read_text())["stable-baselines3"]
     evals = np.load(run / "eval" / "evaluations.npz")
-    assert evals["results"].shape == (2, 1)
-    # affenv-eval-residual on the same run: base and agent on the same held-out seed
+    assert evals["results"].shape == (3, 1)  # at the start (the prior), 40 and 80 steps
+    # a rerun into the same folder is refused (it would mix two runs), unless --overwrite
+    with pytest.raises(SystemExit):
+        main(["--algo", "sac", "--hyperparams", str(path), "--timesteps", "80", "--out",
+              str(tmp_path), "--name", "r", "--no-progress", "--no-final-eval"])
+    assert (run / "best" / "best_model.zip").exists()
+    # affenv-eval-residual on the same run: base, constant gains and agent, same seed
     from agents.compare import main as compare_main
 
     out = tmp_path / "cmp"
-    assert compare_main([str(run), "--seeds", "10000", "--out", str(out), "--no-progress",
-                         "--models", "last", "best"]) == 0
+    assert compare_main([str(run), "--seeds", "10000", "--scenario", "train", "nominal",
+                         "--out", str(out), "--no-progress", "--models", "last", "best",
+                         "--json", str(tmp_path / "r.json")]) == 0
     table = (out / "results.md").read_text()
-    assert table.count("\n") == 5 and "AFFTCFIC alone" in table and "best model" in table
-    results = json.loads((out / "results.json").read_text())
-    assert (out / "learning_curve.png").exists() and results["meta"]["seeds"] == [10000]
+    assert "AFFTCFIC alone" in table and "constant-gain" in table and "best (r)" in table
+    results = json.loads((tmp_path / "r.json").read_text())
+    assert results["meta"]["seeds"] == [10000]
+    train_rows = results["results"]["train"]
+    assert len(train_rows) == 4 and all(len(v["per_seed"]) == 1 for v in train_rows.values())
+    assert (out / "learning_curve.md").exists()
+
+
+def test_cli_misuse_is_refused_with_the_parameter_named(tmp_path, capsys):
+    from agents.compare import main as compare_main
+    from agents.train import main
+
+    for argv, match in [(["--n-test", "50"], "--n-test"),
+                        (["--hyperparams", str(tmp_path / "missing.yaml")], "missing.yaml"),
+                        (["--env-kwargs", "[1]"], "--env-kwargs")]:
+        with pytest.raises(SystemExit):
+            main(argv + ["--out", str(tmp_path), "--no-progress"])
+        assert match in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing was created
+    for argv, match in [([str(tmp_path / "nope")], "not a run folder"),
+                        (["--seeds", "5"], "--seeds"),
+                        (["--pretrained", "no-such-agent"], "no-such-agent")]:
+        with pytest.raises(SystemExit):
+            compare_main(argv + ["--no-progress"])
+        assert match in capsys.readouterr().err
 
 
 def test_paired_comparison():
@@ -381,3 +502,43 @@ def test_residual_sac_improves_on_base_and_negative_control_fails():
     ok, pc, res = improves_on_base(model, base)
     assert ok, f"no measured improvement: {pc}, nominal {res['nominal']['cost']:.3f} vs " \
                f"{base['nominal']['cost']:.3f}"
+
+
+# ------------------------------------------------------------------ shipped agents
+def test_shipped_agents_load_and_rebuild_their_env():
+    from agents import pretrained
+
+    names = pretrained.names()
+    assert pretrained.recommended() in names
+    model, make_env = pretrained.load()
+    cfg = pretrained.config(pretrained.recommended())
+    env = make_env(duration=1.0)
+    assert env.unwrapped.config()["residual"] == cfg["env_kwargs"]["residual"]
+    assert env.observation_space == model.observation_space
+    assert env.action_space == model.action_space
+    for preset in ("train", "nominal", "easy", "medium", "hard"):
+        obs, info = make_env(scenario=preset, duration=0.2).reset(seed=10_000)
+        action, _ = model.predict(obs, deterministic=True)
+        assert action.shape == env.action_space.shape and np.all(np.abs(action) <= 1)
+    alone = make_env(scenario="hard", base_only=True, duration=0.2)
+    assert alone.unwrapped.base_only
+    with pytest.raises(ValueError, match="no shipped agent"):
+        pretrained.load("no-such-agent")
+    for name in names:  # small, and no replay buffer
+        folder = pretrained.PRETRAINED_DIR / name
+        assert (folder / "model.zip").stat().st_size < 2_000_000
+        assert not list(folder.glob("*replay*"))
+
+
+def test_constant_gain_file_is_tuned_and_is_the_zero_action_of_its_env():
+    from agents.constant_gain import constant_gain_env_kwargs, load_constant_gains
+
+    gains = load_constant_gains()
+    assert gains["objective"] <= gains["prior_objective"] and gains["n_trials"] >= 10
+    assert all(s < TRAIN_SEED_LIMIT for s in gains["seeds"])
+    env = gym.make("affenv/ArmWallResidual-v0", **constant_gain_env_kwargs(), **SHORT)
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(6, np.float32))
+    np.testing.assert_allclose(info["kp"], gains["kp"])
+    np.testing.assert_allclose(info["kd"], gains["kd"])
+    np.testing.assert_allclose(info["feedforward"], gains["feedforward"])

@@ -17,7 +17,7 @@ def hold_against_wall(env, push, seconds=2.0, y_hold=0.8):
     obs, info = env.reset(options={"start_position": (0.78, y_hold)})
     readings, xs = [], []
     for _ in range(round(seconds / env.unwrapped.dt)):
-        _, _, g_cart = cartesian_dynamics(info["q"], info["dq"], params)
+        _, _, g_cart = cartesian_dynamics(info["q"], info["qdot"], params)
         force = g_cart + np.array([push, 200.0 * (y_hold - info["x"][1]) - 30.0 * info["xdot"][1]])
         _, _, _, _, info = env.step(force.astype(np.float32))
         readings.append(info["tau_e"])

@@ -41,18 +41,20 @@ def test_sb3_check_env(env_id):
 def test_step_types_and_info(env_id):
     env = make(env_id)
     obs, info = env.reset(seed=1)
-    # Base environments use the 22-float layout; residual ones append to it.
+    # Base environments use the 22-float layout; residual ones their own (tests/test_agents.py)
     assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
-    assert obs.shape[0] >= OBSERVATION_SIZE
+    residual = "Residual" in env_id
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
     for key in ("q", "qdot", "x", "xdot", "x_r", "xdot_r", "tau_e", "tau", "torque"):
         assert info[key].dtype == np.float64 and info[key].shape == (2,), key
     assert isinstance(info["in_contact"], bool) and isinstance(info["saturated"], bool)
     assert np.isclose(reward, info["reward_tracking"] + info["reward_effort"])
-    fields = unpack_observation(obs[:OBSERVATION_SIZE])
-    np.testing.assert_allclose(fields.x, info["x"], atol=1e-6)
-    np.testing.assert_allclose(fields.q, info["q"], atol=1e-6)
+    if not residual:
+        assert obs.shape == (OBSERVATION_SIZE,)
+        fields = unpack_observation(obs)
+        np.testing.assert_allclose(fields.x, info["x"], atol=1e-6)
+        np.testing.assert_allclose(fields.q, info["q"], atol=1e-6)
 
 
 def test_start_state_is_the_paper_cartesian_start():

@@ -58,8 +58,8 @@ def test_plant_perturbation_follows_the_model_of_the_perturbed_arm(scenario):
     """The simulated arm moves like the analytic model with the scenario's parameters,
     and measurably unlike the nominal arm."""
     env = gym.make("affenv/ArmFree-v0", action_mode="joint_torque")
-    _, info = env.reset(options={"scenario": scenario, "dq": [1.0, -1.0]})
-    q, dq = info["q"].copy(), info["dq"].copy()
+    _, info = env.reset(options={"scenario": scenario, "qdot": [1.0, -1.0]})
+    q, dq = info["q"].copy(), info["qdot"].copy()
     torque = np.array([15.0, 4.0])
     q_true, dq_true, q_nom, dq_nom = q, dq, q, dq
     plant, nominal = scenario.plant(ArmParameters()), ArmParameters()
@@ -87,7 +87,7 @@ def hold_push(env, push, steps=1500, options=None):
     readings, truths = [], []
     params = env.unwrapped.plant_params
     for _ in range(steps):
-        _, _, g = cartesian_dynamics(info["q"], info["dq"], params)
+        _, _, g = cartesian_dynamics(info["q"], info["qdot"], params)
         f = g + [push, 200.0 * (0.8 - info["x"][1]) - 30.0 * info["xdot"][1]]
         obs, _, _, _, info = env.step(f.astype(np.float32))
         readings.append(obs[16:18])
@@ -163,7 +163,7 @@ def test_wall_friction_resists_sliding():
                                      "scenario": {"wall_friction": mu}})
         ratios = []
         for _ in range(300):
-            _, _, g = cartesian_dynamics(info["q"], info["dq"], env.unwrapped.plant_params)
+            _, _, g = cartesian_dynamics(info["q"], info["qdot"], env.unwrapped.plant_params)
             *_, info = env.step((g + [20.0, 10.0]).astype(np.float32))
             if info["in_contact"] and info["xdot"][1] > 0.01:
                 ratios.append(info["tau_e"][1] / info["tau_e"][0])

@@ -45,7 +45,7 @@ OBSERVATION_TABLE = """
 
     ## Info
 
-    float64 arrays ``q``, ``dq``, ``x``, ``xdot``, ``tau_e`` (the plant's true values),
+    float64 arrays ``q``, ``qdot``, ``x``, ``xdot``, ``tau_e`` (the plant's true values),
     ``tau_e_measured`` (the sensor reading the observation holds), ``x_r``, ``xdot_r``,
     ``xddot_r``, ``x_d``, ``xdot_d``, ``xddot_d``, ``tau`` (Cartesian force applied, N),
     ``torque`` (joint torques applied, N m); ``t`` (s), ``in_contact``, ``saturated``,

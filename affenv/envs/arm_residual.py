@@ -3,28 +3,39 @@ baseline controller.
 
 Inside, a base controller (AFFTCFIC by default, any of :data:`baselines.CONTROLLERS` by
 kwarg) drives the arm at the physics rate (1 kHz); the agent acts at a lower rate
-(``agent_dt``, default 0.02 s = 50 Hz) and its residual is held between agent steps. At
-every physics step the applied Cartesian force is
+(``agent_dt``, default 0.02 s = 50 Hz). Two action spaces (``residual=``):
 
-    u = clip(base(obs) + residual_scale * force_bound * clip(a, -1, 1), -max_force, max_force)
+- ``"force"``: the agent's action is a force added to the base command and held between
+  agent steps, ``u = clip(base + residual_scale * force_bound * a, +-max_force)``.
+- ``"impedance"`` (in the spirit of VICES, Martin-Martin et al. 2019): the agent sets the
+  gains of a feedback correction that the environment evaluates at every physics step,
+  ``u = clip(base + clip(K_p (x_r - x) + K_d (xdot_r - xdot) + f_ff, +-correction_bound),
+  +-max_force)``, with ``K_p``, ``K_d``, ``f_ff`` per axis mapped linearly from
+  ``a in [-1, 1]^6`` around a centre (:class:`ImpedanceCorrection`): the zero action is a
+  constant correction (by default ``K_p = 1000 N/m``, ``K_d = 50 N s/m``, ``f_ff = 0``).
 
-where ``a`` is the agent's action in ``[-1, 1]^2``. With ``a = 0`` the environment
-reproduces the base controller's trajectory bit for bit (a test checks it).
+``base_only=True`` switches the correction off whatever the action, so the base is scored
+in the very same environment (with ``residual="force"`` the zero action does the same, bit
+for bit; a test checks both).
 
-The reward is minus the evaluation cost (:func:`step_cost`, the same function that
-``affenv-eval-residual`` applies to a recorded episode), averaged over the physics steps of
-the agent step, minus a small penalty on the residual's size and change.
+The *evaluation cost* of an agent step (``info["cost"]``; what ``affenv-eval-residual``
+and ``docs/residual.md`` report, per agent step) is the mean over its physics steps of
+:func:`step_cost` plus a small penalty on the correction's size and change, and on a
+failure ``failure_cost * (agent steps left + 1)``. The *training reward* is minus the same
+quantity with every physics step's cost clipped at ``cost_clip`` (the start offset and the
+impacts, which no residual changes, would otherwise dominate the return) and the failure
+penalty ``cost_clip * (agent steps left + 1)``, so it is bounded and failing never pays.
 
-Scenarios: ``scenarios="train"`` draws a scenario (payload mismatch, wall stiffness and
-position, start perturbation) from the environment's seed at every reset
-(:func:`draw_scenario`, the one function to switch to the environment's scenario presets
-once they exist); ``scenarios=None`` (default) keeps the keyword arguments as given, the
-nominal paper scenario by default.
+Scenarios: ``scenario=`` is the base environment's (a preset name, ``"train"`` for the
+training distribution of :data:`affenv.scenarios.TRAINING`, or a distribution), drawn at
+every reset from the environment's seed; ``reset(options={"scenario": {...}})`` pins one
+exactly, as in the base environments.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -34,52 +45,18 @@ from gymnasium import spaces
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
+from affenv.observation import FIELD_SLICES
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
 
 TASKS: dict[str, type[ArmContactEnv]] = {"wall": ArmWallEnv, "human": ArmHumanEnv}
-SCENARIO_DISTRIBUTIONS = ("train", "nominal")
-#: the kwargs a scenario may set, with their nominal (paper) values
-NOMINAL_SCENARIO: dict[str, Any] = {
-    "payload_mass": 0.0,
-    "wall_stiffness": 5000.0,
-    "wall_x": 0.8,
-    "start_noise": 0.0,
-}
+RESIDUAL_MODES = ("force", "impedance")
 _TAU_E = FIELD_SLICES["tau_e"]
-_X, _X_R = FIELD_SLICES["x"], FIELD_SLICES["x_r"]
+_X, _X_R, _X_D = FIELD_SLICES["x"], FIELD_SLICES["x_r"], FIELD_SLICES["x_d"]
 _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
-
-
-def draw_scenario(rng: np.random.Generator, distribution: str = "train",
-                  task: str = "wall") -> dict[str, Any]:
-    """Keyword arguments of one scenario, drawn from ``rng``.
-
-    ``"train"``: where AFFTCFIC is measurably imperfect (``docs/residual.md``): a payload
-    the controller does not know, ``U(0, 1.5)`` kg; a wall stiffness log-uniform in
-    ``[3e3, 2e4]`` N/m (the impact and bouncing grow with it); the wall at
-    ``U(0.76, 0.82)`` m; a start perturbation of up to 3 cm. Every scenario contains the
-    adaptation transient (the controller starts with zero weights). ``"nominal"``: the
-    paper's scenario. For ``task="human"`` the wall entries are left out.
-
-    This is the one place that defines the scenario distribution; once the environment's
-    ``scenario="easy|medium|hard"`` presets exist it can return those instead.
-    """
-    if distribution == "nominal":
-        out = dict(NOMINAL_SCENARIO)
-    elif distribution == "train":
-        out = {
-            "payload_mass": float(rng.uniform(0.0, 1.5)),
-            "wall_stiffness": float(np.exp(rng.uniform(np.log(3e3), np.log(2e4)))),
-            "wall_x": float(rng.uniform(0.76, 0.82)),
-            "start_noise": 0.03,
-        }
-    else:
-        raise ValueError(f"scenario distribution must be one of {SCENARIO_DISTRIBUTIONS}, "
-                         f"got {distribution!r}")
-    if task == "human":
-        out = {k: v for k, v in out.items() if not k.startswith("wall")}
-    return out
+#: centre of the paper's circle (m): positions are observed relative to it
+_WORKSPACE_CENTRE = np.array([0.7, 0.7])
+#: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
+OBSERVATION_CLIP = 10.0
 
 
 def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.ndarray,
@@ -93,44 +70,110 @@ def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.nd
     return track, force / force_scale**2
 
 
+def _pair(name: str, value: Any, *, nonnegative: bool) -> tuple[float, float]:
+    v = np.broadcast_to(np.asarray(value, dtype=float), (2,))
+    if not (np.all(np.isfinite(v)) and (not nonnegative or np.all(v >= 0))):
+        bound = ">= 0 and finite" if nonnegative else "finite"
+        raise ValueError(f"{name} must be a number or an (x, y) pair, {bound}, got {value!r}")
+    return float(v[0]), float(v[1])
+
+
+@dataclass(frozen=True)
+class ImpedanceCorrection:
+    """The ``"impedance"`` action space: ``a in [-1, 1]^6`` -> per-axis gains around a
+    centre.
+
+    ``a[0:2]`` set ``K_p = max(kp + kp_span a, 0)`` (N/m, x and y), ``a[2:4]`` set
+    ``K_d = max(kd + kd_span a, 0)`` (N s/m), ``a[4:6]`` set ``f_ff = feedforward +
+    feedforward_span a`` (N). The zero action is the centre: by default ``K_p = 1000``,
+    ``K_d = 50``, ``f_ff = 0`` (the constant correction measured in ``docs/residual.md``);
+    the recommended agent is centred on the tuned constant gains
+    (:mod:`agents.constant_gain`), so that its zero action is that reference. The
+    correction is clipped to ``+-correction_bound`` N per axis.
+
+    Gains are not rate-limited: they are held for an agent period and the correction is a
+    continuous function of the state, so a gain step changes the force by at most
+    ``correction_bound``, the same as a force-residual step.
+    """
+
+    kp: tuple[float, float] = (1000.0, 1000.0)
+    kd: tuple[float, float] = (50.0, 50.0)
+    feedforward: tuple[float, float] = (0.0, 0.0)
+    kp_span: float = 1000.0
+    kd_span: float = 50.0
+    feedforward_span: float = 10.0
+    correction_bound: float = 30.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kp", _pair("kp", self.kp, nonnegative=True))
+        object.__setattr__(self, "kd", _pair("kd", self.kd, nonnegative=True))
+        object.__setattr__(self, "feedforward",
+                           _pair("feedforward", self.feedforward, nonnegative=False))
+        for name in ("kp_span", "kd_span", "feedforward_span", "correction_bound"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0 and finite, got {value!r}")
+            object.__setattr__(self, name, value)
+
+    def gains(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(K_p, K_d, f_ff)``, each of shape ``(2,)``, for an action in ``[-1, 1]^6``."""
+        kp = np.maximum(np.add(self.kp, self.kp_span * action[0:2]), 0.0)
+        kd = np.maximum(np.add(self.kd, self.kd_span * action[2:4]), 0.0)
+        return kp, kd, np.add(self.feedforward, self.feedforward_span * action[4:6])
+
+
 class ArmResidualEnv(gym.Env):
-    """Residual RL: the agent's action is added to a base controller's force command.
+    """Residual RL: the agent corrects a base controller's force command.
 
     ## Action
 
-    ``Box(-1, 1, (2,), float32)``: the residual in units of ``residual_scale *
-    force_bound`` N per axis (default 0.3 * 100 N = 30 N), held for ``agent_dt`` s. Values
-    outside ``[-1, 1]`` are clipped; the sum with the base command is clipped to
-    ``max_force`` (the actuator limit of the base environment).
+    ``residual="force"``: ``Box(-1, 1, (2,), float32)``, a force in units of
+    ``residual_scale * force_bound`` N per axis (default 30 N), held for ``agent_dt`` s.
+    ``residual="impedance"``: ``Box(-1, 1, (6,), float32)``, the gains of
+    :class:`ImpedanceCorrection`, held for ``agent_dt`` s while the correction is evaluated
+    at every physics step. Values outside ``[-1, 1]`` are clipped; the sum with the base
+    command is clipped to ``max_force`` (the base environment's actuator bound).
 
     ## Observation
 
-    float32, 28 entries: the base environment's 22 entries (see ``affenv.observation``)
-    with the force-sensor reading ``tau_e`` in units of ``force_bound``; then (with
-    ``observe_error``, default) the tracking error ``(x - x_r) / error_scale`` and
-    ``(xdot - xdot_r) / (10 error_scale)``, functions of the base entries that an MLP
-    cannot easily form itself from two inputs near 0.7 m that differ by millimetres; then
-    (with ``observe_base_command``, default; drop it for the ablation) the base command
-    for the next physics step in units of ``force_bound``.
+    float32, every entry scaled to O(1) by a fixed, stated scale and clipped to
+    ``+-OBSERVATION_CLIP``; :meth:`observation_names` names them. In order: the tracking
+    error ``(x - x_r) / error_scale`` (2) and ``(xdot - xdot_r) / (10 error_scale)`` (2);
+    the position relative to the circle's centre (0.7, 0.7) m / 0.3 m (2); ``xdot`` / 0.5 m/s
+    (2); ``(x_r - x_d) / 0.05 m`` (2, the impedance reference's deflection: nonzero in
+    contact); ``tau_e / force_scale`` (2); with ``observe_phase`` the phase of the circle,
+    ``sin t``, ``cos t`` and ``t / duration`` (3); with ``observe_base_command`` the base
+    command for the next physics step / ``force_bound`` (2); with ``observe_base_state``
+    and a base that has ``internal_state()`` (AFFTCFIC, AFIC) its adaptive state (AFFTCFIC:
+    ``Ghat`` / 1 N, ``xi1`` / 0.01 m, ``v1`` / error_scale, ``z2`` / 0.2 m/s; 8); the
+    previous action (2 or 6).
 
     ## Reward
 
-    ``-(mean over the agent step's physics steps of tracking + force_weight * force)
-    - residual_weight |a|^2 - change_weight |a - a_prev|^2`` with the terms of
-    :func:`step_cost`. ``info["reward_tracking"]`` holds the first part (with any failure
-    penalty), ``info["reward_effort"]`` the residual penalty. On a failure (the plant or
-    the base controller diverges) the episode terminates with reward
-    ``-failure_cost * (agent steps left + 1)``, so that failing early never pays.
+    Minus the clipped cost: ``-(mean over the agent step's physics steps of
+    min(tracking + force_weight * force, cost_clip)) - effort`` with the terms of
+    :func:`step_cost` and ``effort = residual_weight |c|^2 + change_weight |c - c_prev|^2``,
+    ``c`` the applied correction in units of its bound (the action itself for
+    ``"force"``; the mean correction over the agent step / ``correction_bound`` for
+    ``"impedance"``; 0 with ``base_only``). On a failure (the plant or the base
+    diverges) the episode terminates with reward ``-cost_clip * (agent steps left + 1)``.
+    ``info["cost"]`` is the unclipped evaluation cost of the step (failure:
+    ``failure_cost * (agent steps left + 1)``); ``info["cost_tracking"]``,
+    ``info["cost_force"]`` its mean terms, ``info["reward_effort"]`` ``-effort``. With
+    ``"impedance"``, ``deviation_weight |a|^2`` (default 0) is subtracted from the reward
+    too (``info["reward_deviation"]``): a pull towards the centre gains for training, not
+    part of the cost.
 
     ## Arguments
 
-    ``task``: ``"wall"`` (ArmWall) or ``"human"`` (ArmHuman). ``base``: a name of
-    :data:`baselines.CONTROLLERS` or ``None`` (no base: the agent's action is the whole
-    command, for learning from scratch). ``base_config``: the controller's config dataclass.
-    ``agent_dt``: agent period in s (a multiple of ``dt``). ``scenarios``: ``None``,
-    ``"train"`` or ``"nominal"`` (see :func:`draw_scenario`). ``record``: keep the
-    physics-rate trace of each episode for :meth:`physics_rollout`. Every other keyword
-    argument goes to the base environment (``frame_skip`` must stay 1).
+    ``task``: ``"wall"`` or ``"human"``. ``base``: a name of :data:`baselines.CONTROLLERS`
+    or ``None`` (no base: the action is the whole command, for learning from scratch).
+    ``base_config``: the controller's config dataclass. ``residual``: ``"force"`` or
+    ``"impedance"``; ``impedance``: an :class:`ImpedanceCorrection` (or a dict of its
+    fields). ``base_only``: no correction whatever the action. ``agent_dt``: agent period
+    in s (a multiple of ``dt``). ``record``: keep the physics-rate trace of each episode for
+    :meth:`physics_rollout`. ``scenario`` and every other keyword argument go to the base
+    environment (``frame_skip`` must stay 1).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -141,18 +184,23 @@ class ArmResidualEnv(gym.Env):
         task: str = "wall",
         base: str | None = "AFFTCFIC",
         base_config: Any = None,
+        residual: str = "force",
+        impedance: ImpedanceCorrection | dict[str, Any] | None = None,
+        base_only: bool = False,
         agent_dt: float = 0.02,
         residual_scale: float = 0.3,
         force_bound: float = 100.0,
         observe_base_command: bool = True,
-        observe_error: bool = True,
-        scenarios: str | None = None,
+        observe_base_state: bool = True,
+        observe_phase: bool = True,
         error_scale: float = 0.02,
         force_scale: float = 40.0,
         force_weight: float = 1.0,
         residual_weight: float = 0.01,
         change_weight: float = 0.01,
+        deviation_weight: float = 0.0,
         failure_cost: float = 100.0,
+        cost_clip: float = 50.0,
         record: bool = False,
         render_mode: str | None = None,
         **env_kwargs: Any,
@@ -160,48 +208,58 @@ class ArmResidualEnv(gym.Env):
         super().__init__()
         if task not in TASKS:
             raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+        if residual not in RESIDUAL_MODES:
+            raise ValueError(f"residual must be one of {RESIDUAL_MODES}, got {residual!r}")
+        if "scenarios" in env_kwargs:
+            raise ValueError("the residual env's 'scenarios' kwarg is gone: use scenario= "
+                             "(a preset name, 'train' or a distribution), as in the base envs")
         if env_kwargs.get("frame_skip", 1) != 1:
             raise ValueError("frame_skip must be 1: the base controller runs at the physics "
                              "rate; set agent_dt for the agent's rate")
         if env_kwargs.get("action_mode", "cartesian_force") != "cartesian_force":
             raise ValueError("the residual environment needs action_mode='cartesian_force'")
-        if scenarios is not None and scenarios not in SCENARIO_DISTRIBUTIONS:
-            raise ValueError(f"scenarios must be None or one of {SCENARIO_DISTRIBUTIONS}, "
-                             f"got {scenarios!r}")
         for name, value in (("residual_scale", residual_scale), ("force_bound", force_bound),
-                            ("error_scale", error_scale), ("force_scale", force_scale)):
+                            ("error_scale", error_scale), ("force_scale", force_scale),
+                            ("cost_clip", cost_clip)):
             if not (math.isfinite(float(value)) and float(value) > 0):
                 raise ValueError(f"{name} must be > 0 and finite, got {value!r}")
         for name, value in (("force_weight", force_weight), ("residual_weight", residual_weight),
-                            ("change_weight", change_weight), ("failure_cost", failure_cost)):
+                            ("change_weight", change_weight), ("failure_cost", failure_cost),
+                            ("deviation_weight", deviation_weight)):
             if not (math.isfinite(float(value)) and float(value) >= 0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value!r}")
-        if base is not None:
-            from baselines import CONTROLLERS
+        from baselines import CONTROLLERS
 
-            if base not in CONTROLLERS:
-                raise ValueError(f"base must be None or one of {sorted(CONTROLLERS)}, "
-                                 f"got {base!r}")
+        if base is not None and base not in CONTROLLERS:
+            raise ValueError(f"base must be None or one of {sorted(CONTROLLERS)}, got {base!r}")
+        if isinstance(impedance, dict):
+            impedance = ImpedanceCorrection(**impedance)
         self.task = task
         self.base_name = base
         self.base_config = base_config
+        self.residual = residual
+        self.impedance = impedance or ImpedanceCorrection()
+        self.base_only = bool(base_only)
         self.residual_scale = float(residual_scale)
         self.force_bound = float(force_bound)
         self.residual_bound = self.residual_scale * self.force_bound
         self.observe_base_command = bool(observe_base_command)
-        self.observe_error = bool(observe_error)
-        self.scenarios = scenarios
+        self.observe_base_state = bool(observe_base_state)
+        self.observe_phase = bool(observe_phase)
         self.error_scale = float(error_scale)
         self.force_scale = float(force_scale)
         self.force_weight = float(force_weight)
         self.residual_weight = float(residual_weight)
         self.change_weight = float(change_weight)
+        self.deviation_weight = float(deviation_weight)
         self.failure_cost = float(failure_cost)
+        self.cost_clip = float(cost_clip)
         self.record = bool(record)
         self.render_mode = render_mode
         self._env_kwargs = dict(env_kwargs)
-        self.scenario: dict[str, Any] = {}
-        self._build_inner({})
+        self.inner: ArmContactEnv = TASKS[task](**env_kwargs, render_mode=render_mode)
+        self.controller = (None if base is None else
+                           CONTROLLERS[base].from_env(self.inner, base_config))
         dt = self.inner.dt_physics
         ratio = float(agent_dt) / dt
         if not (ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
@@ -209,29 +267,42 @@ class ArmResidualEnv(gym.Env):
                              f"got {agent_dt!r}")
         self.n_inner = int(round(ratio))
         self.agent_dt = self.n_inner * dt
+        # Gymnasium's convention (as Reacher-v5): one frame per agent step plays in real time
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.agent_dt))}
         self.episode_steps = int(math.ceil(self.inner.duration / self.agent_dt - 1e-9))
         self.max_force = self.inner.max_force
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        size = (OBSERVATION_SIZE + (4 if self.observe_error else 0)
-                + (2 if self.observe_base_command else 0))
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
-        self._reset_episode_state(self.inner._last_obs.astype(np.float64))
+        n_action = 2 if residual == "force" else 6
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self._state_keys: tuple[str, ...] = (
+            tuple(getattr(self.controller, "STATE_KEYS", ())) if self.observe_base_state else ())
+        self._names = self._build_names(n_action)
+        self.observation_space = spaces.Box(-OBSERVATION_CLIP, OBSERVATION_CLIP,
+                                            shape=(len(self._names),), dtype=np.float32)
+        self._reset_episode_state(np.zeros(self.inner.observation_space.shape), 0.0)
 
     # ------------------------------------------------------------------ construction
-    def _build_inner(self, scenario: dict[str, Any]) -> None:
-        kwargs = {**self._env_kwargs, **scenario, "render_mode": self.render_mode}
-        self.inner: ArmContactEnv = TASKS[self.task](**kwargs)
-        if self.base_name is None:
-            self.controller = None
-        else:
-            from baselines import CONTROLLERS
+    def _build_names(self, n_action: int) -> tuple[str, ...]:
+        names = ["e_x", "e_y", "edot_x", "edot_y", "x_x", "x_y", "xdot_x", "xdot_y",
+                 "deflection_x", "deflection_y", "tau_e_x", "tau_e_y"]
+        if self.observe_phase:
+            names += ["sin_t", "cos_t", "t_fraction"]
+        if self.observe_base_command:
+            names += ["base_x", "base_y"]
+        for key in self._state_keys:
+            names += [f"{key}_x", f"{key}_y"]
+        names += [f"prev_action_{i}" for i in range(n_action)]
+        return tuple(names)
 
-            self.controller = CONTROLLERS[self.base_name].from_env(self.inner, self.base_config)
+    def observation_names(self) -> tuple[str, ...]:
+        """The name of each observation entry, in order."""
+        return self._names
 
-    def _reset_episode_state(self, inner_obs: np.ndarray) -> None:
+    def _reset_episode_state(self, inner_obs: np.ndarray, t: float) -> None:
         self._inner_obs = inner_obs
+        self._t = t
         self._base = np.zeros(2)
-        self._prev_action = np.zeros(2)
+        self._prev_action = np.zeros(self.action_space.shape[0])
+        self._prev_effective = np.zeros(2)
         self._agent_steps = 0
         self._failure: str | None = None
         self._trace: dict[str, list] = {}
@@ -251,35 +322,51 @@ class ArmResidualEnv(gym.Env):
         return self.inner.target_impedance
 
     def config(self) -> dict[str, Any]:
-        """The configuration as plain data (for logs and reports)."""
+        """The configuration as plain data (for logs, reports and rebuilding the env)."""
         return {
             "task": self.task, "base": self.base_name,
             "base_config": repr(self.base_config) if self.base_config is not None else None,
+            "residual": self.residual, "impedance": asdict(self.impedance),
+            "base_only": self.base_only,
             "agent_dt": self.agent_dt, "residual_scale": self.residual_scale,
             "force_bound": self.force_bound, "observe_base_command": self.observe_base_command,
-            "observe_error": self.observe_error,
-            "scenarios": self.scenarios, "error_scale": self.error_scale,
+            "observe_base_state": self.observe_base_state, "observe_phase": self.observe_phase,
+            "error_scale": self.error_scale,
             "force_scale": self.force_scale, "force_weight": self.force_weight,
             "residual_weight": self.residual_weight, "change_weight": self.change_weight,
-            "failure_cost": self.failure_cost, "env_kwargs": dict(self._env_kwargs),
-            "inner": self.inner.config(), "scenario": dict(self.scenario),
+            "deviation_weight": self.deviation_weight,
+            "failure_cost": self.failure_cost, "cost_clip": self.cost_clip,
+            "env_kwargs": dict(self._env_kwargs), "inner": self.inner.config(),
         }
 
     # ------------------------------------------------------------------ helpers
     def _agent_observation(self) -> np.ndarray:
-        inner = self._inner_obs
-        obs = np.array(inner, dtype=np.float64)
-        obs[_TAU_E] /= self.force_bound
-        parts = [obs]
-        if self.observe_error:
-            parts.append((inner[_X] - inner[_X_R]) / self.error_scale)
-            parts.append((inner[_XDOT] - inner[_XDOT_R]) / (10.0 * self.error_scale))
+        o = self._inner_obs
+        parts = [
+            (o[_X] - o[_X_R]) / self.error_scale,
+            (o[_XDOT] - o[_XDOT_R]) / (10.0 * self.error_scale),
+            (o[_X] - _WORKSPACE_CENTRE) / 0.3,
+            o[_XDOT] / 0.5,
+            (o[_X_R] - o[_X_D]) / 0.05,
+            o[_TAU_E] / self.force_scale,
+        ]
+        if self.observe_phase:
+            t = self._t
+            parts.append(np.array([math.sin(t), math.cos(t), t / self.inner.duration]))
         if self.observe_base_command:
             parts.append(self._base / self.force_bound)
-        return np.concatenate(parts).astype(np.float32)
+        if self._state_keys:
+            state = self.controller.internal_state()
+            scales = {"g_hat": 1.0, "xi1": 0.01, "v1": self.error_scale, "z1": self.error_scale,
+                      "z2": 0.2}
+            parts += [state[key][0] / scales.get(key, 1.0) for key in self._state_keys]
+        parts.append(self._prev_action)
+        obs = np.concatenate(parts)
+        np.clip(obs, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=obs)
+        return obs.astype(np.float32)
 
     def _observation(self) -> np.ndarray:
-        """The current observation (without advancing anything)."""
+        """The current observation (without advancing anything), as the base envs'."""
         return self._agent_observation()
 
     def _base_command(self, obs: np.ndarray, episode_start: bool) -> np.ndarray:
@@ -299,32 +386,29 @@ class ArmResidualEnv(gym.Env):
         tr.setdefault("residual", []).append(residual.copy())
 
     def _validate_action(self, action: Any) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        n = self.action_space.shape[0]
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be {n} real numbers, got {action!r}") from None
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"action must be real numbers (got dtype {a.dtype}): "
+                             f"a Box(-1, 1, ({n},)) action, {action!r}")
+        if a.shape != (n,):
+            raise ValueError(f"action must have shape ({n},), got {a.shape}")
+        a = a.astype(np.float64)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite (no NaN or inf), got {a}")
         return np.clip(a, -1.0, 1.0)
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Reset; ``options`` may pin ``"scenario"`` (a dict of base-env kwargs); the rest
-        goes to the base environment's reset (``q``, ``dq``, ``start_position``, ...)."""
+        """Reset; ``options`` go to the base environment's reset (``scenario``, ``q``,
+        ``qdot``, ``start_position``, ...) and are validated there."""
         super().reset(seed=seed)
-        options = dict(options or {})
-        pinned = options.pop("scenario", None)
-        if pinned is not None:
-            scenario = dict(pinned)
-        elif self.scenarios is not None:
-            scenario = draw_scenario(self.np_random, self.scenarios, self.task)
-        else:
-            scenario = {}
-        if scenario != self.scenario:
-            self.scenario = scenario
-            self._build_inner(scenario)
         inner_seed = int(self.np_random.integers(2**31 - 1))
-        inner_obs, info = self.inner.reset(seed=inner_seed, options=options or None)
-        self._reset_episode_state(inner_obs.astype(np.float64))
+        inner_obs, info = self.inner.reset(seed=inner_seed, options=options)
+        self._reset_episode_state(inner_obs.astype(np.float64), float(info["t"]))
         self._xdot_prev = np.array(info["xdot"])
         try:
             self._base = self._base_command(inner_obs, episode_start=True)
@@ -334,9 +418,6 @@ class ArmResidualEnv(gym.Env):
         self._record(info, zeros, zeros)
         info = dict(info)
         info.update(base_command=self._base.copy(), residual=zeros)
-        if pinned is not None or self.scenarios is not None:
-            # else the base env's own info["scenario"] (its ``scenario=`` presets) stays
-            info["scenario"] = dict(scenario)
         return self._agent_observation(), info
 
     def step(self, action: Any):
@@ -344,18 +425,29 @@ class ArmResidualEnv(gym.Env):
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
-        residual = a * self.residual_bound
+        impedance_mode = self.residual == "impedance" and not self.base_only
+        if impedance_mode:
+            kp, kd, feedforward = self.impedance.gains(a)
+            corr_bound = self.impedance.correction_bound
+            residual = np.zeros(2)
+        else:
+            residual = np.zeros(2) if self.base_only else a * self.residual_bound
         bound = self.max_force
         impedance = self.inner.target_impedance
         dt = self.inner.dt_physics
-        track_sum = 0.0
-        force_sum = 0.0
+        track_sum = force_sum = clipped_sum = 0.0
+        correction_sum = np.zeros(2)
         n = 0
         terminated = truncated = False
         info: dict[str, Any] = {}
         xdot_prev = self._xdot_prev
+        o = self._inner_obs
         for _ in range(self.n_inner):
             base = self._base
+            if impedance_mode:
+                residual = kp * (o[_X_R] - o[_X]) + kd * (o[_XDOT_R] - o[_XDOT]) + feedforward
+                np.clip(residual, -corr_bound, corr_bound, out=residual)
+                correction_sum += residual
             command = np.clip(base + residual, -bound, bound)
             obs, _, terminated, truncated, info = self.inner.step(command)
             n += 1
@@ -370,8 +462,10 @@ class ArmResidualEnv(gym.Env):
                                      self.error_scale, self.force_scale)
             track_sum += float(track)
             force_sum += float(force)
+            clipped_sum += min(float(track) + self.force_weight * float(force), self.cost_clip)
             self._record(info, base, command - base)
-            self._inner_obs = obs.astype(np.float64)
+            o = self._inner_obs = obs.astype(np.float64)
+            self._t = float(info["t"])
             try:
                 self._base = self._base_command(obs, episode_start=False)
             except FloatingPointError as err:
@@ -382,24 +476,39 @@ class ArmResidualEnv(gym.Env):
                 break
         self._xdot_prev = xdot_prev
         self._agent_steps += 1
-        change = a - self._prev_action
+        if impedance_mode:
+            effective = correction_sum / (max(n, 1) * max(self.impedance.correction_bound, 1e-12))
+        elif self.base_only:
+            effective = np.zeros(2)
+        else:
+            effective = a
+        change = effective - self._prev_effective
+        self._prev_effective = effective
         self._prev_action = a
-        effort = -(self.residual_weight * float(a @ a)
-                   + self.change_weight * float(change @ change))
+        effort = (self.residual_weight * float(effective @ effective)
+                  + self.change_weight * float(change @ change))
+        # training only: a pull towards the zero action (the centre gains), not a cost
+        deviation = self.deviation_weight * float(a @ a) if impedance_mode else 0.0
         if terminated:
             left = max(self.episode_steps - self._agent_steps, 0)
-            tracking = -self.failure_cost * (left + 1)
+            cost = self.failure_cost * (left + 1)
+            reward = -self.cost_clip * (left + 1) - effort - deviation
             truncated = False
         else:
-            tracking = -(track_sum + self.force_weight * force_sum) / max(n, 1)
-        reward = tracking + effort
+            cost = (track_sum + self.force_weight * force_sum) / max(n, 1)
+            reward = -clipped_sum / max(n, 1) - effort - deviation
         out = dict(info)
         out.update(
-            base_command=self._base.copy(), residual=residual, command=np.clip(
-                self._base + residual, -bound, bound),
+            base_command=self._base.copy(),
+            residual=(correction_sum / max(n, 1) if impedance_mode else residual),
+            command=np.clip(self._base + residual, -bound, bound),
+            cost=cost + effort,
             cost_tracking=track_sum / max(n, 1), cost_force=force_sum / max(n, 1),
-            reward_tracking=tracking, reward_effort=effort, failure=self._failure,
+            reward_tracking=reward + effort + deviation, reward_effort=-effort,
+            reward_deviation=-deviation, failure=self._failure,
         )
+        if impedance_mode:
+            out.update(kp=kp, kd=kd, feedforward=feedforward)
         return self._agent_observation(), float(reward), bool(terminated), bool(truncated), out
 
     # ------------------------------------------------------------------ recording

@@ -1,0 +1,33 @@
+# The recommended residual configuration (docs/residual.md): TD3 sets the gains of an
+# impedance correction (residual="impedance") on top of AFFTCFIC, centred on the tuned
+# constant gains, so its zero action is the constant-gain correction. Read by
+#   affenv-train --algo td3 --hyperparams agents/hyperparams/td3_impedance.yaml
+# Keys under `algorithm:` are ResidualTD3 constructor arguments; `env:` residual-env kwargs.
+run:
+  total_timesteps: 40000     # agent steps
+  n_envs: 1
+  eval_freq: 4000            # agent steps between validation evaluations
+  n_eval_episodes: 10        # validation scenario seeds 20000-20009 per evaluation
+  checkpoint_freq: 20000
+  action_noise_std: 0.1      # Gaussian exploration noise in [-1, 1] units (100 N/m of K_p)
+env:
+  residual: impedance
+  impedance: tuned           # centre = agents/pretrained/constant_gains.json
+  agent_dt: 0.02
+  deviation_weight: 0.02     # training pull towards the centre gains (not a cost)
+algorithm:
+  learning_rate: 0.0003      # the critic's
+  actor_learning_rate: 0.00003
+  buffer_size: 100000
+  learning_starts: 2000      # collected with the zero action (the constant-gain correction)
+  actor_burn_in: 8000        # the actor stays still while the critic learns
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.95                # 20-step (0.4 s) horizon at 50 Hz
+  train_freq: 4
+  gradient_steps: 4
+  policy_delay: 2
+  target_policy_noise: 0.1
+  target_noise_clip: 0.2
+  policy_kwargs:
+    net_arch: [128, 128]

@@ -1,0 +1,83 @@
+"""Shipped residual agents: trained models and the configuration that rebuilds their env.
+
+    from agents import pretrained
+
+    pretrained.names()                       # the shipped agents
+    model, make_env = pretrained.load()      # the recommended one
+    env = make_env(scenario="hard")          # "train", "nominal", "easy", "medium", "hard"
+    base = make_env(scenario="hard", base_only=True)   # the same env, the base alone
+    action, _ = model.predict(obs, deterministic=True)
+
+Each agent is a folder ``agents/pretrained/<name>/`` with ``model.zip`` (stable-baselines3;
+weights and optimiser state, no replay buffer) and ``config.json`` (the algorithm, the
+residual-env kwargs it was trained with, the training command and cost). ``index.json``
+names the recommended agent. ``constant_gains.json`` holds the tuned constant-gain
+correction (:mod:`agents.constant_gain`).
+
+SB3 model files are pickles: loading one runs code from it. Load only files you trust (the
+ones shipped here, or your own).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+PRETRAINED_DIR = Path(__file__).resolve().parent
+ENV_ID = "affenv/ArmWallResidual-v0"
+
+
+def _index() -> dict[str, Any]:
+    path = PRETRAINED_DIR / "index.json"
+    return json.loads(path.read_text()) if path.is_file() else {"recommended": None}
+
+
+def names() -> list[str]:
+    """The names of the shipped agents (folders with a ``model.zip``), sorted."""
+    return sorted(p.parent.name for p in PRETRAINED_DIR.glob("*/model.zip"))
+
+
+def recommended() -> str:
+    """The name of the recommended agent (``index.json``)."""
+    name = _index().get("recommended")
+    if not name:
+        raise LookupError("no recommended agent is shipped (agents/pretrained/index.json)")
+    return name
+
+
+def config(name: str) -> dict[str, Any]:
+    """The ``config.json`` of a shipped agent."""
+    folder = PRETRAINED_DIR / name
+    if not (folder / "model.zip").is_file():
+        raise ValueError(f"no shipped agent {name!r}; shipped: {names()}")
+    return json.loads((folder / "config.json").read_text())
+
+
+def env_maker(env_kwargs: dict[str, Any]) -> Callable[..., gym.Env]:
+    """``make_env(**overrides)``: the residual env with ``env_kwargs``, overridden by
+    ``overrides`` (e.g. ``scenario="hard"``, ``base_only=True``, ``record=True``)."""
+    import affenv  # noqa: F401  (registers the IDs)
+
+    def make_env(**overrides: Any) -> gym.Env:
+        return gym.make(ENV_ID, **{**env_kwargs, **overrides})
+
+    return make_env
+
+
+def load(name: str | None = None) -> tuple[Any, Callable[..., gym.Env]]:
+    """``(model, make_env)`` of the named shipped agent (default: the recommended one).
+
+    ``make_env(**overrides)`` builds the residual env exactly as the agent was trained
+    (training distribution ``scenario="train"``); pass ``scenario=`` for a preset and
+    ``base_only=True`` for the base alone in the same env.
+    """
+    from agents.algorithms import ALGORITHMS
+
+    name = name or recommended()
+    cfg = config(name)
+    model = ALGORITHMS[cfg["algo"]].load(PRETRAINED_DIR / name / "model.zip", device="cpu")
+    return model, env_maker(cfg["env_kwargs"])

@@ -1,0 +1,232 @@
+"""The residual-RL results of docs/residual.md, from trained run folders, in one command.
+
+    python scripts/residual_results.py --runs runs/final --workers 2
+
+For each scenario preset (``train``, ``nominal``, ``easy``, ``medium``, ``hard``) and each
+method (the base alone, the tuned constant-gain correction, every run folder under
+``--runs``: each RL configuration and training seed, with the model chosen on the
+validation seeds, ``best/best_model.zip``), scores the 20 held-out test seeds 10000-10019
+(``nominal`` is deterministic: one episode). Writes ``docs/residual_results.json`` (per-seed
+costs and metrics, paired differences against the base and the constant-gain correction
+with 95 % Student-t intervals, win rates, failures, peak forces; across the training seeds
+of each configuration the interquartile mean of the per-seed mean cost with a 95 %
+bootstrap interval), ``docs/residual_learning_curve.png`` (validation cost, mean and 95 %
+interval over training seeds, against the two references) and the block between
+``<!-- results:start -->`` and ``<!-- results:end -->`` of ``docs/residual.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _job(preset: str, label: str, spec: dict[str, Any], seeds: list[int]) -> tuple:
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.algorithms import ZeroPolicy
+    from agents.compare import load_run
+    from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
+    from agents.evaluation import base_kwargs_of, evaluate_on_seeds
+
+    if spec["kind"] == "base":
+        kwargs, policy = base_kwargs_of(constant_gain_env_kwargs()), ZeroPolicy(6)
+    elif spec["kind"] == "constant":
+        kwargs, policy = constant_gain_env_kwargs(), constant_gain_policy()
+    else:
+        policy, cfg = load_run(spec["path"], spec["which"])
+        kwargs = cfg["env_kwargs"]
+    start = time.perf_counter()
+    res = evaluate_on_seeds(kwargs, policy, seeds, scenario=preset)
+    res["eval_seconds"] = time.perf_counter() - start
+    return preset, label, res
+
+
+def configuration_of(run_dir: Path) -> tuple[str, int]:
+    """``(configuration name, training seed)`` of a run folder named ``<config>_seed<N>``."""
+    name, _, seed = run_dir.name.rpartition("_seed")
+    return name, int(seed)
+
+
+def learning_curve_figure(runs: list[Path], references: dict[str, float], path: Path) -> None:
+    """Validation cost per agent step against agent steps: mean and 95 % t-interval over
+    the training seeds of each configuration; the references as horizontal lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from agents.compare import validation_curves
+    from agents.evaluation import mean_ci
+
+    groups: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+    for run, (t, cost) in validation_curves(runs).items():
+        groups[configuration_of(Path(run))[0]].append((t, cost.mean(axis=1)))
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for config, curves in sorted(groups.items()):
+        steps = sorted(set.intersection(*(set(t.tolist()) for t, _ in curves)))
+        stats = [mean_ci([c[list(t).index(s)] for t, c in curves]) for s in steps]
+        mean = np.array([m for m, _ in stats])
+        half = np.array([h for _, h in stats])
+        line, = ax.plot(steps, mean, marker="o", ms=3, label=f"{config} ({len(curves)} seeds)")
+        ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
+    for (name, value), style in zip(references.items(), ("--", ":"), strict=False):
+        ax.axhline(value, color="k", ls=style, lw=1, label=name)
+    ax.set_xlabel("agent steps")
+    ax.set_ylabel("validation cost per agent step (10 seeds)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("Residual learning: mean and 95 % interval over training seeds", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
+              ) -> dict[str, Any]:
+    """Paired statistics against the base and the constant-gain correction, and the
+    interquartile mean across the training seeds of each configuration."""
+    from agents.compare import BASE, CONSTANT
+    from agents.evaluation import interquartile_mean, paired_comparison
+
+    across: dict[str, Any] = {}
+    for preset, rows in results.items():
+        for label, entry in rows.items():
+            if label != BASE:
+                entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
+            if label not in (BASE, CONSTANT):
+                entry["paired_vs_constant"] = paired_comparison(entry["per_seed"],
+                                                                rows[CONSTANT]["per_seed"])
+        across[preset] = {
+            config: interquartile_mean([rows[label]["summary"]["cost"] for label in labels])
+            for config, labels in configs.items() if len(labels) > 1}
+    return across
+
+
+def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
+    from agents.compare import results_table
+
+    parts = []
+    for preset, rows in results.items():
+        n = len(next(iter(rows.values()))["per_seed"])
+        parts.append(f"\n#### scenario `{preset}` ({n} held-out seed{'s' * (n > 1)})\n\n")
+        parts.append(results_table(rows))
+        extra = [(label, e["paired_vs_constant"]) for label, e in rows.items()
+                 if "paired_vs_constant" in e]
+        if extra:
+            parts.append("\n| method | paired diff vs constant-gain | win rate vs constant |\n"
+                         "|---|---|---|\n")
+            parts += [f"| {label} | {pc['mean_diff']:+.3g} ± {pc['ci95']:.2g} | "
+                      f"{pc['win_rate']:.2f} |\n" for label, pc in extra]
+        if across.get(preset):
+            parts.append("\n| configuration | IQM of mean cost over training seeds | 95 % "
+                         "bootstrap CI |\n|---|---|---|\n")
+            parts += [f"| {config} | {v['iqm']:.3g} | [{v['ci_low']:.3g}, {v['ci_high']:.3g}] "
+                      f"|\n" for config, v in across[preset].items()]
+    return "".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from baselines.evaluate import write_marked_block
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--runs", type=Path, nargs="+", required=True,
+                   help="folders holding run folders <config>_seed<N>, or run folders")
+    p.add_argument("--which", choices=["best", "last"], default="best")
+    p.add_argument("--presets", nargs="+", default=None)
+    p.add_argument("--seeds", type=int, default=20, help="held-out test seeds per preset")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--json", type=Path, default=ROOT / "docs" / "residual_results.json")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "residual.md")
+    p.add_argument("--figure", type=Path, default=ROOT / "docs" / "residual_learning_curve.png")
+    args = p.parse_args(argv)
+    from agents.compare import BASE, CONSTANT
+    from agents.evaluation import PRESET_NAMES, TEST_SEEDS
+
+    presets = args.presets or list(PRESET_NAMES)
+    if not 1 <= args.seeds <= len(TEST_SEEDS):
+        p.error(f"--seeds must lie in [1, {len(TEST_SEEDS)}]")
+    runs: list[Path] = []
+    for folder in args.runs:
+        runs += ([folder] if (folder / "config.json").is_file()
+                 else sorted(r.parent for r in folder.glob("*/config.json")))
+    if not runs:
+        p.error(f"no run folders (with config.json) under {args.runs}")
+    methods: dict[str, dict[str, Any]] = {BASE: {"kind": "base"},
+                                          CONSTANT: {"kind": "constant"}}
+    configs: dict[str, list[str]] = defaultdict(list)
+    for run in runs:
+        config, seed = configuration_of(run)
+        label = f"{config} seed {seed}"
+        methods[label] = {"kind": "run", "path": str(run), "which": args.which}
+        configs[config].append(label)
+    jobs = [(preset, label, spec, [0] if preset == "nominal" else
+             list(TEST_SEEDS[:args.seeds])) for preset in presets
+            for label, spec in methods.items()]
+    start = time.perf_counter()
+    results: dict[str, dict[str, Any]] = {preset: {} for preset in presets}
+    from tqdm import tqdm
+
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futures = [pool.submit(_job, *job) for job in jobs]
+        for future in tqdm(futures, desc="episodes sets"):
+            preset, label, res = future.result()
+            results[preset][label] = res
+    for preset in presets:  # keep the method order
+        results[preset] = {label: results[preset][label] for label in methods}
+    across = summarise(results, configs)
+    from affenv.reporting import jsonable
+
+    meta = {"command": "python scripts/residual_results.py " + " ".join(argv or []),
+            "runs": [str(r) for r in runs], "model": args.which,
+            "test_seeds": list(TEST_SEEDS[:args.seeds]),
+            "eval_seconds": time.perf_counter() - start}
+    for run in runs:
+        report = run / "report.json"
+        if report.is_file():
+            rep = json.loads(report.read_text())
+            meta.setdefault("training", {})[run.name] = {
+                "train_seconds": rep.get("train_seconds"),
+                "total_timesteps": rep.get("total_timesteps"),
+                "agent_steps_per_second": rep.get("agent_steps_per_second")}
+    args.json.write_text(json.dumps(jsonable({"meta": meta, "across_training_seeds": across,
+                                              "results": results}), indent=1) + "\n")
+    references = {}
+    if "train" in results:
+        val_costs = _validation_references()
+        references = {f"{BASE} (validation)": val_costs[0],
+                      f"{CONSTANT} (validation)": val_costs[1]}
+    learning_curve_figure(runs, references, args.figure)
+    write_marked_block(args.doc, markdown(results, across))
+    print(markdown(results, across))
+    print(f"{meta['eval_seconds']:.0f} s; wrote {args.json}, {args.figure}, {args.doc}")
+    return 0
+
+
+def _validation_references() -> tuple[float, float]:
+    """The base's and the constant-gain correction's cost per agent step on the validation
+    seeds (the learning curve's reference lines)."""
+    from agents.algorithms import ZeroPolicy
+    from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
+    from agents.evaluation import VALIDATION_SEEDS, base_kwargs_of, evaluate_on_seeds
+
+    kwargs = constant_gain_env_kwargs()
+    base = evaluate_on_seeds(base_kwargs_of(kwargs), ZeroPolicy(6), VALIDATION_SEEDS)
+    const = evaluate_on_seeds(kwargs, constant_gain_policy(), VALIDATION_SEEDS)
+    return base["summary"]["cost"], const["summary"]["cost"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
