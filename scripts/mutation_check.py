@@ -6,6 +6,7 @@ replacement is applied there, and the quick suite runs in the copy::
 
     python -m pytest -m "not slow" -x -q -p no:cacheprovider
 
+(without ``tests/test_mutation_list.py``, which fails for any planted mutation by design)
 with the copy as working directory and ``PYTHONPATH``, so that the copy's packages shadow the
 editable install of the original checkout. Before the mutations, two self-checks run in a
 copy: ``import affenv, baselines, agents`` must resolve inside the copy, and a deliberately
@@ -52,6 +53,9 @@ ROOT = Path(__file__).resolve().parents[1]
 EXCLUDE = {".git", "results", "runs", "build", "dist", "__pycache__", ".pytest_cache",
            ".ruff_cache", ".mypy_cache"}
 QUICK = [sys.executable, "-m", "pytest", "-m", "not slow", "-x", "-q", "-p", "no:cacheprovider"]
+#: tests/test_mutation_list.py checks that each mutation's text occurs in the code, so it
+#: fails for every planted mutation: it is left out of the runs (it is not a kill)
+LIST_TEST = "--ignore=tests/test_mutation_list.py"
 CANARY = Mutation("canary_broken_import", "affenv/__init__.py", "", "",
                   "self-check: the copy's affenv raises at import")
 _FAILED = re.compile(r"^(FAILED|ERROR) (\S+)", re.MULTILINE)
@@ -121,7 +125,7 @@ def environment(tree: Path) -> dict[str, str]:
 def run_suite(tree: Path, extra: list[str], timeout: float) -> tuple[int | None, str, float]:
     """``(return code or None on timeout, output, seconds)`` of the quick suite in ``tree``."""
     start = time.perf_counter()
-    proc = subprocess.Popen(QUICK + extra, cwd=tree, env=environment(tree),
+    proc = subprocess.Popen(QUICK + [LIST_TEST] + extra, cwd=tree, env=environment(tree),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     try:
@@ -234,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     print(f"mutation check: {len(selected)} mutations, source "
           f"{args.rev or 'working tree'} of {ROOT}, jobs {args.jobs}, timeout {args.timeout:.0f} "
-          f"s, command: {' '.join(QUICK[1:] + extra)}", flush=True)
+          f"s, command: {' '.join(QUICK[1:] + [LIST_TEST] + extra)}", flush=True)
     with tempfile.TemporaryDirectory(prefix="mutation-check-") as tmp:
         workdir = Path(tmp)
         template = make_template(args.rev, workdir)

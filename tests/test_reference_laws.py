@@ -3,7 +3,7 @@
 ``PaperAFFTCFIC`` and ``PaperAFIC`` below are written from the paper (eq. (4)-(5), (7), (11),
 (12), (16)-(19)) and from the decisions that ``docs/reproduction.md`` records where the paper
 is silent (rule base, Levant initial state, ``xi2 = 0``, explicit Euler, AFIC's law), with
-plain numpy on 2-vectors and explicit loops over rules, and nothing imported from
+plain numpy on 2-vectors, one row ``k`` of the weights at a time, and nothing imported from
 ``baselines``. Each is driven alongside the real controller on the real environment, with
 random nonzero initial weights, through seconds of wall contact: every action must agree to
 float32 round-off and every exposed internal signal to float64 round-off. A second group
@@ -198,7 +198,8 @@ class PaperPD:
 
 def random_weights(seed: int, scale: float = 0.5):
     """Nonzero initial weights ``(theta_D0 (2, l, 2), theta_C0 (2, l, 2), theta_G0 (2, l))``:
-    kg, kg/s and N (G: around the arm's weight, so that the run is a sensible one)."""
+    kg, kg/s and N, normal with standard deviation ``scale``; G's y entries offset by 5 N
+    (a partial gravity prior, so that the run stays a sensible one)."""
     rng = np.random.default_rng(seed)
     w_d = rng.normal(scale=scale, size=(2, N_RULES, 2))
     w_c = rng.normal(scale=scale, size=(2, N_RULES, 2))
