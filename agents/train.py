@@ -51,6 +51,18 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
     return data
 
 
+def resolve_env_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The residual-env kwargs of a run: ``scenario`` defaults to ``"train"``, and
+    ``impedance: tuned`` becomes the tuned constant gains (``agents/pretrained/
+    constant_gains.json``) as the centre of the impedance correction."""
+    kwargs = {"scenario": "train", **kwargs}
+    if kwargs.get("impedance") == "tuned":
+        from agents.constant_gain import constant_gain_env_kwargs
+
+        kwargs["impedance"] = constant_gain_env_kwargs()["impedance"]
+    return kwargs
+
+
 def versions() -> dict[str, str]:
     return package_versions(("affenv", "stable-baselines3", "torch", "gymnasium", "numpy",
                              "pymunk"), with_platform=True)
@@ -116,11 +128,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     kwargs = {**hp.get("env", {}), **(env_kwargs or {})}
     if no_base:
         kwargs.update(NO_BASE_KWARGS)
-    kwargs.setdefault("scenario", "train")
-    if kwargs.get("impedance") == "tuned":  # centred on the tuned constant gains
-        from agents.constant_gain import constant_gain_env_kwargs
-
-        kwargs["impedance"] = constant_gain_env_kwargs()["impedance"]
+    kwargs = resolve_env_kwargs(kwargs)
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
     run_dir = prepare_run_dir(Path(out) / name, overwrite)
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
@@ -148,6 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--presets", nargs="+", default=None)
     p.add_argument("--seeds", type=int, default=20, help="held-out test seeds per preset")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--cache", type=Path, default=None,
+                   help="keep each finished (preset, method) result here and reuse it")
+    p.add_argument("--only", nargs="+", default=None,
+                   help="score only these methods now (with --cache, to fill it in parts)")
     p.add_argument("--json", type=Path, default=ROOT / "docs" / "residual_results.json")
     p.add_argument("--doc", type=Path, default=ROOT / "docs" / "residual.md")
     p.add_argument("--figure", type=Path, default=ROOT / "docs" / "residual_learning_curve.png")
@@ -175,21 +180,44 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(preset, label, spec, [0] if preset == "nominal" else
              list(TEST_SEEDS[:args.seeds])) for preset in presets
             for label, spec in methods.items()]
+    jobs.sort(key=lambda job: job[0] == "nominal")  # jobs[0] has the test seeds
+    if args.only is not None and args.cache is None:
+        p.error("--only needs --cache")
     start = time.perf_counter()
     results: dict[str, dict[str, Any]] = {preset: {} for preset in presets}
     from tqdm import tqdm
 
+    from affenv.reporting import jsonable
+
+    def cached(preset: str, label: str) -> Path | None:
+        if args.cache is None:
+            return None
+        return args.cache / f"{preset}__{label.replace(' ', '_')}__{len(jobs[0][3])}.json"
+
+    todo = []
+    for job in jobs:
+        path = cached(job[0], job[1])
+        if path is not None and path.is_file():  # a finished job of an earlier run
+            results[job[0]][job[1]] = json.loads(path.read_text())
+        elif args.only is None or any(job[1].startswith(o) for o in args.only):
+            todo.append(job)
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(_job, *job) for job in jobs]
-        for future in tqdm(futures, desc="episodes sets"):
+        futures = [pool.submit(_job, *job) for job in todo]
+        for future in tqdm(futures, desc="episode sets"):
             preset, label, res = future.result()
             results[preset][label] = res
+            path = cached(preset, label)
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_text(json.dumps(jsonable(res)))
+    if args.only is not None:
+        print(f"scored {len(todo)} (preset, method) sets into {args.cache}")
+        return 0
     for preset in presets:  # keep the method order
         results[preset] = {label: results[preset][label] for label in methods}
     across = summarise(results, configs)
-    from affenv.reporting import jsonable
-
-    meta = {"command": "python scripts/residual_results.py " + " ".join(argv or []),
+    meta = {"command": "python scripts/residual_results.py "
+                       + " ".join(sys.argv[1:] if argv is None else argv),
             "runs": [str(r) for r in runs], "model": args.which,
             "test_seeds": list(TEST_SEEDS[:args.seeds]),
             "eval_seconds": time.perf_counter() - start}

@@ -3,6 +3,7 @@ seeding, the training CLI (fast), and a slow learning test with a negative contr
 
 import json
 import pickle
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -25,6 +26,7 @@ from agents.evaluation import (
     TEST_SEEDS,
     TRAIN_SEED_LIMIT,
     VALIDATION_SEEDS,
+    base_kwargs_of,
     evaluate_on_seeds,
     paired_comparison,
     rollout_cost,
@@ -469,39 +471,55 @@ def test_paired_comparison():
 
 
 # ------------------------------------------------------------------ learning (slow)
-LEARN_KWARGS = {"duration": 4.0}
 LEARN_SEEDS = TEST_SEEDS[:10]
 
 
-def improves_on_base(policy, base_results):
+def small_recommended(steps_scale=1.0):
+    """The recommended configuration, small: 4 s episodes, a shorter warm-up and burn-in,
+    a faster actor."""
+    from agents.train import load_hyperparams, resolve_env_kwargs
+
+    hp = load_hyperparams("td3", Path(__file__).parents[1] / "agents" / "hyperparams"
+                          / "td3_impedance.yaml")
+    kwargs = resolve_env_kwargs({**hp["env"], "duration": 4.0, "scenario": "train"})
+    hp["algorithm"].update(learning_starts=500, actor_burn_in=1500,
+                           actor_learning_rate=1e-4, buffer_size=20_000)
+    return hp, kwargs
+
+
+def improves_on_base(policy, kwargs, base_results):
     """The check: on held-out seeds, the paired cost difference against the base is
-    negative with its whole 95 % interval, and the nominal scenario is not worse by more
-    than 10 %."""
-    res = evaluate_on_seeds(LEARN_KWARGS, policy, LEARN_SEEDS)
+    negative with its whole 95 % interval, and the nominal scenario is not worse."""
+    res = evaluate_on_seeds(kwargs, policy, LEARN_SEEDS)
     pc = paired_comparison(res["per_seed"], base_results["per_seed"])
-    nominal_ok = res["nominal"]["cost"] <= 1.1 * base_results["nominal"]["cost"]
-    return pc["mean_diff"] + pc["ci95"] < 0 and nominal_ok, pc, res
+    nominal = evaluate_on_seeds(kwargs, policy, [0], scenario="nominal")["per_seed"][0]
+    base_nominal = evaluate_on_seeds(base_kwargs_of(kwargs), ZeroPolicy(6), [0],
+                                     scenario="nominal")["per_seed"][0]
+    ok = pc["mean_diff"] + pc["ci95"] < 0 and nominal["cost"] <= base_nominal["cost"]
+    return ok, pc, res
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(600)
-def test_residual_sac_improves_on_base_and_negative_control_fails():
-    from agents.train import load_hyperparams, make_model
+@pytest.mark.timeout(900)
+def test_small_recommended_agent_improves_on_base_and_negative_control_fails():
+    """Residual TD3 on the impedance space (small) beats AFFTCFIC on held-out seeds; the
+    same training with the reward's sign flipped (it learns to raise the cost) fails the
+    same check, so the check measures what was learned."""
+    from gymnasium.wrappers import TransformReward
 
-    base = evaluate_on_seeds(LEARN_KWARGS, ZeroPolicy(), LEARN_SEEDS)
-    hp = load_hyperparams("sac")
-    env = gym.make("affenv/ArmWallResidual-v0", scenarios="train", **LEARN_KWARGS)
-    model = make_model("sac", env, hp, seed=0)
-    # negative control: the same network, untrained, with a non-zero (random) actor
-    control = make_model("sac", env, hp, seed=0)
-    for layer in (control.policy.actor.mu,):
-        torch.nn.init.normal_(layer.weight, std=0.5)
-    ok, pc, _ = improves_on_base(control, base)
+    from agents.train import make_model
+
+    hp, kwargs = small_recommended()
+    base = evaluate_on_seeds(base_kwargs_of(kwargs), ZeroPolicy(6), LEARN_SEEDS)
+    control_env = TransformReward(gym.make("affenv/ArmWallResidual-v0", **kwargs),
+                                  lambda r: -r)
+    control = make_model("td3", control_env, hp, seed=0).learn(6_000)
+    ok, pc, _ = improves_on_base(control, kwargs, base)
     assert not ok, f"negative control passed the check: {pc}"
-    model.learn(15_000)
-    ok, pc, res = improves_on_base(model, base)
-    assert ok, f"no measured improvement: {pc}, nominal {res['nominal']['cost']:.3f} vs " \
-               f"{base['nominal']['cost']:.3f}"
+    model = make_model("td3", gym.make("affenv/ArmWallResidual-v0", **kwargs), hp, seed=0)
+    model.learn(6_000)
+    ok, pc, _ = improves_on_base(model, kwargs, base)
+    assert ok, f"no measured improvement over the base: {pc}"
 
 
 # ------------------------------------------------------------------ shipped agents

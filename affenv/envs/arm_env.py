@@ -26,7 +26,13 @@ from affenv.human import HumanProfile
 from affenv.impedance import ImpedanceReference, TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.scenarios import NOMINAL, Scenario, ScenarioDistribution, make_distribution
+from affenv.scenarios import (
+    NOMINAL,
+    Scenario,
+    ScenarioDistribution,
+    ScenarioMixture,
+    make_distribution,
+)
 from affenv.trajectories import Trajectory, make_trajectory
 from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 
@@ -102,7 +108,9 @@ class ArmContactEnv(gym.Env):
         start_noise: half-width (m) of a uniform, seeded perturbation of the start position.
         ee_radius: radius of the end-effector's contact circle in m (rigid wall).
         scenario: ``None`` (nominal), a preset name (``"nominal"``, ``"easy"``,
-            ``"medium"``, ``"hard"``) or a :class:`affenv.scenarios.ScenarioDistribution`:
+            ``"medium"``, ``"hard"``), ``"train"`` (the residual agents' training mixture
+            of the three graded presets, :data:`affenv.scenarios.TRAINING`) or a
+            :class:`affenv.scenarios.ScenarioDistribution`:
             perturbations of plant, sensors, actuators and contact drawn at every reset
             from the seed (``reset(options={"scenario": {...}})`` pins one exactly).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``. ``metadata["render_fps"]``
@@ -146,7 +154,7 @@ class ArmContactEnv(gym.Env):
         elbow_sign: int = -1,
         start_noise: float = 0.0,
         ee_radius: float = 0.02,
-        scenario: str | ScenarioDistribution | None = None,
+        scenario: str | ScenarioDistribution | ScenarioMixture | None = None,
         render_mode: str | None = None,
     ) -> None:
         super().__init__()

@@ -1,0 +1,79 @@
+"""Copy trained residual agents into agents/pretrained/ (package data).
+
+    python scripts/ship_pretrained.py runs/final/td3_impedance_seed{0,1,2} \
+        --prefix td3-impedance
+
+For each run folder: the model chosen on the validation seeds (``best/best_model.zip``,
+weights and optimiser state; SB3 never saves the replay buffer into it) becomes
+``agents/pretrained/<prefix>-seed<N>/model.zip``, beside a ``config.json`` with the
+algorithm, the resolved residual-env kwargs (what ``make_env`` rebuilds), the training
+command, its cost and the validation cost of the chosen model. ``index.json`` names the
+recommended agent: the one with the lowest validation cost (never a test seed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PRETRAINED = ROOT / "agents" / "pretrained"
+
+
+def ship(run: Path, name: str) -> dict:
+    config = json.loads((run / "config.json").read_text())
+    report = json.loads((run / "report.json").read_text()) if (run / "report.json").is_file() \
+        else {}
+    evals = np.load(run / "eval" / "evaluations.npz")
+    cost = (-evals["results"] / evals["ep_lengths"]).mean(axis=1)
+    best = int(np.argmin(cost))
+    folder = PRETRAINED / name
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(run / "best" / "best_model.zip", folder / "model.zip")
+    env_kwargs = {k: v for k, v in config["env_kwargs"].items() if k != "scenario"}
+    entry = {
+        "name": name, "algo": config["algo"], "env_kwargs": {**env_kwargs, "scenario": "train"},
+        "training_seed": config["seed"],
+        "command": (f"affenv-train --algo {config['algo']} --hyperparams "
+                    f"{Path(config['hyperparams']['path']).relative_to(ROOT)} "
+                    f"--seed {config['seed']}"),
+        "hyperparams": config["hyperparams"],
+        "train_seconds": report.get("train_seconds"),
+        "total_timesteps": report.get("total_timesteps"),
+        "selected_at_step": int(evals["timesteps"][best]),
+        "validation_cost": float(cost[best]),
+        "validation_seeds": config.get("validation_seeds"),
+        "versions": json.loads((run / "versions.json").read_text()),
+    }
+    (folder / "config.json").write_text(json.dumps(entry, indent=1) + "\n")
+    return entry
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--prefix", required=True, help="agent names are <prefix>-seed<N>")
+    args = p.parse_args(argv)
+    shipped = []
+    for run in args.runs:
+        seed = json.loads((run / "config.json").read_text())["seed"]
+        shipped.append(ship(run, f"{args.prefix}-seed{seed}"))
+    best = min(shipped, key=lambda e: e["validation_cost"])
+    (PRETRAINED / "index.json").write_text(json.dumps({
+        "recommended": best["name"],
+        "why": "the lowest validation cost (seeds 20000-20009) of the recommended "
+               "configuration's training seeds",
+        "agents": {e["name"]: e["validation_cost"] for e in shipped}}, indent=1) + "\n")
+    for e in shipped:
+        print(f"{e['name']}: validation cost {e['validation_cost']:.3f} at step "
+              f"{e['selected_at_step']}")
+    print(f"recommended: {best['name']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
