@@ -148,8 +148,12 @@ def evaluate_on_seeds(env_kwargs: dict[str, Any], policy: Any, seeds: Any,
 
 
 def base_kwargs_of(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The kwargs of the same residual env with the base alone (``base_only=True``)."""
-    return {**env_kwargs, "base_only": True}
+    """The kwargs of the same residual env with the base alone (``base_only=True``); for
+    an env without a base (learning from scratch) the base is the benchmark's, AFFTCFIC."""
+    kwargs = {**env_kwargs, "base_only": True}
+    if kwargs.get("base", "AFFTCFIC") is None:
+        kwargs["base"] = "AFFTCFIC"
+    return kwargs
 
 
 def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0

@@ -80,7 +80,8 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
         mean = np.array([m for m, _ in stats])
         half = np.array([h for _, h in stats])
         line, = ax.plot(steps, mean, marker="o", ms=3, label=f"{config} ({len(curves)} seeds)")
-        ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
+        low = np.maximum(mean - half, 0.5 * mean)  # log axis: a t-interval can reach below 0
+        ax.fill_between(steps, low, mean + half, color=line.get_color(), alpha=0.2)
     for (name, value), style in zip(references.items(), ("--", ":"), strict=False):
         ax.axhline(value, color="k", ls=style, lw=1, label=name)
     ax.set_xlabel("agent steps")
@@ -88,7 +89,8 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
     ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    ax.set_title("Residual learning: mean and 95 % interval over training seeds", fontsize=10)
+    ax.set_title("Validation cost: mean and 95 % t-interval over training seeds (lower edge "
+                 "clipped at half the mean)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -115,10 +117,57 @@ def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
     return across
 
 
+BASE_BAR_PRESETS = ("train", "easy", "medium", "hard")
+CONSTANT_BAR_PRESETS = ("train", "medium", "hard")
+
+
+def bars(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Per method, issue 13's bars: against the base on ``train``, ``easy``, ``medium`` and
+    ``hard`` (paired 95 % interval entirely below zero, win rate >= 0.8, no more failures
+    than the base), the nominal cost at most the base's; against the constant-gain
+    correction on ``train``, ``medium`` and ``hard`` (paired interval below zero)."""
+    from agents.compare import BASE, CONSTANT
+
+    out: dict[str, dict[str, Any]] = {}
+    methods = [m for m in next(iter(results.values())) if m != BASE]
+    for method in methods:
+        row: dict[str, Any] = {}
+        for preset in BASE_BAR_PRESETS:
+            if preset not in results:
+                continue
+            e, b = results[preset][method], results[preset][BASE]
+            pc = e["paired"]
+            row[preset] = bool(pc["mean_diff"] + pc["ci95"] < 0 and pc["win_rate"] >= 0.8
+                               and e["summary"]["failures"] <= b["summary"]["failures"])
+        if "nominal" in results:
+            row["nominal"] = bool(results["nominal"][method]["summary"]["cost"]
+                                  <= results["nominal"][BASE]["summary"]["cost"])
+        row["base_bar"] = all(row.values())
+        if method != CONSTANT:
+            for preset in CONSTANT_BAR_PRESETS:
+                if preset in results:
+                    pc = results[preset][method]["paired_vs_constant"]
+                    row[f"vs_constant_{preset}"] = bool(pc["mean_diff"] + pc["ci95"] < 0)
+            row["constant_bar"] = all(row.get(f"vs_constant_{p}", False)
+                                      for p in CONSTANT_BAR_PRESETS)
+        out[method] = row
+    return out
+
+
+def bars_table(table: dict[str, dict[str, Any]]) -> str:
+    cols = [*BASE_BAR_PRESETS, "nominal", "base_bar", *(f"vs_constant_{p}" for p in
+                                                         CONSTANT_BAR_PRESETS), "constant_bar"]
+    lines = ["| method | " + " | ".join(cols) + " |", "|" + "---|" * (len(cols) + 1)]
+    for method, row in table.items():
+        cells = ["yes" if row.get(c) else ("-" if c not in row else "no") for c in cols]
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
     from agents.compare import results_table
 
-    parts = []
+    parts = ["\n#### The bars (issue 13): met?\n\n", bars_table(bars(results))]
     for preset, rows in results.items():
         n = len(next(iter(rows.values()))["per_seed"])
         parts.append(f"\n#### scenario `{preset}` ({n} held-out seed{'s' * (n > 1)})\n\n")
@@ -229,7 +278,8 @@ def main(argv: list[str] | None = None) -> int:
                 "train_seconds": rep.get("train_seconds"),
                 "total_timesteps": rep.get("total_timesteps"),
                 "agent_steps_per_second": rep.get("agent_steps_per_second")}
-    args.json.write_text(json.dumps(jsonable({"meta": meta, "across_training_seeds": across,
+    args.json.write_text(json.dumps(jsonable({"meta": meta, "bars": bars(results),
+                                              "across_training_seeds": across,
                                               "results": results}), indent=1) + "\n")
     references = {}
     if "train" in results:

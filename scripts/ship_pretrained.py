@@ -7,8 +7,9 @@ For each run folder: the model chosen on the validation seeds (``best/best_model
 weights and optimiser state; SB3 never saves the replay buffer into it) becomes
 ``agents/pretrained/<prefix>-seed<N>/model.zip``, beside a ``config.json`` with the
 algorithm, the resolved residual-env kwargs (what ``make_env`` rebuilds), the training
-command, its cost and the validation cost of the chosen model. ``index.json`` names the
-recommended agent: the one with the lowest validation cost (never a test seed).
+command, its cost and the validation cost of the chosen model. ``index.json`` lists every
+shipped agent and names the recommended one: the lowest validation cost of all (validation
+seeds, never a test seed).
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ def ship(run: Path, name: str) -> dict:
         "name": name, "algo": config["algo"], "env_kwargs": {**env_kwargs, "scenario": "train"},
         "training_seed": config["seed"],
         "command": (f"affenv-train --algo {config['algo']} --hyperparams "
-                    f"{Path(config['hyperparams']['path']).relative_to(ROOT)} "
-                    f"--seed {config['seed']}"),
+                    f"agents/hyperparams/{Path(config['hyperparams']['path']).name} "
+                    f"--seed {config['seed']}{' --no-base' if config['no_base'] else ''}"),
         "hyperparams": config["hyperparams"],
         "train_seconds": report.get("train_seconds"),
         "total_timesteps": report.get("total_timesteps"),
@@ -62,16 +63,17 @@ def main(argv: list[str] | None = None) -> int:
     for run in args.runs:
         seed = json.loads((run / "config.json").read_text())["seed"]
         shipped.append(ship(run, f"{args.prefix}-seed{seed}"))
-    best = min(shipped, key=lambda e: e["validation_cost"])
-    (PRETRAINED / "index.json").write_text(json.dumps({
-        "recommended": best["name"],
-        "why": "the lowest validation cost (seeds 20000-20009) of the recommended "
-               "configuration's training seeds",
-        "agents": {e["name"]: e["validation_cost"] for e in shipped}}, indent=1) + "\n")
+    index_path = PRETRAINED / "index.json"
+    index = json.loads(index_path.read_text()) if index_path.is_file() else {"agents": {}}
+    index["agents"].update({e["name"]: e["validation_cost"] for e in shipped})
+    best = min(index["agents"], key=index["agents"].get)
+    index.update(recommended=best,
+                 why="the lowest validation cost (seeds 20000-20009) of all shipped agents")
+    index_path.write_text(json.dumps(index, indent=1) + "\n")
     for e in shipped:
         print(f"{e['name']}: validation cost {e['validation_cost']:.3f} at step "
               f"{e['selected_at_step']}")
-    print(f"recommended: {best['name']}")
+    print(f"recommended: {best}")
     return 0
 
 

@@ -59,11 +59,18 @@ def config(name: str) -> dict[str, Any]:
 
 def env_maker(env_kwargs: dict[str, Any]) -> Callable[..., gym.Env]:
     """``make_env(**overrides)``: the residual env with ``env_kwargs``, overridden by
-    ``overrides`` (e.g. ``scenario="hard"``, ``base_only=True``, ``record=True``)."""
+    ``overrides`` (e.g. ``scenario="hard"``, ``base_only=True``, ``record=True``).
+
+    For an agent trained from scratch (``base=None``), ``base_only=True`` gives the same
+    env with the benchmark's base, AFFTCFIC, alone: the reference it is compared with."""
     import affenv  # noqa: F401  (registers the IDs)
 
     def make_env(**overrides: Any) -> gym.Env:
-        return gym.make(ENV_ID, **{**env_kwargs, **overrides})
+        from agents.evaluation import base_kwargs_of
+
+        kwargs = {**env_kwargs, **overrides}
+        return gym.make(ENV_ID, **(base_kwargs_of(kwargs) if kwargs.get("base_only")
+                                   else kwargs))
 
     return make_env
 
