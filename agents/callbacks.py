@@ -10,27 +10,6 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 
-class SeedCycle(gym.Wrapper):
-    """Resets through a fixed list of seeds, ignoring the seed it is given; every
-    evaluation restarts the list (:meth:`restart_seeds`), so each one sees the same
-    scenarios."""
-
-    def __init__(self, env: gym.Env, seeds: Any) -> None:
-        super().__init__(env)
-        self.seeds = [int(s) for s in seeds]
-        if not self.seeds:
-            raise ValueError("SeedCycle needs at least one seed")
-        self._next = 0
-
-    def restart_seeds(self) -> None:
-        self._next = 0
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        seed = self.seeds[self._next % len(self.seeds)]
-        self._next += 1
-        return self.env.reset(seed=seed, options=options)
-
-
 def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
     """One deterministic episode: the sum of ``info["cost"]`` (the evaluation cost, not the
     clipped training reward) and whether it failed."""

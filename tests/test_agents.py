@@ -317,14 +317,20 @@ def test_held_out_seeds_are_disjoint_from_training():
         train("sac", seed=TRAIN_SEED_LIMIT, final_eval=False)
 
 
-def test_seed_cycle_restarts_every_evaluation():
-    from agents.callbacks import SeedCycle
+def test_validation_callback_scores_the_evaluation_cost_on_fixed_seeds(tmp_path):
+    from agents.callbacks import ValidationCostCallback, episode_cost
 
-    env = SeedCycle(gym.make("affenv/ArmWallResidual-v0", scenario="train", **SHORT),
-                    seeds=[20_000, 20_001])
-    s = [env.reset()[1]["scenario"] for _ in range(3)]
-    env.restart_seeds()
-    assert s[0] == s[2] == env.reset()[1]["scenario"] != s[1]
+    env = gym.make("affenv/ArmWallResidual-v0", scenario="train", **SHORT)
+    model = short_sac(learning_starts=20)
+    callback = ValidationCostCallback(env, [20_000, 20_001], eval_freq=40,
+                                      log_path=tmp_path / "eval", best_model_save_path=tmp_path)
+    model.learn(40, callback=callback)
+    evals = np.load(tmp_path / "eval" / "evaluations.npz")
+    assert evals["timesteps"].tolist() == [0, 40]  # the start, then every eval_freq calls
+    # the logged start is the zero action's summed evaluation cost on those seeds
+    zero = [episode_cost(env, ZeroPolicy(), s)[0] for s in (20_000, 20_001)]
+    np.testing.assert_allclose(-evals["results"][0], zero)
+    assert (tmp_path / "best_model.zip").exists()
 
 
 # ------------------------------------------------------------------ agents
