@@ -4,7 +4,12 @@
   (:class:`ResidualSAC`, :class:`ResidualTD3`, :class:`ResidualPPO`), :class:`ZeroPolicy`.
 - :mod:`agents.train`: ``affenv-train`` (hyperparameters in ``agents/hyperparams/``).
 - :mod:`agents.evaluation`: scoring on held-out scenario seeds, paired comparisons.
-- :mod:`agents.compare`: ``affenv-eval-residual``, the results table and learning curve.
+- :mod:`agents.compare`: ``affenv-eval-residual``: agents, the base and the constant-gain
+  correction on the held-out seeds of each preset.
+- :mod:`agents.constant_gain`: the tuned constant-gain correction (the non-learning
+  reference).
+- :mod:`agents.pretrained`: the shipped agents (``names()``, ``load()``).
+- :mod:`agents.callbacks`: model selection by the evaluation cost on validation seeds.
 
 The environment is ``affenv/ArmWallResidual-v0`` (:mod:`affenv.envs.arm_residual`).
 """
