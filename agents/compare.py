@@ -10,7 +10,7 @@ each agent (a shipped one by ``--pretrained``, or run folders written by ``affen
 with the env kwargs they were trained with). Writes ``results.json`` (per preset and method:
 per-seed metrics, means with 95 % Student-t intervals, paired differences against the
 base, win rates, failures), ``results.md`` (one table per preset) and, for run folders,
-``learning_curve.png`` / ``learning_curve.md`` (validation cost per evaluation).
+``learning_curve.md`` (validation cost per evaluation).
 """
 
 from __future__ import annotations
@@ -108,24 +108,38 @@ def learning_curve_table(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> st
     return "\n".join(lines) + "\n"
 
 
+def base_reference(env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
+    """``(env kwargs, policy)`` of the base alone in the env of ``env_kwargs``
+    (``base_only=True``; the zero action of that env's action space)."""
+    from agents.algorithms import ZeroPolicy
+
+    kwargs = base_kwargs_of(env_kwargs)
+    return kwargs, ZeroPolicy(2 if kwargs.get("residual", "force") == "force" else 6)
+
+
+def add_paired(rows: dict[str, Any]) -> None:
+    """Add to every method of one preset's ``rows`` its paired comparison with the base
+    (``"paired"``) and, for the agents, with the constant-gain correction if it was
+    scored (``"paired_vs_constant"``)."""
+    for label, entry in rows.items():
+        if label != BASE:
+            entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
+        if label not in (BASE, CONSTANT) and CONSTANT in rows:
+            entry["paired_vs_constant"] = paired_comparison(entry["per_seed"],
+                                                            rows[CONSTANT]["per_seed"])
+
+
 def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
             seeds: list[int], *, constant_gain: bool = True, progress: bool = True
             ) -> dict[str, Any]:
     """Score the base, the constant-gain correction and ``agents`` (label -> ``(model, env
     kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one deterministic episode,
-    seed 0). Returns ``{preset: {method: {"per_seed", "summary", "paired"}}}``."""
-    from agents.algorithms import ZeroPolicy
+    seed 0). The base runs in the env of the first agent. Returns ``{preset: {method:
+    {"per_seed", "summary", "paired", ...}}}``."""
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
 
     constant_kwargs = constant_gain_env_kwargs() if constant_gain else None
-    base_env_kwargs: dict[str, Any] = {}
-    for _, kwargs in agents.values():  # the base in the env of the first residual agent
-        if kwargs.get("base", "AFFTCFIC") is not None:
-            base_env_kwargs = base_kwargs_of(kwargs)
-            break
-    else:
-        base_env_kwargs = base_kwargs_of({})
-    zero = ZeroPolicy(2 if base_env_kwargs.get("residual", "force") == "force" else 6)
+    base_kwargs, zero = base_reference(next(iter(agents.values()), (None, {}))[1])
     out: dict[str, Any] = {}
     for preset in presets:
         preset_seeds = [0] if preset == "nominal" else list(seeds)
@@ -135,18 +149,12 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
             return evaluate_on_seeds(kwargs, policy, preset_seeds, scenario=preset,
                                      progress=progress, desc=f"{preset}: {desc}")
 
-        rows: dict[str, Any] = {BASE: score(base_env_kwargs, zero, "base")}
+        rows: dict[str, Any] = {BASE: score(base_kwargs, zero, "base")}
         if constant_kwargs is not None:
             rows[CONSTANT] = score(constant_kwargs, constant_gain_policy(), "constant gains")
         for label, (model, kwargs) in agents.items():
             rows[label] = score(kwargs, model, label)
-        for label, entry in rows.items():
-            if label != BASE:
-                entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
-        if constant_kwargs is not None:
-            for label in agents:
-                rows[label]["paired_vs_constant"] = paired_comparison(
-                    rows[label]["per_seed"], rows[CONSTANT]["per_seed"])
+        add_paired(rows)
         out[preset] = rows
     return out
 

@@ -100,13 +100,12 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     from stable_baselines3.common.env_util import make_vec_env
 
     import affenv  # noqa: F401  (registers the IDs)
-    from agents.algorithms import ZeroPolicy
     from agents.callbacks import ValidationCostCallback
+    from agents.compare import base_reference
     from agents.evaluation import (
         TEST_SEEDS,
         TRAIN_SEED_LIMIT,
         VALIDATION_SEEDS,
-        base_kwargs_of,
         evaluate_on_seeds,
         paired_comparison,
     )
@@ -177,9 +176,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
         t0 = time.perf_counter()
         agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent")
-        base_kwargs = base_kwargs_of({k: v for k, v in kwargs.items()
-                                      if k not in NO_BASE_KWARGS})
-        zero = ZeroPolicy(2 if base_kwargs.get("residual", "force") == "force" else 6)
+        base_kwargs, zero = base_reference(kwargs)
         base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base")
         nominal = {
             "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal")["per_seed"][0],

@@ -35,13 +35,12 @@ def _job(preset: str, label: str, spec: dict[str, Any], seeds: list[int]) -> tup
     import torch
 
     torch.set_num_threads(1)
-    from agents.algorithms import ZeroPolicy
-    from agents.compare import load_run
+    from agents.compare import base_reference, load_run
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
-    from agents.evaluation import base_kwargs_of, evaluate_on_seeds
+    from agents.evaluation import evaluate_on_seeds
 
     if spec["kind"] == "base":
-        kwargs, policy = base_kwargs_of(constant_gain_env_kwargs()), ZeroPolicy(6)
+        kwargs, policy = base_reference(constant_gain_env_kwargs())
     elif spec["kind"] == "constant":
         kwargs, policy = constant_gain_env_kwargs(), constant_gain_policy()
     else:
@@ -100,17 +99,12 @@ def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
               ) -> dict[str, Any]:
     """Paired statistics against the base and the constant-gain correction, and the
     interquartile mean across the training seeds of each configuration."""
-    from agents.compare import BASE, CONSTANT
-    from agents.evaluation import interquartile_mean, paired_comparison
+    from agents.compare import add_paired
+    from agents.evaluation import interquartile_mean
 
     across: dict[str, Any] = {}
     for preset, rows in results.items():
-        for label, entry in rows.items():
-            if label != BASE:
-                entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
-            if label not in (BASE, CONSTANT):
-                entry["paired_vs_constant"] = paired_comparison(entry["per_seed"],
-                                                                rows[CONSTANT]["per_seed"])
+        add_paired(rows)
         across[preset] = {
             config: interquartile_mean([rows[label]["summary"]["cost"] for label in labels])
             for config, labels in configs.items() if len(labels) > 1}
@@ -296,12 +290,12 @@ def main(argv: list[str] | None = None) -> int:
 def _validation_references() -> tuple[float, float]:
     """The base's and the constant-gain correction's cost per agent step on the validation
     seeds (the learning curve's reference lines)."""
-    from agents.algorithms import ZeroPolicy
+    from agents.compare import base_reference
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
-    from agents.evaluation import VALIDATION_SEEDS, base_kwargs_of, evaluate_on_seeds
+    from agents.evaluation import VALIDATION_SEEDS, evaluate_on_seeds
 
     kwargs = constant_gain_env_kwargs()
-    base = evaluate_on_seeds(base_kwargs_of(kwargs), ZeroPolicy(6), VALIDATION_SEEDS)
+    base = evaluate_on_seeds(*base_reference(kwargs), VALIDATION_SEEDS)
     const = evaluate_on_seeds(kwargs, constant_gain_policy(), VALIDATION_SEEDS)
     return base["summary"]["cost"], const["summary"]["cost"]
 
