@@ -53,13 +53,15 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
 
 def resolve_env_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
     """The residual-env kwargs of a run: ``scenario`` defaults to ``"train"``, and
-    ``impedance: tuned`` becomes the tuned constant gains (``agents/pretrained/
-    constant_gains.json``) as the centre of the impedance correction."""
+    ``impedance: tuned`` (``constant_correction: tuned``) becomes the tuned constant gains
+    (``agents/pretrained/constant_gains.json``) as the centre of the impedance correction
+    (as the constant correction under a force residual)."""
     kwargs = {"scenario": "train", **kwargs}
-    if kwargs.get("impedance") == "tuned":
-        from agents.constant_gain import constant_gain_env_kwargs
+    for key in ("impedance", "constant_correction"):
+        if kwargs.get(key) == "tuned":
+            from agents.constant_gain import constant_gain_env_kwargs
 
-        kwargs["impedance"] = constant_gain_env_kwargs()["impedance"]
+            kwargs[key] = constant_gain_env_kwargs()["impedance"]
     return kwargs
 
 

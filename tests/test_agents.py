@@ -196,6 +196,42 @@ def test_impedance_correction_at_the_physics_rate():
         ImpedanceCorrection(kp=(-10.0, 1.0))
 
 
+def test_force_on_constant_gains_zero_action_is_the_constant_reference():
+    imp = {"kp": [1500.0, 900.0], "kd": [20.0, 60.0], "feedforward": [3.0, -2.0]}
+    kwargs = {"record": True, "duration": 2.0, "scenario": "medium"}
+    ref = gym.make("affenv/ArmWallResidual-v0", residual="impedance", impedance=imp, **kwargs)
+    env = gym.make("affenv/ArmWallResidual-v0", residual="force", residual_scale=1.0,
+                   constant_correction=imp, **kwargs)
+    assert env.action_space.shape == (2,)
+    assert run_scored_episode(env, ZeroPolicy(), seed=3)["cost"] == \
+        run_scored_episode(ref, ZeroPolicy(6), seed=3)["cost"]
+    a, b = env.unwrapped.physics_rollout(), ref.unwrapped.physics_rollout()
+    assert np.array_equal(a["x"], b["x"]) and np.array_equal(a["tau"], b["tau"])
+    # a learned force rides on top of the correction (nominal plant: the observed state is
+    # the true one), and base_only removes both
+    env = gym.make("affenv/ArmWallResidual-v0", residual="force", residual_scale=1.0,
+                   constant_correction=imp, record=True, duration=2.0)
+    run_residual(env, ConstantPolicy([0.5, -0.25]), seed=3)
+    r = env.unwrapped.physics_rollout()
+    seen = {key: r[key][:-1].astype(np.float32).astype(float)
+            for key in ("x", "x_r", "xdot", "xdot_r")}
+    correction = np.clip(np.multiply(imp["kp"], seen["x_r"] - seen["x"])
+                         + np.multiply(imp["kd"], seen["xdot_r"] - seen["xdot"])
+                         + imp["feedforward"], -30.0, 30.0)
+    wanted = correction + [50.0, -25.0]
+    free = np.abs(r.diagnostics["base_command"] + wanted) < env.unwrapped.max_force  # unclipped
+    assert free.mean() > 0.5
+    np.testing.assert_allclose(r.diagnostics["residual"][free], wanted[free], atol=1e-9)
+    alone = gym.make("affenv/ArmWallResidual-v0", residual="force", base_only=True,
+                     constant_correction=imp, **kwargs)
+    run_residual(alone, ConstantPolicy([0.5, -0.25]), seed=3)
+    assert np.all(alone.unwrapped.physics_rollout().diagnostics["residual"] == 0)
+    with pytest.raises(ValueError, match="constant_correction needs residual='force'"):
+        gym.make("affenv/ArmWallResidual-v0", residual="impedance", constant_correction=imp)
+    with pytest.raises(ValueError, match="constant_correction needs a base"):
+        gym.make("affenv/ArmWallResidual-v0", base=None, constant_correction=imp)
+
+
 def test_observation_layout_scales_and_ablation():
     env = gym.make("affenv/ArmWallResidual-v0", residual="impedance", duration=3.0)
     obs, info = env.reset(seed=0)

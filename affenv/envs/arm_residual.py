@@ -6,7 +6,12 @@ kwarg) drives the arm at the physics rate (1 kHz); the agent acts at a lower rat
 (``agent_dt``, default 0.02 s = 50 Hz). Two action spaces (``residual=``):
 
 - ``"force"``: the agent's action is a force added to the base command and held between
-  agent steps, ``u = clip(base + residual_scale * force_bound * a, +-max_force)``.
+  agent steps, ``u = clip(base + residual_scale * force_bound * a, +-max_force)``. With
+  ``constant_correction=`` (an :class:`ImpedanceCorrection`, only its centre gains used)
+  the force is added on top of that constant-gain correction, evaluated at every physics
+  step: ``u = clip(base + clip(K_p (x_r - x) + K_d (xdot_r - xdot) + f_ff,
+  +-correction_bound) + residual_scale * force_bound * a, +-max_force)``; its zero action
+  is then the constant-gain correction, bit for bit.
 - ``"impedance"`` (in the spirit of VICES, Martin-Martin et al. 2019): the agent sets the
   gains of a feedback correction that the environment evaluates at every physics step,
   ``u = clip(base + clip(K_p (x_r - x) + K_d (xdot_r - xdot) + f_ff, +-correction_bound),
@@ -186,6 +191,7 @@ class ArmResidualEnv(gym.Env):
         base_config: Any = None,
         residual: str = "force",
         impedance: ImpedanceCorrection | dict[str, Any] | None = None,
+        constant_correction: ImpedanceCorrection | dict[str, Any] | None = None,
         base_only: bool = False,
         agent_dt: float = 0.02,
         residual_scale: float = 0.3,
@@ -234,11 +240,20 @@ class ArmResidualEnv(gym.Env):
             raise ValueError(f"base must be None or one of {sorted(CONTROLLERS)}, got {base!r}")
         if isinstance(impedance, dict):
             impedance = ImpedanceCorrection(**impedance)
+        if isinstance(constant_correction, dict):
+            constant_correction = ImpedanceCorrection(**constant_correction)
+        if constant_correction is not None and residual != "force":
+            raise ValueError("constant_correction needs residual='force' (the impedance "
+                             "space sets those gains itself: use impedance= for its centre)")
+        if constant_correction is not None and base is None:
+            raise ValueError("constant_correction needs a base controller (base=None is "
+                             "learning from scratch)")
         self.task = task
         self.base_name = base
         self.base_config = base_config
         self.residual = residual
         self.impedance = impedance or ImpedanceCorrection()
+        self.constant_correction = constant_correction
         self.base_only = bool(base_only)
         self.residual_scale = float(residual_scale)
         self.force_bound = float(force_bound)
@@ -302,7 +317,8 @@ class ArmResidualEnv(gym.Env):
         self._t = t
         self._base = np.zeros(2)
         self._prev_action = np.zeros(self.action_space.shape[0])
-        self._prev_effective = np.zeros(2)
+        n_effective = 4 if self.constant_correction is not None and not self.base_only else 2
+        self._prev_effective = np.zeros(n_effective)
         self._agent_steps = 0
         self._failure: str | None = None
         self._trace: dict[str, list] = {}
@@ -327,6 +343,8 @@ class ArmResidualEnv(gym.Env):
             "task": self.task, "base": self.base_name,
             "base_config": repr(self.base_config) if self.base_config is not None else None,
             "residual": self.residual, "impedance": asdict(self.impedance),
+            "constant_correction": (None if self.constant_correction is None
+                                    else asdict(self.constant_correction)),
             "base_only": self.base_only,
             "agent_dt": self.agent_dt, "residual_scale": self.residual_scale,
             "force_bound": self.force_bound, "observe_base_command": self.observe_base_command,
@@ -426,9 +444,17 @@ class ArmResidualEnv(gym.Env):
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
         impedance_mode = self.residual == "impedance" and not self.base_only
+        # the force residual on top of a constant-gain correction: the correction's gains
+        # are the centre's whatever the action
+        corrected_force = self.constant_correction is not None and not self.base_only
         if impedance_mode:
             kp, kd, feedforward = self.impedance.gains(a)
             corr_bound = self.impedance.correction_bound
+            residual = np.zeros(2)
+        elif corrected_force:
+            kp, kd, feedforward = self.constant_correction.gains(np.zeros(6))
+            corr_bound = self.constant_correction.correction_bound
+            learned_force = a * self.residual_bound
             residual = np.zeros(2)
         else:
             residual = np.zeros(2) if self.base_only else a * self.residual_bound
@@ -444,10 +470,12 @@ class ArmResidualEnv(gym.Env):
         o = self._inner_obs
         for _ in range(self.n_inner):
             base = self._base
-            if impedance_mode:
+            if impedance_mode or corrected_force:
                 residual = kp * (o[_X_R] - o[_X]) + kd * (o[_XDOT_R] - o[_XDOT]) + feedforward
                 np.clip(residual, -corr_bound, corr_bound, out=residual)
                 correction_sum += residual
+                if corrected_force:
+                    residual = residual + learned_force
             command = np.clip(base + residual, -bound, bound)
             obs, _, terminated, truncated, info = self.inner.step(command)
             n += 1
@@ -478,6 +506,10 @@ class ArmResidualEnv(gym.Env):
         self._agent_steps += 1
         if impedance_mode:
             effective = correction_sum / (max(n, 1) * max(self.impedance.correction_bound, 1e-12))
+        elif corrected_force:
+            # both parts charged as their own spaces charge them, so that the zero action
+            # costs exactly what the constant-gain reference costs in the impedance space
+            effective = np.concatenate([correction_sum / (max(n, 1) * max(corr_bound, 1e-12)), a])
         elif self.base_only:
             effective = np.zeros(2)
         else:
@@ -500,7 +532,9 @@ class ArmResidualEnv(gym.Env):
         out = dict(info)
         out.update(
             base_command=self._base.copy(),
-            residual=(correction_sum / max(n, 1) if impedance_mode else residual),
+            residual=(correction_sum / max(n, 1) if impedance_mode
+                      else correction_sum / max(n, 1) + learned_force if corrected_force
+                      else residual),
             command=np.clip(self._base + residual, -bound, bound),
             cost=cost + effort,
             cost_tracking=track_sum / max(n, 1), cost_force=force_sum / max(n, 1),
