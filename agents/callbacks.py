@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import shutil
+from collections import deque
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +27,25 @@ def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
             return total, bool(terminated)
 
 
+_WORKER_ENVS: dict[str, gym.Env] = {}
+
+
+def _snapshot_costs(model_path: str, algorithm: type, env_spec: Any,
+                    seeds: list[int]) -> list[float]:
+    """In a validation worker process: the summed evaluation cost of each seed for the
+    model saved at ``model_path`` (the worker keeps its env between calls)."""
+    import torch
+
+    import affenv  # noqa: F401  (registers the IDs in a spawned process)
+
+    torch.set_num_threads(1)
+    key = repr(env_spec)
+    if key not in _WORKER_ENVS:
+        _WORKER_ENVS[key] = gym.make(env_spec)
+    model = algorithm.load(model_path, device="cpu")
+    return [episode_cost(_WORKER_ENVS[key], model, s)[0] for s in seeds]
+
+
 class ValidationCostCallback(BaseCallback):
     """Every ``eval_freq`` calls, score the policy on ``seeds`` of ``env`` by the
     *evaluation cost* (``info["cost"]``, what the docs report) and keep the best model.
@@ -30,11 +53,27 @@ class ValidationCostCallback(BaseCallback):
     Writes ``<log_path>/evaluations.npz`` in :class:`EvalCallback`'s layout (``timesteps``;
     ``results`` = minus each episode's summed cost, so ``-results / agent steps`` is the
     cost per agent step; ``ep_lengths``) and ``<best_model_save_path>/best_model.zip``.
+
+    ``asynchronous=True`` scores each snapshot in a separate worker process while training
+    goes on (the model is saved at the evaluation step and scored by a rebuilt copy of
+    ``env``, ``gym.make(env.spec)``), so that validation no longer stalls training. The
+    numbers, the best model and the training itself are the same as with the synchronous
+    callback: the policy is deterministic, the worker scores the same weights on the same
+    seeds, and validation never touches the training env or the model's random state (a
+    test checks it). Results are taken in evaluation order; training end waits for the
+    last ones.
     """
 
     def __init__(self, env: gym.Env, seeds: Any, eval_freq: int, log_path: str | Path,
-                 best_model_save_path: str | Path, verbose: int = 0) -> None:
+                 best_model_save_path: str | Path, verbose: int = 0,
+                 asynchronous: bool = False) -> None:
         super().__init__(verbose)
+        if asynchronous and getattr(env, "spec", None) is None:
+            raise ValueError("asynchronous validation rebuilds the env from env.spec: make "
+                             "the env with gym.make")
+        self.asynchronous = bool(asynchronous)
+        self._pool: ProcessPoolExecutor | None = None
+        self._pending: deque[tuple[int, Path, Future]] = deque()
         self.env = env
         self.seeds = [int(s) for s in seeds]
         if not self.seeds:
@@ -46,10 +85,35 @@ class ValidationCostCallback(BaseCallback):
         self.timesteps: list[int] = []
         self.results: list[list[float]] = []
 
-    def evaluate(self) -> float:
-        """Mean cost per episode over the seeds; logs it and saves a new best."""
+    def evaluate(self) -> float | None:
+        """Score the current policy: synchronously, the mean cost per episode over the
+        seeds (logged, a new best saved); asynchronously, submit it (``None``)."""
+        if self.asynchronous:
+            self._submit()
+            return None
         costs = [episode_cost(self.env, self.model, s)[0] for s in self.seeds]
-        self.timesteps.append(int(self.num_timesteps))
+        return self._record(int(self.num_timesteps), costs, None)
+
+    def _submit(self) -> None:
+        if self._pool is None:
+            # spawn, not fork: the training process holds torch's thread pools
+            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        snapshots = self.best_path / "snapshots"
+        snapshots.mkdir(parents=True, exist_ok=True)
+        path = snapshots / f"model_{int(self.num_timesteps)}.zip"
+        self.model.save(path)
+        future = self._pool.submit(_snapshot_costs, str(path), type(self.model),
+                                   self.env.spec, self.seeds)
+        self._pending.append((int(self.num_timesteps), path, future))
+
+    def _collect(self, wait: bool) -> None:
+        """Record finished snapshot scores, in evaluation order."""
+        while self._pending and (wait or self._pending[0][2].done()):
+            timesteps, path, future = self._pending.popleft()
+            self._record(timesteps, future.result(), path)
+
+    def _record(self, timesteps: int, costs: list[float], snapshot: Path | None) -> float:
+        self.timesteps.append(timesteps)
         self.results.append([-c for c in costs])
         self.log_path.mkdir(parents=True, exist_ok=True)
         steps = int(self.env.unwrapped.episode_steps)
@@ -61,7 +125,12 @@ class ValidationCostCallback(BaseCallback):
         if mean < self.best_cost:
             self.best_cost = mean
             self.best_path.mkdir(parents=True, exist_ok=True)
-            self.model.save(self.best_path / "best_model.zip")
+            if snapshot is None:
+                self.model.save(self.best_path / "best_model.zip")
+            else:
+                shutil.copyfile(snapshot, self.best_path / "best_model.zip")
+        if snapshot is not None:
+            snapshot.unlink()
         return mean
 
     def _on_training_start(self) -> None:
@@ -70,4 +139,12 @@ class ValidationCostCallback(BaseCallback):
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
             self.evaluate()
+        self._collect(wait=False)
         return True
+
+    def _on_training_end(self) -> None:
+        self._collect(wait=True)
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+            shutil.rmtree(self.best_path / "snapshots", ignore_errors=True)

@@ -143,7 +143,8 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
     callbacks = CallbackList([
         ValidationCostCallback(eval_env, val_seeds, eval_freq=eval_freq,
-                               log_path=run_dir / "eval", best_model_save_path=run_dir / "best"),
+                               log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
+                               asynchronous=bool(run_cfg.get("async_validation", True))),
         CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
                            str(run_dir / "checkpoints"), name_prefix="model"),
     ])

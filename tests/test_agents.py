@@ -11,7 +11,7 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
-from affenv.envs.arm_residual import ImpedanceCorrection
+from affenv.envs.arm_residual import ArmResidualEnv, ImpedanceCorrection
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
 from agents.algorithms import (
@@ -367,6 +367,35 @@ def test_validation_callback_scores_the_evaluation_cost_on_fixed_seeds(tmp_path)
     zero = [episode_cost(env, ZeroPolicy(), s)[0] for s in (20_000, 20_001)]
     np.testing.assert_allclose(-evals["results"][0], zero)
     assert (tmp_path / "best_model.zip").exists()
+
+
+def test_asynchronous_validation_matches_the_synchronous_one(tmp_path):
+    from agents.callbacks import ValidationCostCallback
+
+    out = {}
+    for mode in ("sync", "async"):
+        env = gym.make("affenv/ArmWallResidual-v0", scenario="train", duration=0.4)
+        model = short_sac(learning_starts=20)
+        callback = ValidationCostCallback(env, [20_000, 20_001], eval_freq=30,
+                                          log_path=tmp_path / mode / "eval",
+                                          best_model_save_path=tmp_path / mode,
+                                          asynchronous=mode == "async")
+        model.learn(100, callback=callback)
+        best = ResidualSAC.load(tmp_path / mode / "best_model.zip", device="cpu")
+        out[mode] = (np.load(tmp_path / mode / "eval" / "evaluations.npz"),
+                     model.policy.state_dict(), best.policy.state_dict())
+    (sync_evals, sync_last, sync_best), (async_evals, async_last, async_best) = out.values()
+    assert sync_evals["timesteps"].tolist() == [0, 30, 60, 90] == \
+        async_evals["timesteps"].tolist()
+    assert np.array_equal(sync_evals["results"], async_evals["results"])
+    assert len(np.unique(sync_evals["results"][:, 0])) > 1  # the policy did change
+    for key in sync_last:  # validation did not disturb training, and picked the same model
+        assert torch.equal(sync_last[key], async_last[key])
+        assert torch.equal(sync_best[key], async_best[key])
+    assert not (tmp_path / "async" / "snapshots").exists()
+    with pytest.raises(ValueError, match="env.spec"):
+        ValidationCostCallback(ArmResidualEnv(), [1], 10, tmp_path, tmp_path,
+                               asynchronous=True)
 
 
 # ------------------------------------------------------------------ agents

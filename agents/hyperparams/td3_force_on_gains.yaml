@@ -9,6 +9,7 @@ run:
   n_envs: 1
   eval_freq: 4000            # agent steps between validation evaluations
   n_eval_episodes: 10        # validation scenario seeds 20000-20009 per evaluation
+  async_validation: true     # score each snapshot in a second process (the same numbers)
   checkpoint_freq: 20000
   action_noise_std: 0.1      # Gaussian exploration noise in [-1, 1] units (10 N)
 env:
