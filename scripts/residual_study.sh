@@ -1,16 +1,25 @@
 #!/usr/bin/env bash
-# The residual-RL study of docs/residual.md: 3 training seeds of the recommended
-# configuration and of TD3 from scratch (same hyperparameters and budget), two runs at a
+# The residual-RL study of docs/residual.md: 3 training seeds of each configuration (the
+# recommended force residual on top of the constant-gain correction, the impedance-gain
+# residual, and TD3 from scratch; the same TD3 hyperparameters and budget), two runs at a
 # time on 2 cores, then every table, the learning curve and docs/residual_results.json.
-#   bash scripts/residual_study.sh [OUT]      (default OUT=runs/final; about 2 h here)
+#   bash scripts/residual_study.sh [OUT]      (default OUT=runs/final; about 3 h here)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/final}
-hp=agents/hyperparams/td3_impedance.yaml
-train() { affenv-train --algo td3 --hyperparams "$hp" --out "$out" --no-progress --n-test 4 "$@"; }
+hp=agents/hyperparams
+train() { affenv-train --algo td3 --out "$out" --no-progress --n-test 4 "$@"; }
+runs=()
 for seed in 0 1 2; do
-  train --seed "$seed" --name "td3_impedance_seed$seed" > "$out.td3_impedance_seed$seed.log" 2>&1 &
-  train --seed "$seed" --no-base --name "td3_scratch_seed$seed" > "$out.td3_scratch_seed$seed.log" 2>&1 &
+  runs+=("--hyperparams $hp/td3_force_on_gains.yaml --seed $seed --name td3_force_on_gains_seed$seed")
+  runs+=("--hyperparams $hp/td3_impedance.yaml --seed $seed --name td3_impedance_seed$seed")
+  runs+=("--hyperparams $hp/td3_impedance.yaml --seed $seed --no-base --name td3_scratch_seed$seed")
+done
+for ((i = 0; i < ${#runs[@]}; i += 2)); do
+  for job in "${runs[@]:i:2}"; do
+    # shellcheck disable=SC2086  # each entry is a list of arguments
+    train $job > "$out.${job##* }.log" 2>&1 &
+  done
   wait
 done
 python scripts/residual_results.py --runs "$out" --workers 2
