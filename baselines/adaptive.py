@@ -17,13 +17,15 @@ Updating laws with sigma-modification (``Gamma``, ``sigma`` scalars: the paper's
 ``v2`` in m/s. The sign makes ``Vdot`` lose the cross term ``v2^T (Dhat - D) s_D`` of the
 closed loop when ``Dhat s_D`` enters the force with a plus sign, as in (16).
 
-Fused form (how the controllers evaluate it): the three terms of (16) are linear in one weight
+Fused form (the only one implemented): the three terms of (16) are linear in one weight
 array ``W`` of shape ``(n, 2, F)``, ``F = 2 l_D + 2 l_C + l_G``,
 
     Dhat s_D + Chat s_C + Ghat = W f,    f = [phi_D (x) s_D, phi_C (x) s_C, phi_G],
 
-and (17)-(19) are one law, ``dW/dt = -Gamma (sigma W + v2 (x) f)`` (:func:`weight_rate`).
-``W_D``, ``W_C`` and ``W_G`` are views into ``W``.
+and (17)-(19) are one law per weight, ``dW/dt = -Gamma (sigma W + v2 f)``
+(:func:`baselines.laws.weight_rate`). ``W_D``, ``W_C`` and ``W_G`` are views into ``W``. The
+arithmetic (bases, features, estimate, Euler step) is compiled, in :mod:`baselines.laws`;
+``tests/test_reference_laws.py`` compares it with the per-equation sums written from the paper.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baselines import laws
 from baselines.common import AxisValue, rows_of
 from baselines.fuzzy import (
     ACCELERATION_SIGNAL,
@@ -47,46 +50,6 @@ from baselines.fuzzy import (
 )
 
 FloatArray = NDArray[np.float64]
-
-
-def matrix_estimate(weights: FloatArray, phi: FloatArray) -> FloatArray:
-    """``Mhat[n, k, j] = sum_s phi[n, s] W[n, k, s, j]``, shape ``(n, 2, 2)``."""
-    return np.einsum("nksj,ns->nkj", weights, phi)
-
-
-def vector_estimate(weights: FloatArray, phi: FloatArray) -> FloatArray:
-    """``ghat[n, k] = sum_s phi[n, s] W[n, k, s]``, shape ``(n, 2)``."""
-    return np.einsum("nks,ns->nk", weights, phi)
-
-
-def weight_rate(weights: FloatArray, features: FloatArray, v2: FloatArray, gamma: float,
-                sigma: float) -> FloatArray:
-    """``dW/dt = -gamma (sigma W + v2 (x) f)`` for an estimate ``W f``, the law of (17)-(19).
-
-    Args:
-        weights: ``W``, shape ``(n, 2, F)``.
-        features: ``f``, shape ``(n, F)``.
-        v2: error ``(n, 2)`` in m/s.
-    """
-    drive = v2[:, :, None] * features[:, None, :]
-    drive += sigma * weights
-    drive *= -gamma
-    return drive
-
-
-def matrix_weight_rate(weights: FloatArray, phi: FloatArray, signal: FloatArray,
-                       v2: FloatArray, gamma: float, sigma: float) -> FloatArray:
-    """``dW/dt`` of (17)/(18): ``-gamma (sigma W + phi (x) signal v2)``, shape of ``weights``."""
-    n = weights.shape[0]
-    features = (phi[:, :, None] * signal[:, None, :]).reshape(n, -1)
-    return weight_rate(weights.reshape(n, 2, -1), features, v2, gamma, sigma).reshape(
-        weights.shape)
-
-
-def vector_weight_rate(weights: FloatArray, phi: FloatArray, v2: FloatArray, gamma: float,
-                       sigma: float) -> FloatArray:
-    """``dW/dt`` of (19): ``-gamma (sigma W + phi v2)``, shape of ``weights``."""
-    return weight_rate(weights, phi, v2, gamma, sigma)
 
 
 class ObservableState:
@@ -168,30 +131,6 @@ class AdaptiveFuzzyModel:
     w_g = property(lambda self: self._view(2), lambda self, v: self._assign(2, v),
                    doc="``W_G``, shape ``(n, 2, l_G)`` (a view into ``weights``).")
 
-    def features(self, phi_d: FloatArray, phi_c: FloatArray, phi_g: FloatArray,
-                 s_d: FloatArray, s_c: FloatArray) -> FloatArray:
-        """``f = [phi_D (x) s_D, phi_C (x) s_C, phi_G]``, shape ``(n, F)``."""
-        n = phi_g.shape[0]
-        return np.concatenate([(phi_d[:, :, None] * s_d[:, None, :]).reshape(n, -1),
-                               (phi_c[:, :, None] * s_c[:, None, :]).reshape(n, -1), phi_g],
-                              axis=1)
-
-    def estimates(self, phi_d: FloatArray, phi_c: FloatArray,
-                  phi_g: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(Dhat (n,2,2) kg, Chat (n,2,2) kg/s, Ghat (n,2) N)``."""
-        return (matrix_estimate(self.w_d, phi_d), matrix_estimate(self.w_c, phi_c),
-                vector_estimate(self.w_g, phi_g))
-
-    def advance_features(self, features: FloatArray, v2: FloatArray) -> None:
-        """One Euler step of (17)-(19) in the fused form, in place."""
-        self.weights += self.dt * weight_rate(self.weights, features, v2, self.gamma,
-                                              self.sigma)
-
-    def advance(self, phi_d: FloatArray, phi_c: FloatArray, phi_g: FloatArray,
-                s_d: FloatArray, s_c: FloatArray, v2: FloatArray) -> None:
-        """One Euler step of (17)-(19) with signals ``s_D``, ``s_C`` and error ``v2``."""
-        self.advance_features(self.features(phi_d, phi_c, phi_g, s_d, s_c), v2)
-
     def finite(self) -> bool:
         """True if every weight is finite (a finite sum proves it; else check each weight)."""
         return math.isfinite(np.add.reduce(self.weights, axis=None)) or bool(
@@ -204,7 +143,8 @@ class FuzzyTerms:
     For the paper's FLS inputs ``Z_D = [x, xdot, s_C, s_D]``, ``Z_C = [x, xdot, s_C]``,
     ``Z_G = [x, xdot]`` (each a pair of axes; AFFTCFIC: ``s_C = x_1c``, ``s_D = xdot_1c``; AFIC:
     ``alpha`` and ``alpha_dot``). The three bases are evaluated together
-    (:class:`~baselines.fuzzy.LineBasisBank`) and the estimate is the fused ``W f``.
+    (:class:`~baselines.fuzzy.LineBasisBank`) and the estimate is the fused ``W f``, both by
+    the compiled kernels of :mod:`baselines.laws`.
 
     Args:
         bases: ``(basis_D, basis_C, basis_G)`` of dimensions 8, 6, 4.
@@ -220,36 +160,27 @@ class FuzzyTerms:
         l_d, l_c, l_g = model.n_rules
         if not l_d == l_c == l_g == bases[0].n_rules:
             raise ValueError("the weights and the bases disagree on the number of rules")
-        # f[:, k] = phi[:, basis, rule] * z1[:, column] with z1 = [Z_D, 1]: s_C = Z_D[4:6],
-        # s_D = Z_D[6:8]; Ghat has no signal (column 8, the constant 1).
-        rules = np.arange(l_d)
-        d_index = np.stack([0 * l_d + rules, 0 * l_d + rules], axis=1).reshape(-1)
-        c_index = np.stack([1 * l_d + rules, 1 * l_d + rules], axis=1).reshape(-1)
-        self._phi_index = np.concatenate([d_index, c_index, 2 * l_d + rules])
-        self._signal_index = np.concatenate([np.tile([6, 7], l_d), np.tile([4, 5], l_d),
-                                             np.full(l_d, 8)])
-        self._g = model.slices[2]
-        self._features: FloatArray | None = None
+        if model.n_features > laws.PAIRWISE_BLOCK:
+            raise ValueError(f"at most {laws.PAIRWISE_BLOCK // 5} rules per basis are supported "
+                             f"(n_rules), got {l_d}")
 
-    def estimate(self, x: Sequence[AxisValue], xdot: Sequence[AxisValue],
-                 s_c: Sequence[AxisValue], s_d: Sequence[AxisValue], one: AxisValue
-                 ) -> tuple[FloatArray, FloatArray]:
-        """``(Dhat s_D + Chat s_C + Ghat, Ghat)``, each ``(n, 2)`` in N, from per-axis values.
+    def step(self, x: Sequence[AxisValue], xdot: Sequence[AxisValue],
+             s_c: Sequence[AxisValue], s_d: Sequence[AxisValue], v2: Sequence[AxisValue]
+             ) -> tuple[FloatArray, FloatArray]:
+        """``(Dhat s_D + Chat s_C + Ghat, Ghat)``, each ``(n, 2)`` in N, at the current
+        weights; then one Euler step of (17)-(19) driven by the error ``v2`` (m/s).
 
-        ``one`` is ``1.0`` for float inputs or ``ones(n)`` for columns. Keeps the features
-        for :meth:`advance`.
+        Every argument is a pair of per-axis values (floats, or columns ``(n,)``).
         """
-        z1 = rows_of([*x, *xdot, *s_c, *s_d, one])
-        phi = self.bank(z1[:, :8])
-        f = phi.reshape(z1.shape[0], -1)[:, self._phi_index]
-        f *= z1[:, self._signal_index]
-        self._features = f
-        terms = self.model.weights * f[:, None, :]  # (n, 2, F)
-        return np.add.reduce(terms, -1), np.add.reduce(terms[:, :, self._g], -1)
-
-    def advance(self, v2: Sequence[AxisValue]) -> None:
-        """One step of the updating laws with the features of the last :meth:`estimate`."""
-        self.model.advance_features(self._features, rows_of(v2))
+        model = self.model
+        z = rows_of([*x, *xdot, *s_c, *s_d])
+        log_mu = np.empty((z.shape[0], 3, self.bank.n_rules))
+        laws.basis_log_memberships(z, self.bank.table, log_mu)
+        phi = np.exp(log_mu, out=log_mu)
+        out = np.empty((z.shape[0], 4))
+        laws.fuzzy_terms_finish(model.weights, phi, rows_of([*s_d, *s_c, *v2]), model.gamma,
+                                model.sigma, model.dt, out)
+        return out[:, :2], out[:, 2:]
 
 
 # --------------------------------------------------------------------------------------

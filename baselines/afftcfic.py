@@ -26,22 +26,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from affenv.observation import Observation
+from baselines import laws
 from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms, ObservableState
 from baselines.common import (
-    AxisValue,
     Controller,
     Gain,
     action_bound_from_env,
-    all_finite,
     as_gain,
-    axes_of,
     check_finite_state,
     dt_from_env,
-    sign,
-    signed_power,
 )
 from baselines.compensation import CompensationSignal
 from baselines.levant import LevantDifferentiator, Output
@@ -75,6 +70,12 @@ class AFFTCFICConfig(AdaptiveFuzzyConfig):
 class AFFTCFIC(ObservableState, Controller):
     """The paper's controller, eq. (7), (11), (12), (16)-(19).
 
+    The law runs compiled (:func:`baselines.laws.afftcfic_begin` and
+    :func:`~baselines.laws.afftcfic_finish`), row by row, on one environment or a batch; a
+    batch row gives exactly the numbers of a single environment. The state of every row
+    (filter, compensation signal, diagnostics) is one row of :attr:`state` (columns
+    ``baselines.laws.S_*``), the weights are ``self.model.weights``.
+
     :meth:`internal_state` exposes ``g_hat`` (the gravity estimate ``Ghat``, N), ``xi1``
     (the compensation signal of (12), m), ``v1`` (the compensated error, m) and ``z2`` (the
     velocity error against the filtered command, m/s) of the last call.
@@ -82,6 +83,7 @@ class AFFTCFIC(ObservableState, Controller):
 
     name = "AFFTCFIC"
     STATE_KEYS = ("g_hat", "xi1", "v1", "z2")
+    _compiled = True
 
     def __init__(self, config: AFFTCFICConfig | None = None, dt: float = 1e-3,
                  action_bound: ArrayLike | None = None) -> None:
@@ -96,13 +98,27 @@ class AFFTCFIC(ObservableState, Controller):
             raise ValueError(f"beta must lie in (0, 1], got {cfg.beta!r}")
         self.beta = float(cfg.beta)
         (self.basis_d, self.basis_c, self.basis_g), self.model = cfg.build(self.dt)
-        self.filter = LevantDifferentiator(cfg.r1, cfg.r2, self.dt, 2, cfg.differentiator_output)
-        self.compensation = CompensationSignal(self.k1, cfg.h1, self.dt)
+        # The blocks check and hold the filter's and the compensation's parameters; their
+        # state for this controller is kept in `state` by the compiled law.
+        levant = LevantDifferentiator(cfg.r1, cfg.r2, self.dt, 2, cfg.differentiator_output)
+        compensation = CompensationSignal(self.k1, cfg.h1, self.dt)
         self.terms = FuzzyTerms((self.basis_d, self.basis_c, self.basis_g), self.model)
-        # per-axis gains (k1, k2, s1, s2, kr) as floats
-        self._gains = tuple(zip(*(g.tolist() for g in (self.k1, self.k2, self.s1, self.s2,
-                                                       self.kr)), strict=True))
-        self._one: AxisValue = 1.0
+        p = np.zeros(laws.P_SIZE)
+        for offset, gain in ((laws.P_K1, compensation.k1), (laws.P_K2, self.k2),
+                             (laws.P_S1, self.s1), (laws.P_S2, self.s2), (laws.P_KR, self.kr)):
+            p[offset:offset + 2] = gain
+        if self.action_bound is not None:
+            p[laws.P_BOUND:laws.P_BOUND + 2] = self.action_bound
+            p[laws.P_HAS_BOUND] = 1.0
+        p[laws.P_BETA], p[laws.P_H1] = self.beta, compensation.h1
+        p[laws.P_R1], p[laws.P_R2], p[laws.P_DT] = levant.r1, levant.r2, levant.dt
+        p[laws.P_FF] = cfg.force_feedforward
+        p[laws.P_GAMMA], p[laws.P_SIGMA] = self.model.gamma, self.model.sigma
+        p[laws.P_IOTA1] = 1.0 if levant.output == "iota1" else 0.0
+        #: the parameter vector of the compiled law (offsets ``baselines.laws.P_*``)
+        self.parameters = p
+        self._table = self.terms.bank.table
+        self._allocate(0)
 
     @classmethod
     def from_env(cls, env: Any, config: AFFTCFICConfig | None = None) -> AFFTCFIC:
@@ -111,40 +127,38 @@ class AFFTCFIC(ObservableState, Controller):
 
     def _allocate(self, n: int) -> None:
         self.model.allocate(n)
-        self.filter.allocate(n, scalar=n == 1)
-        self.compensation.allocate(n, scalar=n == 1)
-        self._one = 1.0 if n == 1 else np.ones(n)
+        #: one row of state per environment (columns ``baselines.laws.S_*``)
+        self.state = np.zeros((n, laws.S_SIZE))
+        self.state[:, laws.S_FRESH] = 1.0
+        self._log_mu = np.empty((n, 3, self.terms.bank.n_rules))
+        self._views = {key: self.state[:, laws.S_DIAGNOSTICS + 2 * k:laws.S_DIAGNOSTICS + 2 * k + 2]
+                       for k, key in enumerate(laws.AFFTCFIC_DIAGNOSTICS)}
 
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)
-        self.filter.reset_rows(mask)
-        self.compensation.reset_rows(mask)
+        self.state[mask] = 0.0
+        self.state[mask, laws.S_FRESH] = 1.0
 
-    def _check_state(self) -> None:
-        lev, comp = self.filter, self.compensation
-        if not (all_finite(*lev._phi1, *lev._phi2, *comp.xi1_axes) and self.model.finite()):
-            m = self.model
-            check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g, phi1=lev.phi1,
-                               phi2=lev.phi2, xi1=comp.xi1)
+    def _state_error(self) -> None:
+        s, m = self.state, self.model
+        check_finite_state(self.name, W_D=m.w_d, W_C=m.w_c, W_G=m.w_g,
+                           phi1=s[:, laws.S_PHI1:laws.S_PHI1 + 2],
+                           phi2=s[:, laws.S_PHI2:laws.S_PHI2 + 2],
+                           xi1=s[:, laws.S_XI1:laws.S_XI1 + 2])
 
-    def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
-        beta, ff, scalar = self.beta, self.config.force_feedforward, self._n == 1
-        xi1 = self.compensation.xi1_axes
-        z1 = [a.x - a.x_r for a in axes]
-        v1 = [z - xi for z, xi in zip(z1, xi1, strict=True)]
-        alpha = [-k1 * z + a.xdot_r - s1 * signed_power(v, beta)
-                 for a, z, v, (k1, _, s1, _, _) in zip(axes, z1, v1, self._gains, strict=True)]
-        x1c, x1c_dot, iota1 = self.filter.outputs_axes(alpha)
-        z2 = [a.xdot - c for a, c in zip(axes, x1c, strict=True)]
-        v2 = z2
-        est, g_hat = self.terms.estimate([a.x for a in axes], [a.xdot for a in axes], x1c,
-                                         x1c_dot, self._one)
-        tau = [-k2 * z + ff * a.tau_e + e - v - s2 * signed_power(w, beta) - kr * sign(w)
-               for a, z, e, v, w, (_, k2, _, s2, kr)
-               in zip(axes, z2, axes_of(est, scalar), v1, v2, self._gains, strict=True)]
-        self._diagnostics = {"alpha": alpha, "x_1c": x1c, "xdot_1c": x1c_dot, "xi1": xi1,
-                             "z1": z1, "v1": v1, "z2": z2, "g_hat": g_hat}
-        self.filter.advance_axes(iota1)
-        self.compensation.advance_axes([c - al for c, al in zip(x1c, alpha, strict=True)])
-        self.terms.advance(v2)
-        return tau
+    def _act_rows(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
+        """The compiled law on observations ``(n, 22)``: the clipped float32 force ``(n, 2)``."""
+        if laws.afftcfic_begin(obs, self.parameters, self.state, self._table, self._log_mu):
+            raise ValueError(f"{self.name}: observation contains non-finite values: {obs!r}")
+        phi = np.exp(self._log_mu, out=self._log_mu)
+        action = np.empty((obs.shape[0], 2), dtype=np.float32)
+        status = laws.afftcfic_finish(obs, self.parameters, self.state, self.model.weights, phi,
+                                      action)
+        self._diagnostics = self._views
+        if status:
+            if status & laws.FORCE_NOT_FINITE:
+                tau = self.state[:, laws.S_TAU:laws.S_TAU + 2]
+                raise FloatingPointError(f"{self.name}: control law produced a non-finite force "
+                                         f"{tau!r} for observation {obs!r}")
+            self._state_error()
+        return action

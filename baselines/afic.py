@@ -68,7 +68,6 @@ class AFIC(ObservableState, Controller):
         (self.basis_d, self.basis_c, self.basis_g), self.model = self.config.build(self.dt)
         self.terms = FuzzyTerms((self.basis_d, self.basis_c, self.basis_g), self.model)
         self._gains = tuple(zip(self.k1.tolist(), self.k2.tolist(), strict=True))  # per axis
-        self._one: AxisValue = 1.0
 
     @classmethod
     def from_env(cls, env: Any, config: AFICConfig | None = None) -> AFIC:
@@ -77,7 +76,6 @@ class AFIC(ObservableState, Controller):
 
     def _allocate(self, n: int) -> None:
         self.model.allocate(n)
-        self._one = 1.0 if n == 1 else np.ones(n)
 
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)
@@ -94,12 +92,11 @@ class AFIC(ObservableState, Controller):
         alpha_dot = [-k1 * (a.xdot - a.xdot_r) + a.xddot_r
                      for a, (k1, _) in zip(axes, self._gains, strict=True)]
         z2 = [a.xdot - al for a, al in zip(axes, alpha, strict=True)]
-        est, g_hat = self.terms.estimate([a.x for a in axes], [a.xdot for a in axes], alpha,
-                                         alpha_dot, self._one)
+        est, g_hat = self.terms.step([a.x for a in axes], [a.xdot for a in axes], alpha,
+                                     alpha_dot, z2)
         tau = [-k2 * w + ff * a.tau_e + e - z
                for a, z, w, e, (_, k2) in zip(axes, z1, z2, axes_of(est, self._n == 1),
                                               self._gains, strict=True)]
         self._diagnostics = {"alpha": alpha, "alpha_dot": alpha_dot, "z1": z1, "z2": z2,
                              "g_hat": g_hat}
-        self.terms.advance(z2)
         return tau

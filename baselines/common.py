@@ -3,11 +3,11 @@
 Every controller maps the 22-float affenv observation (see :mod:`affenv.observation`) to a
 Cartesian end-effector force ``tau`` in N, shape ``(2,)``, or a batch ``(n, 2)``.
 
-Speed: the control laws are written once, *per axis*, on values that are plain Python floats
-for one environment and numpy columns ``(n,)`` for a batch of ``n > 1`` (arithmetic is the
-same on both; :func:`sign`, :func:`sqrt` and :func:`signed_power` dispatch on the type). On
-one environment this avoids numpy's fixed cost of about 0.3 us per operation on tiny arrays;
-on a batch every operation is vectorised over the rows.
+Speed: the arithmetic of the laws is written once, in :mod:`baselines.laws`, on scalars, and
+compiled with numba into kernels that loop over the rows of a batch (AFFTCFIC whole; the fuzzy
+terms of AFIC). The simpler laws (PD, AFIC's backstepping) are written *per axis* on values
+that are plain Python floats for one environment and numpy columns ``(n,)`` for a batch
+(``sign``, ``sqrt`` and ``signed_power``, re-exported here, dispatch on the type).
 """
 
 from __future__ import annotations
@@ -20,45 +20,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from affenv.observation import OBSERVATION_SIZE, Observation
+from baselines.laws import sign, signed_power, sqrt  # noqa: F401  (re-exported)
 
 FloatArray = NDArray[np.float64]
 _new_observation = tuple.__new__  # Observation from a sequence of its 11 fields, no checks
 Gain = float | tuple[float, float]
 #: one axis of a signal: a float (one environment) or a column of shape (n,) (a batch)
 AxisValue = float | FloatArray
-
-
-def sign(v: Any) -> Any:
-    """``sign(v)`` with ``sign(0) = 0``, for a float or an array."""
-    if type(v) is float:
-        return (v > 0.0) - (v < 0.0)
-    return np.sign(v)
-
-
-def sqrt(v: Any) -> Any:
-    """Square root of a float or an array."""
-    if type(v) is float:
-        return math.sqrt(v)
-    return np.sqrt(v)
-
-
-def signed_power(v: ArrayLike, beta: float) -> Any:
-    """The signed power ``sig(v)^beta = |v|^beta sign(v)``, elementwise.
-
-    The paper writes ``v^beta`` for a vector with possibly negative entries and ``0 < beta < 1``;
-    only this odd extension is real-valued. It is continuous, 0 at 0 (never NaN or inf for finite
-    ``v``), but its slope is unbounded at 0 for ``beta < 1``.
-
-    Args:
-        v: a float (returns a float) or any array (unit of the signal).
-        beta: exponent, ``beta >= 0``; ``beta = 0`` gives ``sign(v)``, ``beta = 1`` gives ``v``.
-    """
-    if not beta >= 0.0:
-        raise ValueError(f"signed_power needs beta >= 0, got {beta!r}")
-    if type(v) is float:
-        return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0
-    v = np.asarray(v, dtype=float)
-    return np.sign(v) * np.abs(v) ** beta
 
 
 def rows_of(values: Sequence[AxisValue]) -> FloatArray:
@@ -190,6 +158,9 @@ class Controller:
 
     #: short name used in reports and in :data:`baselines.CONTROLLERS`
     name: str = "controller"
+    #: True if the law is the compiled :meth:`_act_rows` (rows of floats) instead of the
+    #: per-axis :meth:`_act`
+    _compiled: bool = False
 
     def __init__(self, dt: float = 1e-3, action_bound: ArrayLike | None = None) -> None:
         self.dt = as_positive_scalar("dt", dt)
@@ -226,7 +197,7 @@ class Controller:
     @property
     def last(self) -> dict[str, FloatArray]:
         """Signals of the last call (for plots), name -> array of shape ``(n, 2)``."""
-        return {key: v if isinstance(v, np.ndarray) else rows_of(v)
+        return {key: v.copy() if isinstance(v, np.ndarray) else rows_of(v)
                 for key, v in self._diagnostics.items()}
 
     def reset(self) -> None:
@@ -265,6 +236,8 @@ class Controller:
             raise ValueError(f"{self.name}: observation must have shape ({OBSERVATION_SIZE},) or "
                              f"(n, {OBSERVATION_SIZE}), got {obs.shape}")
         n = 1 if obs.ndim == 1 else obs.shape[0]
+        if self._compiled:
+            return self._predict_rows(obs, n, episode_start), state
         if n == 1:  # plain floats (float32 -> float64 is exact)
             values = (obs if obs.ndim == 1 else obs[0]).tolist()
             # float32/float64 sums of 22 finite entries overflow only past 1e307: then check.
@@ -314,6 +287,32 @@ class Controller:
         if self.action_bound is not None:
             np.clip(action, -self.action_bound, self.action_bound, out=action)
         return action.astype(np.float32), state
+
+    def _predict_rows(self, obs: NDArray[np.floating], n: int,
+                      episode_start: ArrayLike | None) -> NDArray[np.float32]:
+        """:meth:`predict` for a controller whose law is compiled (:meth:`_act_rows`).
+
+        The observation's finiteness is checked by the compiled law, before it changes any
+        state (but after the allocation or reset that ``n`` and ``episode_start`` ask for).
+        """
+        if self._n != n:
+            self._allocate(n)
+            self._n = n
+        if episode_start is not None:
+            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if mask.shape != (n,):
+                raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
+                                 f"got {np.shape(episode_start)}")
+            if mask.any():
+                self._reset_rows(mask)
+        if obs.ndim == 1:
+            return self._act_rows(obs.reshape(1, -1))[0]
+        return self._act_rows(obs)
+
+    def _act_rows(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
+        """The compiled law: clipped float32 forces ``(n, 2)`` for observations ``(n, 22)``,
+        internal state advanced (set :attr:`_compiled` to use it instead of :meth:`_act`)."""
+        raise NotImplementedError
 
     def __call__(self, observation: ArrayLike) -> NDArray[np.float32]:
         """Shorthand for ``predict(observation)[0]``."""

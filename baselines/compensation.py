@@ -19,18 +19,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.common import AxisValue, axes_of, rows_of, sign
+from baselines.common import AxisValue, axes_of, rows_of
+from baselines.laws import compensation_rate  # the law, written once (re-exported)
 
 FloatArray = NDArray[np.float64]
-
-
-def compensation_rate(xi1: Any, filter_error: Any, k1: Any, h1: float,
-                      xi2: Any = 0.0) -> Any:
-    """``xi1_dot`` of eq. (12) in m/s; floats, or arrays that broadcast, ``k1`` per axis (1/s)."""
-    if not (type(xi1) is float and type(filter_error) is float):
-        xi1, filter_error = np.asarray(xi1, dtype=float), np.asarray(filter_error)
-        k1, xi2 = np.asarray(k1), np.asarray(xi2)
-    return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)
 
 
 class CompensationSignal:

@@ -27,6 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baselines import laws
+
 FloatArray = NDArray[np.float64]
 
 
@@ -147,8 +149,9 @@ class LineBasisBank:
 
     Basis ``b`` reads the first ``bases[b].dim`` entries of one input vector ``z`` (as the
     paper's ``Z_G`` is a prefix of ``Z_C``, itself a prefix of ``Z_D``); all bases need the same
-    number of rules. One matrix product gives the normalised means of every basis, one softmax
-    their memberships.
+    number of rules and ``z`` has 8 entries (the paper's ``Z_D``). The bases are evaluated by
+    the compiled :func:`baselines.laws.log_memberships` and
+    :func:`~baselines.laws.normalise_memberships` from :attr:`table`.
     """
 
     def __init__(self, bases: Sequence[LineFuzzyBasis]) -> None:
@@ -157,21 +160,33 @@ class LineBasisBank:
         if len({b.n_rules for b in bases}) != 1:
             raise ValueError("the bases of a bank must have the same number of rules")
         self.dim = max(b.dim for b in bases)
+        if self.dim != laws.BANK_INPUTS:
+            raise ValueError(f"a basis bank reads {laws.BANK_INPUTS} inputs (Z_D), got bases "
+                             f"of dimensions {[b.dim for b in bases]}")
+        self.n_rules = bases[0].n_rules
         weights = np.zeros((self.dim, len(bases)))
         for k, b in enumerate(bases):
             weights[:b.dim, k] = b.mean_weights
-        self._weights = weights
-        self._offsets = np.array([b.mean_offset for b in bases])
         inv_w = np.array([[1.0 / b.mean_width] for b in bases])
-        self._inv_width = inv_w
-        self._scaled_positions = np.stack([b.rule_positions for b in bases]) * inv_w
+        #: one row per basis: the weights of the normalised mean (one per input, 0 past the
+        #: basis' dimension), its offset, ``1 / w`` and the rule positions ``u_s / w``
+        #: (columns ``baselines.laws.BANK_*``)
+        self.table = np.concatenate(
+            [weights.T, np.array([[b.mean_offset] for b in bases]), inv_w,
+             np.stack([b.rule_positions for b in bases]) * inv_w], axis=1)
+
+    def log_memberships(self, z: FloatArray) -> FloatArray:
+        """The shifted log-memberships at ``z`` ``(n, 8)`` (finite, not checked), shape
+        ``(n, n_bases, l)``; ``exp`` of them, normalised, is the basis."""
+        out = np.empty((z.shape[0], self.table.shape[0], self.n_rules))
+        laws.basis_log_memberships(np.ascontiguousarray(z, dtype=float), self.table, out)
+        return out
 
     def __call__(self, z: FloatArray) -> FloatArray:
-        """The bases at ``z`` ``(n, dim)`` (finite, not checked), shape ``(n, n_bases, l)``."""
-        m = z.dot(self._weights)
-        m += self._offsets
-        t = m[:, :, None] * self._inv_width - self._scaled_positions
-        return normalised_exp(-np.square(t, out=t))
+        """The bases at ``z`` ``(n, 8)`` (finite, not checked), shape ``(n, n_bases, l)``."""
+        e = np.exp(self.log_memberships(z))
+        laws.basis_normalise(e)
+        return e
 
 
 def line_rule_base(

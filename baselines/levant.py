@@ -21,10 +21,12 @@ input after a reset.
 
 Integration: explicit Euler with the controller's period ``dt``; ``sign(0) = 0``.
 
-The law is written once, in :func:`levant_iota1` and :func:`levant_advance`, on per-axis
-values (floats or arrays). :class:`LevantDifferentiator` keeps its state per axis: plain floats
-when allocated with ``scalar=True`` (one row, the controllers' single-environment path),
-otherwise an array ``(dim, n)`` whose transpose is the public ``(n, dim)`` view.
+The law is written once, in :mod:`baselines.laws` (:func:`levant_iota1`,
+:func:`levant_outputs`, :func:`levant_initial_state`, :func:`levant_advance`), on per-axis
+values (floats or arrays); AFFTCFIC runs the same functions compiled, with its own state.
+:class:`LevantDifferentiator`, the standalone block, keeps its state per axis: plain floats
+when allocated with ``scalar=True`` (one row), otherwise an array ``(dim, n)`` whose
+transpose is the public ``(n, dim)`` view.
 """
 
 from __future__ import annotations
@@ -35,21 +37,16 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.common import AxisValue, axes_of, rows_of, sign, sqrt
+from baselines.common import AxisValue, axes_of, rows_of
+from baselines.laws import (  # noqa: F401  (levant_iota1 re-exported)
+    levant_advance,
+    levant_initial_state,
+    levant_iota1,
+    levant_outputs,
+)
 
 FloatArray = NDArray[np.float64]
 Output = Literal["iota1", "phi2"]
-
-
-def levant_iota1(phi1: Any, phi2: Any, alpha: Any, r1: float) -> Any:
-    """``iota1 = -R1 |phi1 - alpha|^(1/2) sign(phi1 - alpha) + phi2`` of (7)."""
-    err = phi1 - alpha
-    return -r1 * sqrt(abs(err)) * sign(err) + phi2
-
-
-def levant_advance(phi1: Any, phi2: Any, iota1: Any, r2: float, dt: float) -> tuple[Any, Any]:
-    """One explicit-Euler step of (7): the next ``(phi1, phi2)``."""
-    return phi1 + dt * iota1, phi2 - dt * r2 * sign(phi2 - iota1)
 
 
 class LevantDifferentiator:
@@ -125,19 +122,22 @@ class LevantDifferentiator:
     def outputs_axes(self, alpha: Sequence[AxisValue]
                      ) -> tuple[list[AxisValue], list[AxisValue], list[AxisValue]]:
         """:meth:`outputs` on per-axis values (floats, or columns ``(n,)``)."""
-        if self._any_fresh:  # phi1(0) = alpha(0), phi2(0) = 0
+        if self._any_fresh:
+            start = [levant_initial_state(a) for a in alpha]
             if self._scalar:
-                self._phi1 = list(alpha)
-                self._phi2 = [0.0] * self.dim
+                self._phi1 = [p1 for p1, _ in start]
+                self._phi2 = [p2 for _, p2 in start]
             else:
-                self._phi1 = np.where(self._fresh, np.array(alpha), self._phi1)
-                self._phi2 = np.where(self._fresh, 0.0, self._phi2)
+                # per axis: a column (n,) or a float, as (dim, n) or (dim, 1)
+                start1 = np.array([p1 for p1, _ in start]).reshape(self.dim, -1)
+                start2 = np.array([p2 for _, p2 in start]).reshape(self.dim, -1)
+                self._phi1 = np.where(self._fresh, start1, self._phi1)
+                self._phi2 = np.where(self._fresh, start2, self._phi2)
             self._fresh = False if self._scalar else np.zeros_like(self._fresh)
             self._any_fresh = False
-        phi1, phi2 = list(self._phi1), list(self._phi2)
-        iota1 = [levant_iota1(p1, p2, a, self.r1)
-                 for p1, p2, a in zip(phi1, phi2, alpha, strict=True)]
-        return phi1, (iota1 if self.output == "iota1" else phi2), iota1
+        out = [levant_outputs(p1, p2, a, self.r1, self.output == "iota1")
+               for p1, p2, a in zip(self._phi1, self._phi2, alpha, strict=True)]
+        return [o[0] for o in out], [o[1] for o in out], [o[2] for o in out]
 
     def advance_axes(self, iota1: Sequence[AxisValue]) -> None:
         """:meth:`advance` on per-axis values."""

@@ -47,19 +47,20 @@ MUTATIONS: tuple[Mutation, ...] = (
         "t1 = j11 * f0 + j12 * f1\n                t2 = j21 * f0 + j22 * f1",
         "Cartesian force mapped to joint torques with J instead of J^T"),
     Mutation(
-        "signed_power_unsigned", "baselines/common.py",
+        "signed_power_unsigned", "baselines/laws.py",
         "return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0",
         "return abs(v) ** beta",
-        "the finite-time power |v|^beta without its sign (the single-env float path)"),
+        "the finite-time power |v|^beta without its sign (floats; the compiled law too)"),
     Mutation(
         "levant_gains_swapped", "baselines/levant.py",
         "float(r1), float(r2), float(dt), dim, \\",
         "float(r2), float(r1), float(dt), dim, \\",
         "R1 and R2 of the differentiator (7) swapped"),
     Mutation(
-        "weight_rate_sign", "baselines/adaptive.py",
-        "drive *= -gamma", "drive *= gamma",
-        "the updating laws (17)-(19) with the opposite sign (readable and fused paths)"),
+        "weight_rate_sign", "baselines/laws.py",
+        "return (v2 * feature + sigma * weight) * -gamma",
+        "return (v2 * feature + sigma * weight) * gamma",
+        "the updating laws (17)-(19) with the opposite sign"),
     Mutation(
         "pd_without_derivative", "baselines/pd.py",
         "return [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)",
@@ -93,9 +94,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "tau = [-k2 * w + ff * a.tau_e + e - z", "tau = [-k2 * w + ff * a.tau_e - e - z",
         "AFIC's fuzzy estimate Dhat alpha_dot + Chat alpha + Ghat subtracted from the force"),
     Mutation(
-        "fused_update_sign", "baselines/adaptive.py",
-        "self.weights += self.dt * weight_rate(", "self.weights -= self.dt * weight_rate(",
-        "the updating laws' sign flipped only in the controllers' fused path"),
+        "fused_update_sign", "baselines/laws.py",
+        "weights[j, k] = w + dt * weight_rate(", "weights[j, k] = w - dt * weight_rate(",
+        "the Euler step of the updating laws taken backwards (the compiled fused path)"),
     Mutation(
         "residual_change_penalty_on_action", "affenv/envs/arm_residual.py",
         "change = effective - self._prev_effective", "change = effective",
@@ -110,78 +111,80 @@ MUTATIONS: tuple[Mutation, ...] = (
         "tracking = -self.tracking_weight * (ex * ex)",
         "the base env's tracking reward without the y error"),
     Mutation(
-        "compensation_driven_by_alpha_minus_x1c", "baselines/afftcfic.py",
-        "[c - al for c, al in zip(x1c, alpha, strict=True)]",
-        "[al - c for c, al in zip(x1c, alpha, strict=True)]",
+        "compensation_driven_by_alpha_minus_x1c", "baselines/laws.py",
+        "compensation_rate(xi1, st[D_X1C + j] - alpha, k1,",
+        "compensation_rate(xi1, alpha - st[D_X1C + j], k1,",
         "AFFTCFIC's compensation signal (12) driven by alpha - x_1c instead of x_1c - alpha"),
     Mutation(
-        "fused_terms_signals_swapped", "baselines/adaptive.py",
-        "np.tile([6, 7], l_d), np.tile([4, 5], l_d)",
-        "np.tile([4, 5], l_d), np.tile([6, 7], l_d)",
+        "fused_terms_signals_swapped", "baselines/laws.py",
+        "= phi[BASIS_D, s] * s_d[j]\n"
+        "            out[2 * n_rules + 2 * s + j] = phi[BASIS_C, s] * s_c[j]",
+        "= phi[BASIS_D, s] * s_c[j]\n"
+        "            out[2 * n_rules + 2 * s + j] = phi[BASIS_C, s] * s_d[j]",
         "the fused FLS terms multiply Dhat by x_1c and Chat by xdot_1c"),
     # ---------------------------------------------------------------- added: AFFTCFIC
     Mutation(
-        "afftcfic_fls_inputs_swapped", "baselines/afftcfic.py",
-        "x1c,\n                                         x1c_dot, self._one)",
-        "x1c_dot,\n                                         x1c, self._one)",
+        "afftcfic_fls_inputs_swapped", "baselines/laws.py",
+        "s_c, s_d = x1c, x1c_dot", "s_c, s_d = x1c_dot, x1c",
         "AFFTCFIC passes xdot_1c as s_C and x_1c as s_D (inputs and signals of (16))"),
     Mutation(
-        "afftcfic_kr_sign", "baselines/afftcfic.py",
-        "- kr * sign(w)", "+ kr * sign(w)",
+        "afftcfic_kr_sign", "baselines/laws.py",
+        "- kr * sign(v2)", "+ kr * sign(v2)",
         "the robust term K_r sign(v2) of (16) with the wrong sign"),
     Mutation(
-        "afftcfic_without_s2", "baselines/afftcfic.py",
-        "e - v - s2 * signed_power(w, beta) - kr", "e - v - kr",
+        "afftcfic_without_s2", "baselines/laws.py",
+        "- s2 * signed_power(v2, beta) - kr", "- kr",
         "the finite-time term S2 v2^beta dropped from (16)"),
     Mutation(
-        "afftcfic_without_v1_coupling", "baselines/afftcfic.py",
-        "+ ff * a.tau_e + e - v - s2", "+ ff * a.tau_e + e - s2",
+        "afftcfic_without_v1_coupling", "baselines/laws.py",
+        "OBS_TAU_E + j]) + e - v1", "OBS_TAU_E + j]) + e",
         "the backstepping coupling -v1 dropped from (16)"),
     Mutation(
-        "afftcfic_s1_sign", "baselines/afftcfic.py",
-        "xdot_r - s1 * signed_power(v, beta)", "xdot_r + s1 * signed_power(v, beta)",
+        "afftcfic_s1_sign", "baselines/laws.py",
+        "xdot_r - p[P_S1 + j] * signed_power(v1, beta)",
+        "xdot_r + p[P_S1 + j] * signed_power(v1, beta)",
         "the finite-time term of the virtual control (11) with the wrong sign"),
     Mutation(
-        "afftcfic_v1_ignores_xi1", "baselines/afftcfic.py",
-        "v1 = [z - xi for z, xi in zip(z1, xi1, strict=True)]",
-        "v1 = [z + 0.0 * xi for z, xi in zip(z1, xi1, strict=True)]",
+        "afftcfic_v1_ignores_xi1", "baselines/laws.py",
+        "v1 = z1 - xi1", "v1 = z1 + 0.0 * xi1",
         "v1 = z1 (the compensation signal never enters the law)"),
     Mutation(
-        "afftcfic_without_force_feedforward", "baselines/afftcfic.py",
-        "tau = [-k2 * z + ff * a.tau_e + e", "tau = [-k2 * z + e",
+        "afftcfic_without_force_feedforward", "baselines/laws.py",
+        "tau = (-k2 * z2 + ff * np.float64(o[OBS_TAU_E + j])",
+        "tau = (-k2 * z2 + 0.0 * np.float64(o[OBS_TAU_E + j])",
         "the +tau_e feed-forward of (16) dropped"),
     Mutation(
-        "levant_derivative_is_phi2", "baselines/levant.py",
-        'return phi1, (iota1 if self.output == "iota1" else phi2), iota1',
+        "levant_derivative_is_phi2", "baselines/laws.py",
+        "return phi1, (iota1 if derivative_is_iota1 else phi2), iota1",
         "return phi1, phi2, iota1",
         "xdot_1c taken as phi2 (the literal text) instead of iota1 (Lemma 4)"),
     Mutation(
-        "levant_linear_not_sqrt", "baselines/levant.py",
+        "levant_linear_not_sqrt", "baselines/laws.py",
         "return -r1 * sqrt(abs(err)) * sign(err) + phi2",
         "return -r1 * abs(err) * sign(err) + phi2",
         "Delta of (7) without its square root"),
     Mutation(
-        "levant_phi2_sign", "baselines/levant.py",
+        "levant_phi2_sign", "baselines/laws.py",
         "phi2 - dt * r2 * sign(phi2 - iota1)", "phi2 + dt * r2 * sign(phi2 - iota1)",
         "phi2_dot of (7) with the wrong sign"),
     Mutation(
-        "levant_starts_at_zero", "baselines/levant.py",
-        "self._phi1 = list(alpha)", "self._phi1 = [0.0] * self.dim",
-        "the filter starts at x_1c = 0 instead of alpha(0) (single-env path)"),
+        "levant_starts_at_zero", "baselines/laws.py",
+        "return alpha, 0.0", "return 0.0, 0.0",
+        "the filter starts at x_1c = 0 instead of alpha(0)"),
     Mutation(
-        "compensation_h1_sign", "baselines/compensation.py",
+        "compensation_h1_sign", "baselines/laws.py",
         "return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)",
         "return -k1 * xi1 + xi2 + filter_error + h1 * sign(xi1)",
         "the h1 sign(xi1) term of (12) with the wrong sign"),
     Mutation(
-        "compensation_without_k1", "baselines/compensation.py",
+        "compensation_without_k1", "baselines/laws.py",
         "return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)",
         "return xi2 + filter_error - h1 * sign(xi1)",
         "the -K1 xi1 term of (12) dropped"),
     # ---------------------------------------------------------------- added: FLS and AFIC
     Mutation(
-        "sigma_leakage_dropped", "baselines/adaptive.py",
-        "drive += sigma * weights", "drive += 0.0 * weights",
+        "sigma_leakage_dropped", "baselines/laws.py",
+        "(v2 * feature + sigma * weight)", "(v2 * feature + 0.0 * weight)",
         "the sigma-modification of (17)-(19) dropped"),
     Mutation(
         "fused_basis_width_halved", "baselines/fuzzy.py",

@@ -30,12 +30,35 @@ from baselines import (
     line_rule_base,
     signed_power,
 )
-from baselines.adaptive import (
-    matrix_estimate,
-    matrix_weight_rate,
-    vector_estimate,
-    vector_weight_rate,
-)
+from baselines.laws import weight_rate
+
+# --------------------------------------------------------------------------------------
+# The updating laws (17)-(19) one equation at a time, from the package's one law
+# (``weight_rate``, dW/dt = -Gamma (sigma W + v2 f) per weight) and the matrix estimates of
+# (16); the controllers use the fused form (tests/test_reference_laws.py compares them).
+# --------------------------------------------------------------------------------------
+
+
+def matrix_estimate(weights: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``Mhat[n, k, j] = sum_s phi[n, s] W[n, k, s, j]``, shape ``(n, 2, 2)``."""
+    return np.einsum("nksj,ns->nkj", weights, phi)
+
+
+def vector_estimate(weights: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``ghat[n, k] = sum_s phi[n, s] W[n, k, s]``, shape ``(n, 2)``."""
+    return np.einsum("nks,ns->nk", weights, phi)
+
+
+def matrix_weight_rate(weights, phi, signal, v2, gamma, sigma):
+    """``dW/dt`` of (17)/(18), ``W`` of shape ``(n, 2, l, 2)``: feature ``phi_s signal_j``."""
+    features = phi[:, None, :, None] * signal[:, None, None, :]
+    return weight_rate(weights, features, v2[:, :, None, None], gamma, sigma)
+
+
+def vector_weight_rate(weights, phi, v2, gamma, sigma):
+    """``dW/dt`` of (19), ``W`` of shape ``(n, 2, l)``: feature ``phi_s``."""
+    return weight_rate(weights, phi[:, None, :], v2[:, :, None], gamma, sigma)
+
 
 # --------------------------------------------------------------------------------------
 # signed power
@@ -242,12 +265,13 @@ def test_adaptive_model_rows_reset_to_initial_weights():
                                initial=(0.0, 0.0, np.array([[1.0, 1.0], [2.0, 2.0]])))
     model.allocate(3)
     phi = np.full((3, 2), 0.5)
-    _, _, g0 = model.estimates(phi, phi, phi)
+    g0 = vector_estimate(model.w_g, phi)
     np.testing.assert_allclose(g0, [[1.0, 2.0]] * 3)
     for _ in range(10):
-        model.advance(phi, phi, phi, np.ones((3, 2)), np.ones((3, 2)), np.ones((3, 2)))
+        model.w_g = model.w_g + model.dt * vector_weight_rate(model.w_g, phi, np.ones((3, 2)),
+                                                              model.gamma, model.sigma)
     model.reset_rows(np.array([False, True, False]))
-    _, _, g = model.estimates(phi, phi, phi)
+    g = vector_estimate(model.w_g, phi)
     np.testing.assert_allclose(g[1], [1.0, 2.0])
     assert np.all(g[[0, 2]] < g0[[0, 2]])
 

@@ -7,8 +7,10 @@ plain numpy on 2-vectors, one row ``k`` of the weights at a time, and nothing im
 ``baselines``. Each is driven alongside the real controller on the real environment, with
 random nonzero initial weights, through seconds of wall contact: every action must agree to
 float32 round-off and every exposed internal signal to float64 round-off. A second group
-compares the fused fuzzy terms (``FuzzyTerms``: the controllers' fast path) with the readable
-per-equation functions of ``baselines.adaptive`` and with the paper's sums.
+compares the fused fuzzy terms (``FuzzyTerms``: the controllers' compiled fast path) with the
+estimates and laws written one equation at a time (the matrices ``Dhat``, ``Chat``, ``Ghat``
+and the package's one updating law ``baselines.laws.weight_rate`` applied to each of
+(17)-(19)) and with the paper's sums.
 """
 
 from __future__ import annotations
@@ -22,15 +24,9 @@ import numpy as np
 import pytest
 
 from baselines import AFFTCFIC, AFIC, PD, AFFTCFICConfig, AFICConfig
-from baselines.adaptive import (
-    AdaptiveFuzzyModel,
-    FuzzyTerms,
-    matrix_estimate,
-    matrix_weight_rate,
-    vector_estimate,
-    vector_weight_rate,
-)
+from baselines.adaptive import AdaptiveFuzzyModel, FuzzyTerms
 from baselines.fuzzy import FuzzyBasis, default_rule_bases
+from baselines.laws import weight_rate
 
 # --------------------------------------------------------------------------------------
 # The paper's laws, written independently
@@ -331,27 +327,31 @@ def test_fused_terms_equal_readable_functions_and_paper(n):
     s_c = rng.normal(scale=0.4, size=(n, 2))   # x_1c (m/s)
     s_d = rng.normal(scale=1.5, size=(n, 2))   # xdot_1c (m/s^2)
     v2 = rng.normal(scale=0.2, size=(n, 2))
-    est, g_hat = terms.estimate(_axes(x, n), _axes(xdot, n), _axes(s_c, n), _axes(s_d, n),
-                                1.0 if n == 1 else np.ones(n))
-    terms.advance(_axes(v2, n))
+    est, g_hat = terms.step(_axes(x, n), _axes(xdot, n), _axes(s_c, n), _axes(s_d, n),
+                            _axes(v2, n))
 
-    # readable: the literal Gaussian basis (FuzzyBasis, not the line shortcut), the
-    # per-matrix estimates and the per-law rates of baselines.adaptive
+    # one equation at a time: the literal Gaussian basis (FuzzyBasis, not the line
+    # shortcut), the matrices of (16) and each of the laws (17)-(19)
     phi_d = FuzzyBasis.__call__(bases[0], np.concatenate([x, xdot, s_c, s_d], axis=1))
     phi_c = FuzzyBasis.__call__(bases[1], np.concatenate([x, xdot, s_c], axis=1))
     phi_g = FuzzyBasis.__call__(bases[2], np.concatenate([x, xdot], axis=1))
-    d_hat, c_hat, g_readable = (matrix_estimate(w_d, phi_d), matrix_estimate(w_c, phi_c),
-                                vector_estimate(w_g, phi_g))
+    d_hat = np.einsum("nksj,ns->nkj", w_d, phi_d)  # Dhat[k, j] = sum_s phi_D[s] W_D[k, s, j]
+    c_hat = np.einsum("nksj,ns->nkj", w_c, phi_c)
+    g_readable = np.einsum("nks,ns->nk", w_g, phi_g)
     readable = (np.einsum("nkj,nj->nk", d_hat, s_d) + np.einsum("nkj,nj->nk", c_hat, s_c)
                 + g_readable)
     np.testing.assert_allclose(est, readable, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(g_hat, g_readable, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(model.w_d, w_d + dt * matrix_weight_rate(
-        w_d, phi_d, s_d, v2, gamma, sigma), rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(model.w_c, w_c + dt * matrix_weight_rate(
-        w_c, phi_c, s_c, v2, gamma, sigma), rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(model.w_g, w_g + dt * vector_weight_rate(
-        w_g, phi_g, v2, gamma, sigma), rtol=1e-12, atol=1e-14)
+    # (17): the feature of W_D[k, s, j] is phi_D[s] s_D[j], driven by v2[k]; (18) likewise
+    # with phi_C and s_C; (19): phi_G[s]
+    rate_d = weight_rate(w_d, phi_d[:, None, :, None] * s_d[:, None, None, :],
+                         v2[:, :, None, None], gamma, sigma)
+    rate_c = weight_rate(w_c, phi_c[:, None, :, None] * s_c[:, None, None, :],
+                         v2[:, :, None, None], gamma, sigma)
+    rate_g = weight_rate(w_g, phi_g[:, None, :], v2[:, :, None], gamma, sigma)
+    np.testing.assert_allclose(model.w_d, w_d + dt * rate_d, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(model.w_c, w_c + dt * rate_c, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(model.w_g, w_g + dt * rate_g, rtol=1e-12, atol=1e-14)
 
     # the paper's sums, row by row
     for i in range(n):

@@ -1,0 +1,510 @@
+"""The arithmetic of every control law, written once and compiled with numba.
+
+Each law of the paper is one small function on scalars (m, m/s, N, as the docstrings say):
+the signed power and ``sign`` of (11) and (16), the Levant differentiator (7), the
+compensation signal (12), the fuzzy basis functions (4)-(5) and the updating laws (17)-(19).
+The same functions serve two callers:
+
+- **from Python**, as plain functions on floats or numpy arrays (the standalone blocks of
+  :mod:`baselines.levant`, :mod:`baselines.compensation`, the readable models and the tests);
+  ``sign``, ``sqrt`` and ``signed_power`` dispatch on the type;
+- **compiled**, inside the kernels of :mod:`baselines.kernels`, which run the fuzzy terms of
+  AFIC and AFFTCFIC and the whole of AFFTCFIC row by row, for one environment or a batch
+  (``numba.extending.register_jitable``: numba compiles the function's own source).
+
+Bit-for-bit equal to the numpy code this replaced: no fast-math, no fused multiply-add
+except where numpy's own matrix product used one (:func:`mean_of_inputs`), sums in numpy's
+order (:func:`pairwise_sum`), and the exponentials of the fuzzy bases still computed by
+numpy (:func:`baselines.kernels` calls ``np.exp`` between two compiled steps: numpy's float64
+``exp`` is its own SIMD code on AVX-512 CPUs and differs from the C library's in the last
+bit for about 5 % of arguments).
+
+Everything that compiled code calls lives in this file or in :mod:`baselines.kernels`, so that
+numba's on-disk cache, which watches only the source file of a cached function and this one
+(``kernels`` imports it at the top), is invalidated by any edit to a law.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from affenv.observation import OBSERVATION_FIELDS
+
+try:
+    from llvmlite import ir
+    from numba import njit
+    from numba.core import types
+    from numba.extending import intrinsic, overload, register_jitable
+except ImportError as err:  # pragma: no cover - numba is a dependency
+    raise ImportError(
+        "the baselines' control laws are compiled with numba, which is not installed: "
+        "python -m pip install 'numba>=0.60'") from err
+
+
+# --------------------------------------------------------------------------------------
+# Scalar helpers (floats and arrays from Python; float64 in compiled code)
+# --------------------------------------------------------------------------------------
+
+def sign(v: Any) -> Any:
+    """``sign(v)`` with ``sign(0) = 0``, for a float or an array."""
+    if type(v) is float:
+        return (v > 0.0) - (v < 0.0)
+    return np.sign(v)
+
+
+# (numba needs the overload and its implementation to have identical signatures, annotations
+# included: neither is annotated)
+@overload(sign)
+def _sign_compiled(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    def impl(v):  # type: ignore[no-untyped-def]
+        return float((v > 0.0) - (v < 0.0))
+    return impl
+
+
+def sqrt(v: Any) -> Any:
+    """Square root of a float or an array."""
+    if type(v) is float:
+        return math.sqrt(v)
+    return np.sqrt(v)
+
+
+@overload(sqrt)
+def _sqrt_compiled(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    def impl(v):  # type: ignore[no-untyped-def]
+        return math.sqrt(v)
+    return impl
+
+
+@register_jitable
+def signed_power_of_float(v: float, beta: float) -> float:
+    """``sig(v)^beta = |v|^beta sign(v)`` of one float (see :func:`signed_power`)."""
+    return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0
+
+
+def signed_power(v: Any, beta: float) -> Any:
+    """The signed power ``sig(v)^beta = |v|^beta sign(v)``, elementwise.
+
+    The paper writes ``v^beta`` for a vector with possibly negative entries and ``0 < beta < 1``;
+    only this odd extension is real-valued. It is continuous, 0 at 0 (never NaN or inf for finite
+    ``v``), but its slope is unbounded at 0 for ``beta < 1``.
+
+    Args:
+        v: a float (returns a float) or any array (unit of the signal).
+        beta: exponent, ``beta >= 0``; ``beta = 0`` gives ``sign(v)``, ``beta = 1`` gives ``v``.
+    """
+    if not beta >= 0.0:
+        raise ValueError(f"signed_power needs beta >= 0, got {beta!r}")
+    if type(v) is float:
+        return signed_power_of_float(v, beta)
+    v = np.asarray(v, dtype=float)
+    return np.sign(v) * np.abs(v) ** beta
+
+
+@overload(signed_power)
+def _signed_power_compiled(v, beta):  # type: ignore[no-untyped-def]  # pragma: no cover
+    def impl(v, beta):  # type: ignore[no-untyped-def]
+        return signed_power_of_float(v, beta)
+    return impl
+
+
+@intrinsic
+def fused_multiply_add(typingctx: Any, a: Any, b: Any, c: Any) -> Any:  # pragma: no cover
+    """``a * b + c`` rounded once (IEEE fma), in compiled code only."""
+    signature = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        double = ir.DoubleType()
+        fma = builder.module.declare_intrinsic("llvm.fma", [double],
+                                               ir.FunctionType(double, [double] * 3))
+        return builder.call(fma, args)
+
+    return signature, codegen
+
+
+#: the longest sum :func:`pairwise_sum` adds in numpy's order (numpy splits longer ones in two)
+PAIRWISE_BLOCK = 128
+
+
+@register_jitable
+def pairwise_sum(values: np.ndarray, start: int, stop: int) -> float:
+    """``sum(values[start:stop])`` added in the order of numpy's ``np.add.reduce``, for at most
+    :data:`PAIRWISE_BLOCK` numbers.
+
+    numpy adds fewer than 8 numbers one after the other and up to 128 in 8 interleaved partial
+    sums combined as a tree (``pairwise_sum`` in numpy's ``loops_utils.h``). Reproducing the
+    order keeps the estimates bit-identical to the numpy code they replaced.
+    """
+    n = stop - start
+    if n < 8:
+        total = 0.0
+        for i in range(start, stop):
+            total += values[i]
+        return total
+    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
+    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
+    i = start + 8
+    end = stop - n % 8
+    while i < end:
+        r0 += values[i]
+        r1 += values[i + 1]
+        r2 += values[i + 2]
+        r3 += values[i + 3]
+        r4 += values[i + 4]
+        r5 += values[i + 5]
+        r6 += values[i + 6]
+        r7 += values[i + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < stop:
+        total += values[i]
+        i += 1
+    return total
+
+
+# --------------------------------------------------------------------------------------
+# The Levant differentiator, eq. (7), and the compensation signal, eq. (12)
+# --------------------------------------------------------------------------------------
+
+@register_jitable
+def levant_iota1(phi1: Any, phi2: Any, alpha: Any, r1: float) -> Any:
+    """``iota1 = -R1 |phi1 - alpha|^(1/2) sign(phi1 - alpha) + phi2`` of (7)."""
+    err = phi1 - alpha
+    return -r1 * sqrt(abs(err)) * sign(err) + phi2
+
+
+@register_jitable
+def levant_outputs(phi1: Any, phi2: Any, alpha: Any, r1: float,
+                   derivative_is_iota1: bool) -> tuple[Any, Any, Any]:
+    """``(x_1c, xdot_1c, iota1)`` of (7) for the input ``alpha``, state unchanged.
+
+    ``x_1c = phi1``; ``xdot_1c`` is ``iota1`` (Lemma 4) or, with ``derivative_is_iota1``
+    false, ``phi2`` (the text's literal reading; see :mod:`baselines.levant`).
+    """
+    iota1 = levant_iota1(phi1, phi2, alpha, r1)
+    return phi1, (iota1 if derivative_is_iota1 else phi2), iota1
+
+
+@register_jitable
+def levant_initial_state(alpha: float) -> tuple[float, float]:
+    """``(phi1(0), phi2(0)) = (alpha(0), 0)``: no initial filter error, no known derivative."""
+    return alpha, 0.0
+
+
+@register_jitable
+def levant_advance(phi1: Any, phi2: Any, iota1: Any, r2: float, dt: float) -> tuple[Any, Any]:
+    """One explicit-Euler step of (7): the next ``(phi1, phi2)``."""
+    return phi1 + dt * iota1, phi2 - dt * r2 * sign(phi2 - iota1)
+
+
+@register_jitable
+def compensation_rate(xi1: Any, filter_error: Any, k1: Any, h1: float, xi2: Any = 0.0) -> Any:
+    """``xi1_dot`` of eq. (12) in m/s: ``-K1 xi1 + xi2 + (x_1c - alpha) - h1 sign(xi1)``.
+
+    Floats, or numpy arrays that broadcast (``k1`` per axis, 1/s; ``h1`` in m/s).
+    """
+    return -k1 * xi1 + xi2 + filter_error - h1 * sign(xi1)
+
+
+# --------------------------------------------------------------------------------------
+# Fuzzy bases, eq. (4)-(5), and the updating laws, eq. (17)-(19)
+# --------------------------------------------------------------------------------------
+
+#: columns of a row of the basis table (:meth:`baselines.fuzzy.LineBasisBank.table`):
+#: the weights of the normalised mean of the inputs (one per input), its offset, the
+#: inverse rule width and the rule positions divided by the width
+BANK_INPUTS = 8
+BANK_OFFSET = BANK_INPUTS
+BANK_INV_WIDTH = BANK_INPUTS + 1
+BANK_POSITIONS = BANK_INPUTS + 2
+
+
+@register_jitable
+def mean_of_inputs(z: np.ndarray, table: np.ndarray, basis: int) -> float:
+    """``m(z) = sum_i z_i w_i + offset`` of one line basis (see ``LineFuzzyBasis``).
+
+    The sum runs over pairs of inputs, ``t += fma(z_i, w_i, z_(i+1) w_(i+1))``: the order and
+    rounding of numpy's matrix product of a ``(1, 8)`` row by an ``(8, 3)`` matrix
+    (OpenBLAS's ``dgemv``), which the controllers used before, so their trajectories stay
+    bit-identical. Needs an even number of inputs.
+    """
+    total = 0.0
+    for i in range(0, BANK_INPUTS, 2):
+        total = total + fused_multiply_add(z[i], table[basis, i],
+                                           z[i + 1] * table[basis, i + 1])
+    return total + table[basis, BANK_OFFSET]
+
+
+@register_jitable
+def log_memberships(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
+    """Log-memberships of every rule of every basis at the input ``z``, shifted so that each
+    basis' largest is 0 (``out`` of shape ``(n_bases, l)``; ``exp`` of it, normalised by
+    :func:`normalise_memberships`, is the basis ``phi``).
+
+    Rule ``s`` of a line basis: ``-((m(z) - u_s) / w)^2`` (the Gaussian (5) along the
+    normalised mean ``m``, the constant part cancelling in the normalisation).
+    """
+    n_bases, n_rules = out.shape
+    for b in range(n_bases):
+        m = mean_of_inputs(z, table, b)
+        top = -np.inf
+        for s in range(n_rules):
+            t = m * table[b, BANK_INV_WIDTH] - table[b, BANK_POSITIONS + s]
+            out[b, s] = -(t * t)
+            top = max(top, out[b, s])
+        for s in range(n_rules):
+            out[b, s] = out[b, s] - top
+
+
+@register_jitable
+def normalise_memberships(e: np.ndarray) -> None:
+    """Divide each row of ``e`` (``exp`` of the log-memberships) by its sum, in place: the
+    normalised fuzzy basis functions (4), each row summing to 1."""
+    for b in range(e.shape[0]):
+        total = pairwise_sum(e[b], 0, e.shape[1])
+        for s in range(e.shape[1]):
+            e[b, s] = e[b, s] / total
+
+
+#: rows of the basis table and of ``phi``: the bases of Dhat, Chat and Ghat
+BASIS_D, BASIS_C, BASIS_G = 0, 1, 2
+
+
+@register_jitable
+def fuzzy_features(phi: np.ndarray, s_d: tuple[float, float], s_c: tuple[float, float],
+                   out: np.ndarray) -> None:
+    """The features ``f = [phi_D (x) s_D, phi_C (x) s_C, phi_G]`` of ``W f``, shape ``(5 l,)``.
+
+    ``Dhat s_D + Chat s_C + Ghat = W f`` for the fused weights ``W`` (``(2, 5 l)``, see
+    :mod:`baselines.adaptive`): ``f[2 s + j] = phi_D[s] s_D[j]``,
+    ``f[2 l + 2 s + j] = phi_C[s] s_C[j]``, ``f[4 l + s] = phi_G[s]``.
+    """
+    n_rules = phi.shape[1]
+    for s in range(n_rules):
+        for j in range(2):
+            out[2 * s + j] = phi[BASIS_D, s] * s_d[j]
+            out[2 * n_rules + 2 * s + j] = phi[BASIS_C, s] * s_c[j]
+        out[4 * n_rules + s] = phi[BASIS_G, s]
+
+
+@register_jitable
+def weighted_sum(weights: np.ndarray, features: np.ndarray, start: int, stop: int,
+                 products: np.ndarray) -> float:
+    """``sum_k W_k f_k`` over ``k`` in ``[start, stop)``, in numpy's order (``products`` is
+    scratch of the features' length)."""
+    for k in range(start, stop):
+        products[k] = weights[k] * features[k]
+    return pairwise_sum(products, start, stop)
+
+
+@register_jitable
+def weight_rate(weight: Any, feature: Any, v2: Any, gamma: float, sigma: float) -> Any:
+    """The updating laws (17)-(19) for one weight: ``dW/dt = -Gamma (sigma W + v2 f)``.
+
+    ``W`` is a weight of the estimate of output ``j``, ``f`` its feature (``phi_D[s] s_D``,
+    ``phi_C[s] s_C`` or ``phi_G[s]``) and ``v2`` the error of output ``j`` in m/s. Floats, or
+    numpy arrays that broadcast.
+    """
+    return (v2 * feature + sigma * weight) * -gamma
+
+
+@register_jitable
+def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, float],
+                    s_c: tuple[float, float], v2: tuple[float, float], gamma: float,
+                    sigma: float, dt: float, features: np.ndarray, products: np.ndarray
+                    ) -> tuple[float, float, float, float]:
+    """The FLS terms of one row, then one Euler step of (17)-(19) on its weights.
+
+    Args:
+        weights: ``W`` of the row, ``(2, 5 l)``, updated in place.
+        phi: ``exp`` of :func:`log_memberships`, ``(3, l)``, normalised in place.
+        s_d, s_c: the signals multiplying ``Dhat`` and ``Chat`` (x and y axis).
+        v2: the error driving the laws (m/s).
+        features, products: scratch of length ``5 l``.
+
+    Returns:
+        ``(e_x, e_y, g_x, g_y)``: ``Dhat s_D + Chat s_C + Ghat`` and ``Ghat``, N.
+    """
+    normalise_memberships(phi)
+    fuzzy_features(phi, s_d, s_c, features)
+    n_features = features.shape[0]
+    g_start = n_features - phi.shape[1]
+    e0 = weighted_sum(weights[0], features, 0, n_features, products)
+    g0 = weighted_sum(weights[0], features, g_start, n_features, products)
+    e1 = weighted_sum(weights[1], features, 0, n_features, products)
+    g1 = weighted_sum(weights[1], features, g_start, n_features, products)
+    for j in range(2):
+        for k in range(n_features):
+            w = weights[j, k]
+            weights[j, k] = w + dt * weight_rate(w, features[k], v2[j], gamma, sigma)
+    return e0, e1, g0, g1
+
+
+# --------------------------------------------------------------------------------------
+# Compiled kernels: the fuzzy terms (AFIC, AFFTCFIC) and AFFTCFIC's whole law
+# --------------------------------------------------------------------------------------
+#
+# Each kernel loops over the rows of a batch (one row for one environment), so a batch row
+# gives exactly the numbers of a single environment. The exponentials of the fuzzy bases
+# are numpy's, computed between a ``..._begin`` and a ``..._finish`` kernel (see the module
+# docstring). ``cache=True`` keeps the machine code in ``__pycache__`` next to this file;
+# ``error_model="numpy"`` makes a division by zero give inf/NaN as numpy does, instead of
+# raising.
+
+_COMPILE = {"cache": True, "error_model": "numpy"}
+
+#: observation layout (:mod:`affenv.observation`): field ``f`` of axis ``j`` at ``2 f + j``
+OBS_X, OBS_XDOT, OBS_X_R, OBS_XDOT_R, OBS_TAU_E = (
+    2 * OBSERVATION_FIELDS.index(name) for name in ("x", "xdot", "x_r", "xdot_r", "tau_e"))
+
+
+@njit(**_COMPILE)
+def basis_log_memberships(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
+    """:func:`log_memberships` of each row of ``z`` ``(n, 8)`` into ``out`` ``(n, n_bases, l)``."""
+    for r in range(z.shape[0]):
+        log_memberships(z[r], table, out[r])
+
+
+@njit(**_COMPILE)
+def basis_normalise(e: np.ndarray) -> None:
+    """:func:`normalise_memberships` of each row of ``e`` ``(n, n_bases, l)``, in place."""
+    for r in range(e.shape[0]):
+        normalise_memberships(e[r])
+
+
+@njit(**_COMPILE)
+def fuzzy_terms_finish(weights: np.ndarray, phi: np.ndarray, signals: np.ndarray,
+                       gamma: float, sigma: float, dt: float, out: np.ndarray) -> None:
+    """:func:`fuzzy_terms_row` of every row.
+
+    Args:
+        weights: ``W`` ``(n, 2, 5 l)``, advanced in place by one Euler step.
+        phi: ``exp`` of :func:`basis_log_memberships` ``(n, 3, l)``.
+        signals: ``(n, 6)``: ``s_D``, ``s_C`` and ``v2``, x and y axis each.
+        out: ``(n, 4)``: ``Dhat s_D + Chat s_C + Ghat`` (x, y) and ``Ghat`` (x, y), N.
+    """
+    features = np.empty(weights.shape[2])
+    products = np.empty(weights.shape[2])
+    for r in range(weights.shape[0]):
+        s = signals[r]
+        e0, e1, g0, g1 = fuzzy_terms_row(weights[r], phi[r], (s[0], s[1]), (s[2], s[3]),
+                                         (s[4], s[5]), gamma, sigma, dt, features, products)
+        out[r, 0] = e0
+        out[r, 1] = e1
+        out[r, 2] = g0
+        out[r, 3] = g1
+
+
+#: AFFTCFIC's parameters, a float vector: per-axis gains (x, y) at these offsets ...
+P_K1, P_K2, P_S1, P_S2, P_KR, P_BOUND = 0, 2, 4, 6, 8, 10
+#: ... then scalars (``P_IOTA1``: 1 if ``xdot_1c = iota1``; ``P_HAS_BOUND``: 1 if clipped)
+P_BETA, P_H1, P_R1, P_R2, P_DT, P_FF, P_GAMMA, P_SIGMA, P_IOTA1, P_HAS_BOUND = range(12, 22)
+P_SIZE = 22
+
+#: AFFTCFIC's state, one float row per environment: the Levant state (7), the compensation
+#: signal (12); of the current step iota1, the signals ``s_C``, ``s_D`` of the FLS terms and
+#: the unclipped force; the fresh-start flag ...
+S_PHI1, S_PHI2, S_XI1, S_IOTA1, S_S_C, S_S_D, S_TAU, S_FRESH = 0, 2, 4, 6, 8, 10, 12, 14
+#: ... and the diagnostics of the last call (x, y each), in this order from ``S_DIAGNOSTICS``
+S_DIAGNOSTICS = 15
+AFFTCFIC_DIAGNOSTICS = ("alpha", "x_1c", "xdot_1c", "xi1", "z1", "v1", "z2", "g_hat")
+D_ALPHA, D_X1C, D_X1C_DOT, D_XI1, D_Z1, D_V1, D_Z2, D_G_HAT = (
+    S_DIAGNOSTICS + 2 * k for k in range(len(AFFTCFIC_DIAGNOSTICS)))
+S_SIZE = S_DIAGNOSTICS + 2 * len(AFFTCFIC_DIAGNOSTICS)
+
+#: status bits of the kernels
+OBSERVATION_NOT_FINITE, FORCE_NOT_FINITE, STATE_NOT_FINITE = 1, 2, 4
+
+
+@njit(**_COMPILE)
+def afftcfic_begin(obs: np.ndarray, p: np.ndarray, state: np.ndarray, table: np.ndarray,
+                   log_mu: np.ndarray) -> int:
+    """AFFTCFIC up to its fuzzy bases: the virtual control (11), the filter outputs (7), the
+    errors, and the bases' log-memberships into ``log_mu`` ``(n, 3, l)``.
+
+    Returns :data:`OBSERVATION_NOT_FINITE` (and changes nothing) if an observation is not
+    finite, else 0.
+    """
+    n = obs.shape[0]
+    for r in range(n):
+        for i in range(obs.shape[1]):
+            if not math.isfinite(obs[r, i]):
+                return OBSERVATION_NOT_FINITE
+    beta, r1 = p[P_BETA], p[P_R1]
+    derivative_is_iota1 = p[P_IOTA1] != 0.0
+    z = np.empty(BANK_INPUTS)  # Z_D = [x, xdot, x_1c, xdot_1c]
+    for r in range(n):
+        o, st = obs[r], state[r]
+        fresh = st[S_FRESH] != 0.0
+        for j in range(2):
+            # float64 before any arithmetic (float32 observations; numba's float() keeps float32)
+            x, xdot = np.float64(o[OBS_X + j]), np.float64(o[OBS_XDOT + j])
+            x_r, xdot_r = np.float64(o[OBS_X_R + j]), np.float64(o[OBS_XDOT_R + j])
+            xi1 = st[S_XI1 + j]
+            z1 = x - x_r
+            v1 = z1 - xi1
+            alpha = -p[P_K1 + j] * z1 + xdot_r - p[P_S1 + j] * signed_power(v1, beta)
+            if fresh:
+                st[S_PHI1 + j], st[S_PHI2 + j] = levant_initial_state(alpha)
+            x1c, x1c_dot, iota1 = levant_outputs(st[S_PHI1 + j], st[S_PHI2 + j], alpha, r1,
+                                                 derivative_is_iota1)
+            st[S_IOTA1 + j] = iota1
+            st[D_ALPHA + j], st[D_X1C + j], st[D_X1C_DOT + j] = alpha, x1c, x1c_dot
+            st[D_XI1 + j], st[D_Z1 + j], st[D_V1 + j] = xi1, z1, v1
+            st[D_Z2 + j] = xdot - x1c
+            s_c, s_d = x1c, x1c_dot  # the FLS signals of (16): Chat x_1c + Dhat xdot_1c
+            st[S_S_C + j], st[S_S_D + j] = s_c, s_d
+            z[j], z[2 + j], z[4 + j], z[6 + j] = x, xdot, s_c, s_d
+        st[S_FRESH] = 0.0
+        log_memberships(z, table, log_mu[r])
+    return 0
+
+
+@njit(**_COMPILE)
+def afftcfic_finish(obs: np.ndarray, p: np.ndarray, state: np.ndarray, weights: np.ndarray,
+                    phi: np.ndarray, action: np.ndarray) -> int:
+    """AFFTCFIC from its fuzzy bases (``phi``: ``exp`` of ``afftcfic_begin``'s ``log_mu``):
+    the force (16), clipped to the bound, into ``action`` (float32 ``(n, 2)``), then one Euler
+    step of the filter (7), the compensation signal (12) and the updating laws (17)-(19).
+
+    Returns the status bits :data:`FORCE_NOT_FINITE` and :data:`STATE_NOT_FINITE` (0: fine).
+    """
+    beta, dt, ff = p[P_BETA], p[P_DT], p[P_FF]
+    features = np.empty(weights.shape[2])
+    products = np.empty(weights.shape[2])
+    status = 0
+    for r in range(obs.shape[0]):
+        o, st = obs[r], state[r]
+        e0, e1, g0, g1 = fuzzy_terms_row(
+            weights[r], phi[r], (st[S_S_D], st[S_S_D + 1]), (st[S_S_C], st[S_S_C + 1]),
+            (st[D_Z2], st[D_Z2 + 1]), p[P_GAMMA], p[P_SIGMA], dt, features, products)
+        st[D_G_HAT], st[D_G_HAT + 1] = g0, g1
+        for j in range(2):
+            k1, k2, s2, kr = p[P_K1 + j], p[P_K2 + j], p[P_S2 + j], p[P_KR + j]
+            z2, v1, alpha = st[D_Z2 + j], st[D_V1 + j], st[D_ALPHA + j]
+            e = e0 if j == 0 else e1
+            v2 = z2  # xi2 = 0
+            tau = (-k2 * z2 + ff * np.float64(o[OBS_TAU_E + j]) + e - v1
+                   - s2 * signed_power(v2, beta) - kr * sign(v2))
+            st[S_TAU + j] = tau
+            if not math.isfinite(tau):
+                status |= FORCE_NOT_FINITE
+            bound = p[P_BOUND + j]
+            if p[P_HAS_BOUND] != 0.0 and not -bound <= tau <= bound:
+                tau = math.copysign(bound, tau)
+            action[r, j] = tau
+            st[S_PHI1 + j], st[S_PHI2 + j] = levant_advance(
+                st[S_PHI1 + j], st[S_PHI2 + j], st[S_IOTA1 + j], p[P_R2], dt)
+            xi1 = st[S_XI1 + j]
+            st[S_XI1 + j] = xi1 + dt * compensation_rate(xi1, st[D_X1C + j] - alpha, k1,
+                                                         p[P_H1])
+            if not (math.isfinite(st[S_PHI1 + j]) and math.isfinite(st[S_PHI2 + j])
+                    and math.isfinite(st[S_XI1 + j])):
+                status |= STATE_NOT_FINITE
+        for j in range(2):
+            for k in range(weights.shape[2]):
+                if not math.isfinite(weights[r, j, k]):
+                    status |= STATE_NOT_FINITE
+    return status

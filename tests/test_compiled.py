@@ -1,0 +1,92 @@
+"""The compiled laws (``baselines.laws``): batch rows equal single environments bit for bit,
+numpy's summation order is reproduced, the machine code is cached on disk, and a missing
+numba fails with a clear message."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from baselines import AFFTCFIC, AFIC, AFFTCFICConfig
+from baselines import laws
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("cls", [AFFTCFIC, AFIC])
+def test_batch_rows_equal_single_environments_bit_for_bit(cls):
+    """Three environments stepped by one batched controller and, alongside, each by its own
+    single-environment controller (with an episode restart of one row): every action and
+    every diagnostic agrees exactly (the kernels loop over rows with the same arithmetic)."""
+    n, steps = 3, 400
+    envs = [gym.make("affenv/ArmWall-v0") for _ in range(n)]
+    singles = [cls.from_env(env) for env in envs]
+    batch = cls.from_env(envs[0])
+    obs = np.stack([env.reset(seed=i)[0] for i, env in enumerate(envs)])
+    for k in range(steps):
+        start = np.zeros(n, dtype=bool)
+        if k == 250:
+            start[1] = True  # restart row 1's controller mid-episode
+        action, _ = batch.predict(obs, episode_start=start)
+        last = batch.last
+        for i in range(n):
+            one, _ = singles[i].predict(obs[i], episode_start=np.array([start[i] or k == 0]))
+            assert np.array_equal(one, action[i]), (k, i)
+            for key, value in singles[i].last.items():
+                assert np.array_equal(value[0], last[key][i]), (k, i, key)
+        obs = np.stack([env.step(a)[0] for env, a in zip(envs, action, strict=True)])
+
+
+def test_pairwise_sum_is_numpys_order():
+    rng = np.random.default_rng(0)
+    for n in [1, 5, 7, 8, 9, 15, 16, 25, 63, 127, 128]:
+        for _ in range(20):
+            values = rng.normal(size=n) * 10.0 ** rng.integers(-8, 8, size=n)
+            assert laws.pairwise_sum(values, 0, n) == np.add.reduce(values)
+
+
+def test_too_many_rules_are_rejected_clearly():
+    with pytest.raises(ValueError, match="n_rules"):
+        AFFTCFIC(AFFTCFICConfig(n_rules=26))
+
+
+def test_non_finite_weights_raise_naming_the_state():
+    ctrl = AFFTCFIC()
+    obs = np.zeros(22)
+    obs[0:2] = 0.6
+    ctrl.predict(obs)
+    ctrl.model.w_g[:] = np.inf
+    with np.errstate(invalid="ignore"), pytest.raises(FloatingPointError, match="non-finite"):
+        ctrl.predict(obs)
+
+
+def _python(code: str, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, env=dict(os.environ, PYTHONPATH=str(ROOT), **env),
+                          timeout=600, check=False)
+
+
+def test_compiled_code_is_cached_on_disk():
+    """A fresh process loads the kernels from numba's cache instead of compiling them (the
+    first call of a newcomer's first run compiles; later runs only load)."""
+    code = ("import numpy as np; from baselines import AFFTCFIC; from baselines import laws; "
+            "AFFTCFIC().predict(np.full(22, 0.5)); "
+            "print(sum(laws.afftcfic_begin.stats.cache_hits.values()), "
+            "sum(laws.afftcfic_finish.stats.cache_hits.values()))")
+    _python(code)  # compiles if no cache exists yet
+    out = _python(code)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1", "1"], out.stdout
+
+
+def test_missing_numba_fails_with_a_clear_message():
+    code = "import sys; sys.modules['numba'] = None; import baselines"
+    out = _python(code)
+    assert out.returncode != 0
+    assert "numba" in out.stderr and "pip install" in out.stderr
