@@ -17,12 +17,20 @@ then times ``--repeats`` repeats and reports the median. Cases:
                    ``async`` vector envs, affenv's ``native`` vector env (one process, and
                    ``native_workers``: 2 processes synchronised every step) and
                    ``two_processes`` (2 processes, each 32 envs and its own controller).
-``residual``       the residual environment (issue 4; skipped until it exists).
+``residual``       the residual environment, agent steps per second (random actions).
+``table``          the rows of issue 12's table, each timed in alternation with Reacher-v5
+                   in one process and reported as a ratio to it (as ``paired``): ArmWall-v0
+                   with random actions, AFFTCFIC in closed loop, the residual env with
+                   AFFTCFIC inside (zero action, physics steps), 64 envs of the native
+                   vector env with the batched AFFTCFIC.
+``first_call``     the compile cost of the compiled laws: a newcomer's first AFFTCFIC
+                   ``predict`` with an empty numba cache, and with the cache filled.
 =================  =====================================================================
 
 Speeds: env steps per second (``steps_per_s``) and, for closed loops, simulated seconds
 per wall-clock second (``realtime_factor``). Ratios against Reacher-v5 and the floor are
-computed from medians measured in the same run.
+computed from medians measured in the same run. Each case records the machine's load average
+(``os.getloadavg``) before and after it (``load``), since a shared machine moves every figure.
 """
 
 from __future__ import annotations
@@ -42,7 +50,8 @@ from typing import Any
 
 import numpy as np
 
-CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual")
+CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual",
+         "table", "first_call")
 CLOSED_LOOP_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
 
 
@@ -203,9 +212,12 @@ def closed_loop_runner(controller_name: str, steps: int) -> Callable[[], float]:
     return run
 
 
-def case_closed_loop(steps: int, repeats: int) -> dict[str, Any]:
+def case_closed_loop(steps: int, repeats: int, controller: str | None = None
+                     ) -> dict[str, Any]:
+    """Each controller's closed loop; with ``controller``, that one only (the parent runs one
+    subprocess per controller, so that each peak memory is its own)."""
     out: dict[str, Any] = {}
-    for name in CLOSED_LOOP_CONTROLLERS:
+    for name in (controller,) if controller else CLOSED_LOOP_CONTROLLERS:
         run = closed_loop_runner(name, steps)
         median, rates = _median_rate(run, repeats)
         out[name] = {"realtime_factor": median, "repeats": rates}
@@ -313,13 +325,154 @@ def case_batched(steps: int, repeats: int, n_envs: int = 64, workers: int = 2
 
 
 def case_residual(steps: int, repeats: int) -> dict[str, Any]:
-
-    import affenv
-
-    if "affenv/ArmWallResidual-v0" not in affenv.ENV_IDS:
-        return {"skipped": "affenv/ArmWallResidual-v0 is not registered yet"}
     return _random_env_rate("affenv/ArmWallResidual-v0", steps, repeats) | {
         "note": "agent steps per second, base controller inside"}
+
+
+def _closed_loop_steps_runner(steps: int) -> Callable[[], float]:
+    """AFFTCFIC in closed loop on ArmWall-v0 (``gym.make``): env steps per second."""
+    run = closed_loop_runner("AFFTCFIC", steps)
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+
+    dt = gym.make("affenv/ArmWall-v0").unwrapped.dt
+    return lambda: run() / dt
+
+
+def _residual_physics_runner(physics_steps: int) -> Callable[[], float]:
+    """The residual env (AFFTCFIC inside, ``gym.make``) with the zero action: physics steps
+    (base-controller calls) per second."""
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+
+    env = gym.make("affenv/ArmWallResidual-v0")
+    n_inner = env.unwrapped.n_inner
+    agent_steps = max(1, physics_steps // n_inner)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def run() -> float:
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(agent_steps):
+            _, _, terminated, truncated, _ = env.step(zero)
+            if terminated or truncated:
+                env.reset()
+        return agent_steps * n_inner / (time.perf_counter() - t0)
+
+    return run
+
+
+def _native_batched_runner(vector_steps: int, n_envs: int) -> Callable[[], float]:
+    """``n_envs`` envs of the native vector env with the batched AFFTCFIC: env steps per
+    second (aggregate)."""
+    envs = _make_vector(n_envs, "native")
+    controller = _batched_controller(envs)
+    return lambda: vector_steps * n_envs / _vector_loop(envs, controller, vector_steps)
+
+
+#: issue 12's table: row name -> what is counted
+TABLE_ROWS = {
+    "armwall": "ArmWall-v0, random actions, gym.make: env steps/s",
+    "afftcfic_closed_loop": "AFFTCFIC in closed loop: env steps/s",
+    "residual_physics": "residual env (AFFTCFIC inside, zero action): physics steps/s",
+    "native_batched": "64 envs, native vector env, batched AFFTCFIC, one process: env steps/s",
+}
+#: its targets, as ratios to Reacher-v5 steps/s
+TABLE_TARGETS = {"armwall": 2.0, "afftcfic_closed_loop": 0.9, "residual_physics": 0.75,
+                 "native_batched": 3.0}
+
+
+def case_table(steps: int, repeats: int, n_envs: int = 64, batched_steps: int = 1000
+               ) -> dict[str, Any]:
+    """Every row of :data:`TABLE_ROWS` as a ratio to Reacher-v5, timed as ``paired`` does.
+
+    For each repeat and each row, one Reacher-v5 repeat and one repeat of the row run back to
+    back (the order swapped every other pair), and the row's ratio is the median of its
+    per-pair ratios; the rows take turns, so all of them see the same stretch of the
+    machine's speed. ``steps`` env steps per repeat (physics steps for the residual env),
+    ``batched_steps`` vector steps of ``n_envs`` envs for the batched row.
+    """
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {"skipped": "mujoco not installed: pip install -e '.[bench]'"}
+    reacher = _random_env_runner("Reacher-v5", steps)
+    runners = {"armwall": _random_env_runner("affenv/ArmWall-v0", steps),
+               "afftcfic_closed_loop": _closed_loop_steps_runner(steps),
+               "residual_physics": _residual_physics_runner(steps),
+               "native_batched": _native_batched_runner(batched_steps, n_envs)}
+    reacher()
+    for run in runners.values():
+        run()  # warm-up (and the compiled laws' first call)
+    pairs: dict[str, list[tuple[float, float]]] = {row: [] for row in runners}
+    k = 0
+    for _ in range(repeats):
+        for row, run in runners.items():
+            if k % 2 == 0:
+                r = reacher()
+                w = run()
+            else:
+                w = run()
+                r = reacher()
+            pairs[row].append((r, w))
+            k += 1
+    out: dict[str, Any] = {"n_envs": n_envs, "rows": {}}
+    for row, values in pairs.items():
+        ratios = [w / r for r, w in values]
+        out["rows"][row] = {
+            "what": TABLE_ROWS[row], "ratio_median": statistics.median(ratios),
+            "ratios": ratios, "steps_per_s": statistics.median(w for _, w in values),
+            "reacher_steps_per_s": [r for r, _ in values],
+            "steps_per_s_repeats": [w for _, w in values],
+            "target": TABLE_TARGETS[row]}
+    out["reacher_steps_per_s_median"] = statistics.median(
+        r for values in pairs.values() for r, _ in values)
+    return out
+
+
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from baselines import AFFTCFIC, laws
+t1 = time.perf_counter()
+controller = AFFTCFIC()
+obs = np.full(22, 0.5, dtype=np.float32)
+controller.predict(obs)
+t2 = time.perf_counter()
+controller.predict(obs)
+t3 = time.perf_counter()
+kernels = laws.compiled()
+hits = sum(sum(f.stats.cache_hits.values())
+           for f in (kernels.afftcfic_begin, kernels.afftcfic_finish))
+print(t1 - t0, t2 - t1, t3 - t2, hits)
+"""
+
+
+def case_first_call(steps: int, repeats: int) -> dict[str, Any]:
+    """The first ``predict`` of AFFTCFIC in a fresh interpreter, with an empty numba cache
+    (a newcomer's very first run: compilation) and then with the cache it left (every later
+    run: loading), ``repeats`` times each, in a temporary ``NUMBA_CACHE_DIR``."""
+    import tempfile
+
+    out: dict[str, Any] = {"cold_s": [], "warm_s": [], "import_s": [], "second_call_us": []}
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            for key in ("cold_s", "warm_s"):
+                proc = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env,
+                                      capture_output=True, text=True, check=True)
+                imp, first, second, hits = proc.stdout.split()
+                out[key].append(float(first))
+                if key == "warm_s":
+                    out["import_s"].append(float(imp))
+                    out["second_call_us"].append(float(second) * 1e6)
+                    out["warm_cache_hits"] = int(hits)
+    for key in ("cold_s", "warm_s", "import_s", "second_call_us"):
+        out[key + "_median"] = statistics.median(out[key])
+    return out
 
 
 _CASE_FUNCS = {
@@ -330,18 +483,41 @@ _CASE_FUNCS = {
     "closed_loop": case_closed_loop,
     "batched": case_batched,
     "residual": case_residual,
+    "table": case_table,
+    "first_call": case_first_call,
 }
 
 
-def run_case_in_subprocess(case: str, steps: int, repeats: int, n_envs: int = 64
-                           ) -> dict[str, Any]:
-    """Run one case in a fresh interpreter; adds its peak resident memory in MiB.
+def run_case_in_subprocess(case: str, steps: int, repeats: int, n_envs: int = 64,
+                           batched_steps: int = 1000) -> dict[str, Any]:
+    """Run one case in a fresh interpreter; adds its peak resident memory in MiB and the load
+    average before and after it.
 
     The peak is that of the case's own process (``ru_maxrss``); for ``batched`` the worker
     processes of the async modes are reported separately as ``children_peak_rss_mib``.
+    ``closed_loop`` runs one interpreter per controller (``peak_rss_mib`` then per
+    controller).
     """
+    if case == "closed_loop":
+        out: dict[str, Any] = {"load": {"before": os.getloadavg()}}
+        for name in CLOSED_LOOP_CONTROLLERS:
+            result = _run_child(case, steps, repeats, n_envs, batched_steps, name)
+            out[name] = result.get(name, result) | {"peak_rss_mib": result.get("peak_rss_mib")}
+        out["load"]["after"] = os.getloadavg()
+        return out
+    before = os.getloadavg()
+    result = _run_child(case, steps, repeats, n_envs, batched_steps)
+    result["load"] = {"before": before, "after": os.getloadavg()}
+    return result
+
+
+def _run_child(case: str, steps: int, repeats: int, n_envs: int, batched_steps: int,
+               controller: str | None = None) -> dict[str, Any]:
     cmd = [sys.executable, "-m", "affenv.bench", "--case", case, "--steps", str(steps),
-           "--repeats", str(repeats), "--n-envs", str(n_envs)]
+           "--repeats", str(repeats), "--n-envs", str(n_envs),
+           "--batched-steps", str(batched_steps)]
+    if controller:
+        cmd += ["--controller", controller]
     env = dict(os.environ, OMP_NUM_THREADS="1", SDL_VIDEODRIVER="dummy")
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
     if proc.returncode != 0:
@@ -389,6 +565,10 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
         if isinstance(v, dict) and "realtime_factor" in v and floor:
             # one closed-loop step against one bare pymunk step
             s[f"closed_loop_{name}_vs_floor"] = v["realtime_factor"] * 1e3 / floor
+    table = results.get("table", {}).get("rows", {})
+    for row, v in table.items():  # issue 12's targets, ratios to Reacher-v5
+        s[f"table_{row}_vs_reacher"] = v["ratio_median"]
+        s[f"target_table_{row}"] = v["ratio_median"] >= v["target"]
     b = results.get("batched", {})
     if "native" in b:
         native = b["native"]["realtime_factor"]
@@ -408,10 +588,10 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
 def format_table(results: dict[str, Any]) -> str:
     rows = ["| case | speed (median) | peak RSS (MiB) |", "|---|---|---|"]
     for case, r in results.items():
-        mem = r.get("peak_rss_mib")
-        mem_s = f"{mem:.0f}" if mem else "-"
         if not isinstance(r, dict):
             continue
+        mem = r.get("peak_rss_mib")
+        mem_s = f"{mem:.0f}" if mem else "-"
         if "skipped" in r or "error" in r:
             rows.append(f"| {case} | {r.get('skipped') or r.get('error')} | {mem_s} |")
         elif "ratio_median" in r:
@@ -420,11 +600,19 @@ def format_table(results: dict[str, Any]) -> str:
                         f"{mem_s} |")
         elif "steps_per_s" in r:
             rows.append(f"| {case} | {r['steps_per_s']:,.0f} env steps/s | {mem_s} |")
+        elif "rows" in r:
+            for v in r["rows"].values():
+                rows.append(f"| {case}: {v['what']} | {v['ratio_median']:.2f} x Reacher-v5 "
+                            f"(target {v['target']}; {v['steps_per_s']:,.0f}/s) | {mem_s} |")
+        elif "cold_s_median" in r:
+            rows.append(f"| {case}: first AFFTCFIC predict, empty numba cache / cached | "
+                        f"{r['cold_s_median']:.2f} s / {r['warm_s_median']:.3f} s | {mem_s} |")
         else:
             for sub, v in r.items():
                 if isinstance(v, dict) and "realtime_factor" in v:
+                    sub_mem = v.get("peak_rss_mib")
                     rows.append(f"| {case}: {sub} | {v['realtime_factor']:,.1f}x real time "
-                                f"| {mem_s} |")
+                                f"| {f'{sub_mem:.0f}' if sub_mem else mem_s} |")
     return "\n".join(rows)
 
 
@@ -441,13 +629,21 @@ def main(argv: list[str] | None = None) -> int:
                              "64 simulated s with 64 envs)")
     parser.add_argument("--json", type=Path, default=None, help="also write results here")
     parser.add_argument("--case", choices=CASES, help=argparse.SUPPRESS)
+    parser.add_argument("--controller", choices=CLOSED_LOOP_CONTROLLERS, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.steps < 1 or args.repeats < 1 or args.batched_steps < 1 or args.n_envs < 2:
         parser.error("--steps, --batched-steps and --repeats must be >= 1, --n-envs >= 2")
     if args.case:  # child process: one case, JSON on the last line
         func = _CASE_FUNCS[args.case]
-        result = (func(args.steps, args.repeats, n_envs=args.n_envs) if args.case == "batched"
-                  else func(args.steps, args.repeats))
+        if args.case == "batched":
+            result = func(args.steps, args.repeats, n_envs=args.n_envs)
+        elif args.case == "table":
+            result = func(args.steps, args.repeats, n_envs=args.n_envs,
+                          batched_steps=args.batched_steps)
+        elif args.case == "closed_loop":
+            result = func(args.steps, args.repeats, controller=args.controller)
+        else:
+            result = func(args.steps, args.repeats)
         result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         if args.case == "batched":  # the async workers' largest peak
@@ -458,7 +654,8 @@ def main(argv: list[str] | None = None) -> int:
     for case in args.cases:
         print(f"running {case} ...", file=sys.stderr, flush=True)
         steps = args.batched_steps if case == "batched" else args.steps
-        results[case] = run_case_in_subprocess(case, steps, args.repeats, args.n_envs)
+        results[case] = run_case_in_subprocess(case, steps, args.repeats, args.n_envs,
+                                               args.batched_steps)
     report = {"machine": _machine(), "steps": args.steps, "batched_steps": args.batched_steps,
               "repeats": args.repeats, "n_envs": args.n_envs,
               "results": results, "summary": summarise(results)}

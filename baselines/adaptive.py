@@ -163,6 +163,7 @@ class FuzzyTerms:
         if model.n_features > laws.PAIRWISE_BLOCK:
             raise ValueError(f"at most {laws.PAIRWISE_BLOCK // 5} rules per basis are supported "
                              f"(n_rules), got {l_d}")
+        self._kernels = laws.compiled()
 
     def step(self, x: Sequence[AxisValue], xdot: Sequence[AxisValue],
              s_c: Sequence[AxisValue], s_d: Sequence[AxisValue], v2: Sequence[AxisValue]
@@ -175,11 +176,11 @@ class FuzzyTerms:
         model = self.model
         z = rows_of([*x, *xdot, *s_c, *s_d])
         log_mu = np.empty((z.shape[0], 3, self.bank.n_rules))
-        laws.basis_log_memberships(z, self.bank.table, log_mu)
+        self._kernels.basis_log_memberships(z, self.bank.table, log_mu)
         phi = np.exp(log_mu, out=log_mu)
         out = np.empty((z.shape[0], 4))
-        laws.fuzzy_terms_finish(model.weights, phi, rows_of([*s_d, *s_c, *v2]), model.gamma,
-                                model.sigma, model.dt, out)
+        self._kernels.fuzzy_terms_finish(model.weights, phi, rows_of([*s_d, *s_c, *v2]),
+                                         model.gamma, model.sigma, model.dt, out)
         return out[:, :2], out[:, 2:]
 
 

@@ -71,9 +71,10 @@ class AFFTCFIC(ObservableState, Controller):
     """The paper's controller, eq. (7), (11), (12), (16)-(19).
 
     The law runs compiled (:func:`baselines.laws.afftcfic_begin` and
-    :func:`~baselines.laws.afftcfic_finish`), row by row, on one environment or a batch; a
-    batch row gives exactly the numbers of a single environment. The state of every row
-    (filter, compensation signal, diagnostics) is one row of :attr:`state` (columns
+    :func:`~baselines.laws.afftcfic_finish`, through :func:`baselines.laws.compiled`), row by
+    row, on one environment or a batch; a batch row gives exactly the numbers of a single
+    environment. The state of every row (filter, compensation signal, diagnostics) is one row
+    of :attr:`state` (columns
     ``baselines.laws.S_*``), the weights are ``self.model.weights``.
 
     :meth:`internal_state` exposes ``g_hat`` (the gravity estimate ``Ghat``, N), ``xi1``
@@ -118,6 +119,7 @@ class AFFTCFIC(ObservableState, Controller):
         #: the parameter vector of the compiled law (offsets ``baselines.laws.P_*``)
         self.parameters = p
         self._table = self.terms.bank.table
+        self._kernels = laws.compiled()
         self._allocate(0)
 
     @classmethod
@@ -148,12 +150,13 @@ class AFFTCFIC(ObservableState, Controller):
 
     def _act_rows(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
         """The compiled law on observations ``(n, 22)``: the clipped float32 force ``(n, 2)``."""
-        if laws.afftcfic_begin(obs, self.parameters, self.state, self._table, self._log_mu):
+        kernels = self._kernels
+        if kernels.afftcfic_begin(obs, self.parameters, self.state, self._table, self._log_mu):
             raise ValueError(f"{self.name}: observation contains non-finite values: {obs!r}")
         phi = np.exp(self._log_mu, out=self._log_mu)
         action = np.empty((obs.shape[0], 2), dtype=np.float32)
-        status = laws.afftcfic_finish(obs, self.parameters, self.state, self.model.weights, phi,
-                                      action)
+        status = kernels.afftcfic_finish(obs, self.parameters, self.state, self.model.weights,
+                                         phi, action)
         self._diagnostics = self._views
         if status:
             if status & laws.FORCE_NOT_FINITE:

@@ -299,11 +299,13 @@ class Controller:
             self._allocate(n)
             self._n = n
         if episode_start is not None:
-            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if mask.shape != (n,):
-                raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
-                                 f"got {np.shape(episode_start)}")
-            if mask.any():
+            mask = episode_start
+            if not (type(mask) is np.ndarray and mask.dtype == np.bool_ and mask.shape == (n,)):
+                mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+                if mask.shape != (n,):
+                    raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
+                                     f"got {np.shape(episode_start)}")
+            if (mask[0] if n == 1 else mask.any()):
                 self._reset_rows(mask)
         if obs.ndim == 1:
             return self._act_rows(obs.reshape(1, -1))[0]

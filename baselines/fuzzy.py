@@ -179,13 +179,14 @@ class LineBasisBank:
         """The shifted log-memberships at ``z`` ``(n, 8)`` (finite, not checked), shape
         ``(n, n_bases, l)``; ``exp`` of them, normalised, is the basis."""
         out = np.empty((z.shape[0], self.table.shape[0], self.n_rules))
-        laws.basis_log_memberships(np.ascontiguousarray(z, dtype=float), self.table, out)
+        laws.compiled().basis_log_memberships(np.ascontiguousarray(z, dtype=float), self.table,
+                                              out)
         return out
 
     def __call__(self, z: FloatArray) -> FloatArray:
         """The bases at ``z`` ``(n, 8)`` (finite, not checked), shape ``(n, n_bases, l)``."""
         e = np.exp(self.log_memberships(z))
-        laws.basis_normalise(e)
+        laws.compiled().basis_normalise(e)
         return e
 
 

@@ -1,48 +1,44 @@
-"""The arithmetic of every control law, written once and compiled with numba.
+"""The arithmetic of every control law, written once, and its compilation with numba.
 
 Each law of the paper is one small function on scalars (m, m/s, N, as the docstrings say):
 the signed power and ``sign`` of (11) and (16), the Levant differentiator (7), the
-compensation signal (12), the fuzzy basis functions (4)-(5) and the updating laws (17)-(19).
-The same functions serve two callers:
+compensation signal (12), the fuzzy basis functions (4)-(5) and the updating laws (17)-(19);
+the kernels at the end run the fuzzy terms (AFIC, :class:`~baselines.fuzzy.LineBasisBank`) and
+AFFTCFIC's whole law over the rows of a batch. Every function is plain Python:
 
-- **from Python**, as plain functions on floats or numpy arrays (the standalone blocks of
-  :mod:`baselines.levant`, :mod:`baselines.compensation`, the readable models and the tests);
-  ``sign``, ``sqrt`` and ``signed_power`` dispatch on the type;
-- **compiled**, inside the kernels of :mod:`baselines.kernels`, which run the fuzzy terms of
-  AFIC and AFFTCFIC and the whole of AFFTCFIC row by row, for one environment or a batch
-  (``numba.extending.register_jitable``: numba compiles the function's own source).
+- the standalone blocks (:mod:`baselines.levant`, :mod:`baselines.compensation`) and the
+  tests call the laws directly, on floats or numpy arrays (``sign``, ``sqrt`` and
+  ``signed_power`` dispatch on the type);
+- the controllers call :func:`compiled`, which imports numba at the first use (not at
+  ``import baselines``: PD, the Oracle and the environments never load it) and compiles the
+  *same functions* (``register_jitable`` for the laws, ``njit(cache=True)`` for the kernels).
+  Without numba it warns and returns the kernels uncompiled: the same numbers, slowly.
 
-Bit-for-bit equal to the numpy code this replaced: no fast-math, no fused multiply-add
-except where numpy's own matrix product used one (:func:`mean_of_inputs`), sums in numpy's
-order (:func:`pairwise_sum`), and the exponentials of the fuzzy bases still computed by
-numpy (:func:`baselines.kernels` calls ``np.exp`` between two compiled steps: numpy's float64
-``exp`` is its own SIMD code on AVX-512 CPUs and differs from the C library's in the last
-bit for about 5 % of arguments).
+Bit-for-bit equal to the numpy code this replaced, on the machine of docs/performance.md: no
+fast-math, no fused multiply-add except where numpy's own matrix product used one
+(:func:`mean_of_inputs`), sums in numpy's order (:func:`pairwise_sum`), and the exponentials of
+the fuzzy bases still numpy's (the controllers call ``np.exp`` between a ``..._begin`` and a
+``..._finish`` kernel: numpy's float64 ``exp`` is its own SIMD code on AVX-512 CPUs and differs
+from the C library's, which compiled code would call, in the last bit for about 5 % of
+arguments).
 
-Everything that compiled code calls lives in this file or in :mod:`baselines.kernels`, so that
-numba's on-disk cache, which watches only the source file of a cached function and this one
-(``kernels`` imports it at the top), is invalidated by any edit to a law.
+Everything compiled code calls is defined in this file, because numba's on-disk cache is keyed
+on the source file of the cached kernel (its modification time): any edit here recompiles,
+an edit elsewhere could not.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import warnings
+from fractions import Fraction
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from affenv.observation import OBSERVATION_FIELDS
-
-try:
-    from llvmlite import ir
-    from numba import njit
-    from numba.core import types
-    from numba.extending import intrinsic, overload, register_jitable
-except ImportError as err:  # pragma: no cover - numba is a dependency
-    raise ImportError(
-        "the baselines' control laws are compiled with numba, which is not installed: "
-        "python -m pip install 'numba>=0.60'") from err
-
 
 # --------------------------------------------------------------------------------------
 # Scalar helpers (floats and arrays from Python; float64 in compiled code)
@@ -55,15 +51,6 @@ def sign(v: Any) -> Any:
     return np.sign(v)
 
 
-# (numba needs the overload and its implementation to have identical signatures, annotations
-# included: neither is annotated)
-@overload(sign)
-def _sign_compiled(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    def impl(v):  # type: ignore[no-untyped-def]
-        return float((v > 0.0) - (v < 0.0))
-    return impl
-
-
 def sqrt(v: Any) -> Any:
     """Square root of a float or an array."""
     if type(v) is float:
@@ -71,14 +58,6 @@ def sqrt(v: Any) -> Any:
     return np.sqrt(v)
 
 
-@overload(sqrt)
-def _sqrt_compiled(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    def impl(v):  # type: ignore[no-untyped-def]
-        return math.sqrt(v)
-    return impl
-
-
-@register_jitable
 def signed_power_of_float(v: float, beta: float) -> float:
     """``sig(v)^beta = |v|^beta sign(v)`` of one float (see :func:`signed_power`)."""
     return math.copysign(abs(v) ** beta, v) if v != 0.0 else 0.0
@@ -103,32 +82,17 @@ def signed_power(v: Any, beta: float) -> Any:
     return np.sign(v) * np.abs(v) ** beta
 
 
-@overload(signed_power)
-def _signed_power_compiled(v, beta):  # type: ignore[no-untyped-def]  # pragma: no cover
-    def impl(v, beta):  # type: ignore[no-untyped-def]
-        return signed_power_of_float(v, beta)
-    return impl
-
-
-@intrinsic
-def fused_multiply_add(typingctx: Any, a: Any, b: Any, c: Any) -> Any:  # pragma: no cover
-    """``a * b + c`` rounded once (IEEE fma), in compiled code only."""
-    signature = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
-        double = ir.DoubleType()
-        fma = builder.module.declare_intrinsic("llvm.fma", [double],
-                                               ir.FunctionType(double, [double] * 3))
-        return builder.call(fma, args)
-
-    return signature, codegen
+def fused_multiply_add(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once (IEEE fma): exactly, in Python; one instruction compiled."""
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
 
 
 #: the longest sum :func:`pairwise_sum` adds in numpy's order (numpy splits longer ones in two)
 PAIRWISE_BLOCK = 128
 
 
-@register_jitable
 def pairwise_sum(values: np.ndarray, start: int, stop: int) -> float:
     """``sum(values[start:stop])`` added in the order of numpy's ``np.add.reduce``, for at most
     :data:`PAIRWISE_BLOCK` numbers.
@@ -168,14 +132,12 @@ def pairwise_sum(values: np.ndarray, start: int, stop: int) -> float:
 # The Levant differentiator, eq. (7), and the compensation signal, eq. (12)
 # --------------------------------------------------------------------------------------
 
-@register_jitable
 def levant_iota1(phi1: Any, phi2: Any, alpha: Any, r1: float) -> Any:
     """``iota1 = -R1 |phi1 - alpha|^(1/2) sign(phi1 - alpha) + phi2`` of (7)."""
     err = phi1 - alpha
     return -r1 * sqrt(abs(err)) * sign(err) + phi2
 
 
-@register_jitable
 def levant_outputs(phi1: Any, phi2: Any, alpha: Any, r1: float,
                    derivative_is_iota1: bool) -> tuple[Any, Any, Any]:
     """``(x_1c, xdot_1c, iota1)`` of (7) for the input ``alpha``, state unchanged.
@@ -187,19 +149,16 @@ def levant_outputs(phi1: Any, phi2: Any, alpha: Any, r1: float,
     return phi1, (iota1 if derivative_is_iota1 else phi2), iota1
 
 
-@register_jitable
 def levant_initial_state(alpha: float) -> tuple[float, float]:
     """``(phi1(0), phi2(0)) = (alpha(0), 0)``: no initial filter error, no known derivative."""
     return alpha, 0.0
 
 
-@register_jitable
 def levant_advance(phi1: Any, phi2: Any, iota1: Any, r2: float, dt: float) -> tuple[Any, Any]:
     """One explicit-Euler step of (7): the next ``(phi1, phi2)``."""
     return phi1 + dt * iota1, phi2 - dt * r2 * sign(phi2 - iota1)
 
 
-@register_jitable
 def compensation_rate(xi1: Any, filter_error: Any, k1: Any, h1: float, xi2: Any = 0.0) -> Any:
     """``xi1_dot`` of eq. (12) in m/s: ``-K1 xi1 + xi2 + (x_1c - alpha) - h1 sign(xi1)``.
 
@@ -221,7 +180,6 @@ BANK_INV_WIDTH = BANK_INPUTS + 1
 BANK_POSITIONS = BANK_INPUTS + 2
 
 
-@register_jitable
 def mean_of_inputs(z: np.ndarray, table: np.ndarray, basis: int) -> float:
     """``m(z) = sum_i z_i w_i + offset`` of one line basis (see ``LineFuzzyBasis``).
 
@@ -237,7 +195,6 @@ def mean_of_inputs(z: np.ndarray, table: np.ndarray, basis: int) -> float:
     return total + table[basis, BANK_OFFSET]
 
 
-@register_jitable
 def log_memberships(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
     """Log-memberships of every rule of every basis at the input ``z``, shifted so that each
     basis' largest is 0 (``out`` of shape ``(n_bases, l)``; ``exp`` of it, normalised by
@@ -258,7 +215,6 @@ def log_memberships(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
             out[b, s] = out[b, s] - top
 
 
-@register_jitable
 def normalise_memberships(e: np.ndarray) -> None:
     """Divide each row of ``e`` (``exp`` of the log-memberships) by its sum, in place: the
     normalised fuzzy basis functions (4), each row summing to 1."""
@@ -272,7 +228,6 @@ def normalise_memberships(e: np.ndarray) -> None:
 BASIS_D, BASIS_C, BASIS_G = 0, 1, 2
 
 
-@register_jitable
 def fuzzy_features(phi: np.ndarray, s_d: tuple[float, float], s_c: tuple[float, float],
                    out: np.ndarray) -> None:
     """The features ``f = [phi_D (x) s_D, phi_C (x) s_C, phi_G]`` of ``W f``, shape ``(5 l,)``.
@@ -289,7 +244,6 @@ def fuzzy_features(phi: np.ndarray, s_d: tuple[float, float], s_c: tuple[float, 
         out[4 * n_rules + s] = phi[BASIS_G, s]
 
 
-@register_jitable
 def weighted_sum(weights: np.ndarray, features: np.ndarray, start: int, stop: int,
                  products: np.ndarray) -> float:
     """``sum_k W_k f_k`` over ``k`` in ``[start, stop)``, in numpy's order (``products`` is
@@ -299,7 +253,6 @@ def weighted_sum(weights: np.ndarray, features: np.ndarray, start: int, stop: in
     return pairwise_sum(products, start, stop)
 
 
-@register_jitable
 def weight_rate(weight: Any, feature: Any, v2: Any, gamma: float, sigma: float) -> Any:
     """The updating laws (17)-(19) for one weight: ``dW/dt = -Gamma (sigma W + v2 f)``.
 
@@ -310,7 +263,6 @@ def weight_rate(weight: Any, feature: Any, v2: Any, gamma: float, sigma: float) 
     return (v2 * feature + sigma * weight) * -gamma
 
 
-@register_jitable
 def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, float],
                     s_c: tuple[float, float], v2: tuple[float, float], gamma: float,
                     sigma: float, dt: float, features: np.ndarray, products: np.ndarray
@@ -349,32 +301,25 @@ def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, floa
 # Each kernel loops over the rows of a batch (one row for one environment), so a batch row
 # gives exactly the numbers of a single environment. The exponentials of the fuzzy bases
 # are numpy's, computed between a ``..._begin`` and a ``..._finish`` kernel (see the module
-# docstring). ``cache=True`` keeps the machine code in ``__pycache__`` next to this file;
-# ``error_model="numpy"`` makes a division by zero give inf/NaN as numpy does, instead of
-# raising.
-
-_COMPILE = {"cache": True, "error_model": "numpy"}
+# docstring). They run compiled through :func:`compiled`.
 
 #: observation layout (:mod:`affenv.observation`): field ``f`` of axis ``j`` at ``2 f + j``
 OBS_X, OBS_XDOT, OBS_X_R, OBS_XDOT_R, OBS_TAU_E = (
     2 * OBSERVATION_FIELDS.index(name) for name in ("x", "xdot", "x_r", "xdot_r", "tau_e"))
 
 
-@njit(**_COMPILE)
 def basis_log_memberships(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
     """:func:`log_memberships` of each row of ``z`` ``(n, 8)`` into ``out`` ``(n, n_bases, l)``."""
     for r in range(z.shape[0]):
         log_memberships(z[r], table, out[r])
 
 
-@njit(**_COMPILE)
 def basis_normalise(e: np.ndarray) -> None:
     """:func:`normalise_memberships` of each row of ``e`` ``(n, n_bases, l)``, in place."""
     for r in range(e.shape[0]):
         normalise_memberships(e[r])
 
 
-@njit(**_COMPILE)
 def fuzzy_terms_finish(weights: np.ndarray, phi: np.ndarray, signals: np.ndarray,
                        gamma: float, sigma: float, dt: float, out: np.ndarray) -> None:
     """:func:`fuzzy_terms_row` of every row.
@@ -418,7 +363,6 @@ S_SIZE = S_DIAGNOSTICS + 2 * len(AFFTCFIC_DIAGNOSTICS)
 OBSERVATION_NOT_FINITE, FORCE_NOT_FINITE, STATE_NOT_FINITE = 1, 2, 4
 
 
-@njit(**_COMPILE)
 def afftcfic_begin(obs: np.ndarray, p: np.ndarray, state: np.ndarray, table: np.ndarray,
                    log_mu: np.ndarray) -> int:
     """AFFTCFIC up to its fuzzy bases: the virtual control (11), the filter outputs (7), the
@@ -462,7 +406,6 @@ def afftcfic_begin(obs: np.ndarray, p: np.ndarray, state: np.ndarray, table: np.
     return 0
 
 
-@njit(**_COMPILE)
 def afftcfic_finish(obs: np.ndarray, p: np.ndarray, state: np.ndarray, weights: np.ndarray,
                     phi: np.ndarray, action: np.ndarray) -> int:
     """AFFTCFIC from its fuzzy bases (``phi``: ``exp`` of ``afftcfic_begin``'s ``log_mu``):
@@ -508,3 +451,72 @@ def afftcfic_finish(obs: np.ndarray, p: np.ndarray, state: np.ndarray, weights: 
                 if not math.isfinite(weights[r, j, k]):
                     status |= STATE_NOT_FINITE
     return status
+
+
+# --------------------------------------------------------------------------------------
+# Compilation
+# --------------------------------------------------------------------------------------
+
+#: the functions that compiled code calls, compiled where they are called
+_LAWS = (signed_power_of_float, pairwise_sum, levant_iota1, levant_outputs,
+         levant_initial_state, levant_advance, compensation_rate, mean_of_inputs,
+         log_memberships, normalise_memberships, fuzzy_features, weighted_sum, weight_rate,
+         fuzzy_terms_row)
+#: the kernels, called from Python
+KERNELS = ("basis_log_memberships", "basis_normalise", "fuzzy_terms_finish", "afftcfic_begin",
+           "afftcfic_finish")
+
+
+@functools.cache
+def compiled() -> SimpleNamespace:
+    """The kernels of this module compiled with numba (``name -> dispatcher``).
+
+    The first call imports numba and registers the laws; each kernel compiles at its first
+    call for its argument types, or loads the machine code that an earlier process left in
+    ``baselines/__pycache__`` (``NUMBA_CACHE_DIR`` moves it). If numba cannot be imported,
+    warns once and returns the Python functions themselves: the same results, about a hundred
+    times slower.
+    """
+    try:
+        from llvmlite import ir
+        from numba import njit
+        from numba.core import types
+        from numba.extending import intrinsic, overload, register_jitable
+    except ImportError as err:
+        warnings.warn(f"numba is not available ({err}); the control laws run uncompiled, "
+                      f"with the same results but about a hundred times slower: "
+                      f"python -m pip install 'numba>=0.60'", RuntimeWarning, stacklevel=2)
+        return SimpleNamespace(**{name: globals()[name] for name in KERNELS})
+
+    # In compiled code the helpers take float64 only. numba needs an overload and its
+    # implementation to have identical signatures (annotations included): none is annotated.
+    @overload(sign)
+    def _sign(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+        return lambda v: float((v > 0.0) - (v < 0.0))
+
+    @overload(sqrt)
+    def _sqrt(v):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+        return lambda v: math.sqrt(v)
+
+    @overload(signed_power)
+    def _signed_power(v, beta):  # type: ignore[no-untyped-def]  # pragma: no cover
+        return lambda v, beta: signed_power_of_float(v, beta)
+
+    @intrinsic
+    def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
+        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+            double = ir.DoubleType()
+            fn = builder.module.declare_intrinsic("llvm.fma", [double],
+                                                  ir.FunctionType(double, [double] * 3))
+            return builder.call(fn, args)
+        return types.float64(types.float64, types.float64, types.float64), codegen
+
+    @overload(fused_multiply_add)
+    def _fused_multiply_add(a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
+        return lambda a, b, c: fma(a, b, c)
+
+    for law in _LAWS:
+        register_jitable(law)
+    # error_model="numpy": a division by zero gives inf/NaN as in numpy instead of raising
+    return SimpleNamespace(**{name: njit(cache=True, error_model="numpy")(globals()[name])
+                              for name in KERNELS})

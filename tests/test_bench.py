@@ -43,3 +43,25 @@ def test_bench_batched_case_all_modes(n_envs):
     for mode in bench.BATCHED_MODES:
         assert result[mode]["realtime_factor"] > 0
     assert result["two_processes"]["envs_per_worker"] == n_envs // 2
+
+
+def test_bench_table_case_reports_every_row_as_a_ratio():
+    pytest.importorskip("mujoco")
+    result = bench.run_case_in_subprocess("table", steps=40, repeats=2, n_envs=4,
+                                          batched_steps=5)
+    assert "error" not in result, result
+    assert set(result["rows"]) == set(bench.TABLE_ROWS)
+    for row in result["rows"].values():
+        assert len(row["ratios"]) == 2 and row["ratio_median"] > 0
+        assert row["target"] > 0
+    assert len(result["load"]["before"]) == 3
+    summary = bench.summarise({"table": result})
+    assert all(f"target_table_{row}" in summary for row in bench.TABLE_ROWS)
+
+
+@pytest.mark.slow
+def test_bench_first_call_case_compiles_then_loads():
+    result = bench.run_case_in_subprocess("first_call", steps=1, repeats=1)
+    assert "error" not in result, result
+    assert result["warm_cache_hits"] == 2
+    assert result["cold_s_median"] > result["warm_s_median"] > 0

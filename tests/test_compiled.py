@@ -1,6 +1,6 @@
 """The compiled laws (``baselines.laws``): batch rows equal single environments bit for bit,
-numpy's summation order is reproduced, the machine code is cached on disk, and a missing
-numba fails with a clear message."""
+numpy's summation order is reproduced, the machine code is cached on disk, and without numba
+the same functions run uncompiled, with a warning and the same numbers."""
 
 from __future__ import annotations
 
@@ -13,8 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from baselines import AFFTCFIC, AFIC, AFFTCFICConfig
-from baselines import laws
+from baselines import AFFTCFIC, AFIC, AFFTCFICConfig, laws
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,17 +75,62 @@ def test_compiled_code_is_cached_on_disk():
     """A fresh process loads the kernels from numba's cache instead of compiling them (the
     first call of a newcomer's first run compiles; later runs only load)."""
     code = ("import numpy as np; from baselines import AFFTCFIC; from baselines import laws; "
-            "AFFTCFIC().predict(np.full(22, 0.5)); "
-            "print(sum(laws.afftcfic_begin.stats.cache_hits.values()), "
-            "sum(laws.afftcfic_finish.stats.cache_hits.values()))")
+            "AFFTCFIC().predict(np.full(22, 0.5)); k = laws.compiled(); "
+            "print(sum(k.afftcfic_begin.stats.cache_hits.values()), "
+            "sum(k.afftcfic_finish.stats.cache_hits.values()))")
     _python(code)  # compiles if no cache exists yet
     out = _python(code)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1", "1"], out.stdout
 
 
-def test_missing_numba_fails_with_a_clear_message():
-    code = "import sys; sys.modules['numba'] = None; import baselines"
+def test_environments_and_simple_controllers_do_not_load_numba():
+    code = ("import sys, gymnasium as gym, affenv, baselines; env = gym.make('affenv/ArmWall-v0'); "
+            "obs, _ = env.reset(seed=0); baselines.PD.from_env(env).predict(obs); "
+            "baselines.Oracle.from_env(env).predict(obs); print('numba' in sys.modules)")
     out = _python(code)
-    assert out.returncode != 0
-    assert "numba" in out.stderr and "pip install" in out.stderr
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False"]
+
+
+_ROLLOUT = """
+import sys
+if sys.argv[1] == "blocked":
+    sys.modules["numba"] = None  # as if numba were not installed
+import warnings
+import gymnasium as gym
+import numpy as np
+import affenv
+from baselines import AFFTCFIC, AFIC
+out = {}
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    for cls in (AFFTCFIC, AFIC):
+        env = gym.make("affenv/ArmWall-v0")
+        ctrl = cls.from_env(env)
+        obs, _ = env.reset(seed=0)
+        acts, g = [], []
+        for _ in range(150):
+            a, _ = ctrl.predict(obs)
+            acts.append(a)
+            g.append(ctrl.internal_state()["g_hat"])
+            obs, *_ = env.step(a)
+        out[cls.name + "_act"] = np.array(acts)
+        out[cls.name + "_g_hat"] = np.array(g)
+np.savez(sys.argv[2], **out)
+print(sum("numba is not available" in str(w.message) for w in caught))
+"""
+
+
+def test_without_numba_the_same_functions_run_uncompiled_with_the_same_results(tmp_path):
+    runs = {}
+    for mode in ("compiled", "blocked"):
+        path = tmp_path / f"{mode}.npz"
+        out = subprocess.run([sys.executable, "-c", _ROLLOUT, mode, str(path)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=600, check=False,
+                             env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.split() == (["1"] if mode == "blocked" else ["0"]), out.stdout
+        runs[mode] = np.load(path)
+    for key in runs["compiled"].files:
+        assert np.array_equal(runs["compiled"][key], runs["blocked"][key]), key
