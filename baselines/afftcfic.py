@@ -133,8 +133,28 @@ class AFFTCFIC(ObservableState, Controller):
         self.state = np.zeros((n, laws.S_SIZE))
         self.state[:, laws.S_FRESH] = 1.0
         self._log_mu = np.empty((n, 3, self.terms.bank.n_rules))
-        self._views = {key: self.state[:, laws.S_DIAGNOSTICS + 2 * k:laws.S_DIAGNOSTICS + 2 * k + 2]
-                       for k, key in enumerate(laws.AFFTCFIC_DIAGNOSTICS)}
+        self._views = self._diagnostic_views()
+
+    def _diagnostic_views(self) -> dict[str, NDArray[np.float64]]:
+        """``name -> (n, 2)`` views of the diagnostic columns of :attr:`state`."""
+        first = laws.S_DIAGNOSTICS
+        return {key: self.state[:, first + 2 * k:first + 2 * k + 2]
+                for k, key in enumerate(laws.AFFTCFIC_DIAGNOSTICS)}
+
+    def __getstate__(self) -> dict[str, Any]:
+        # views into `state` would unpickle as copies, and the compiled kernels are the module's
+        state = self.__dict__.copy()
+        state.pop("_views")
+        state.pop("_kernels")
+        state["_diagnostics_set"] = bool(state.pop("_diagnostics"))
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        had_diagnostics = state.pop("_diagnostics_set")
+        self.__dict__.update(state)
+        self._kernels = laws.compiled()
+        self._views = self._diagnostic_views()
+        self._diagnostics = self._views if had_diagnostics else {}
 
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)

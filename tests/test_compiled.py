@@ -134,3 +134,25 @@ def test_without_numba_the_same_functions_run_uncompiled_with_the_same_results(t
         runs[mode] = np.load(path)
     for key in runs["compiled"].files:
         assert np.array_equal(runs["compiled"][key], runs["blocked"][key]), key
+
+
+def test_pickled_controller_continues_identically():
+    """A pickled AFFTCFIC (as inside a pickled residual env) carries its state, not stale
+    copies of its diagnostic views."""
+    import pickle
+
+    env = gym.make("affenv/ArmWall-v0")
+    ctrl = AFFTCFIC.from_env(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        action, _ = ctrl.predict(obs)
+        obs, *_ = env.step(action)
+    clone = pickle.loads(pickle.dumps(ctrl))
+    assert np.array_equal(clone.internal_state()["xi1"], ctrl.internal_state()["xi1"])
+    for _ in range(20):
+        a1, _ = ctrl.predict(obs)
+        a2, _ = clone.predict(obs)
+        assert np.array_equal(a1, a2)
+        for key, value in ctrl.internal_state().items():
+            assert np.array_equal(value, clone.internal_state()[key]), key
+        obs, *_ = env.step(a1)
