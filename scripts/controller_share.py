@@ -34,8 +34,9 @@ def _per_call(func, calls: int) -> float:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=5000, help="env steps per repeat")
     args = parser.parse_args(argv)
-    steps = 5000
+    steps = args.steps
     env = gym.make("affenv/ArmWall-v0")
     ctrl = AFFTCFIC.from_env(env)
     obs, _ = env.reset(seed=0)
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
                 e.step(zero)
         return run
 
-    n_envs, vsteps = 64, 200
+    n_envs, vsteps = 64, max(10, steps // 25)
     envs = gym.make_vec("affenv/ArmWall-v0", num_envs=n_envs)
     batch = AFFTCFIC.from_env(envs)
     vobs, _ = envs.reset(seed=0)
