@@ -1,6 +1,6 @@
 """Speed benchmark: see ``affenv-bench --help`` (the installed console entry point)."""
 
-from affenv.bench import main
+from baselines.bench import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401
-from affenv.bench import closed_loop_runner
+from baselines.bench import closed_loop_runner
 from baselines import AFFTCFIC
 from baselines.adaptive import FuzzyTerms
 

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from affenv import bench
+from baselines import bench
 
 
 def test_bench_tiny_run_writes_expected_json(tmp_path):

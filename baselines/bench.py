@@ -340,7 +340,7 @@ def run_case_in_subprocess(case: str, steps: int, repeats: int, n_envs: int = 64
     The peak is that of the case's own process (``ru_maxrss``); for ``batched`` the worker
     processes of the async modes are reported separately as ``children_peak_rss_mib``.
     """
-    cmd = [sys.executable, "-m", "affenv.bench", "--case", case, "--steps", str(steps),
+    cmd = [sys.executable, "-m", "baselines.bench", "--case", case, "--steps", str(steps),
            "--repeats", str(repeats), "--n-envs", str(n_envs)]
     env = dict(os.environ, OMP_NUM_THREADS="1", SDL_VIDEODRIVER="dummy")
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
