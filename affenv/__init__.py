@@ -24,8 +24,8 @@ _VARIANTS: dict[str, str] = {
     "affenv/ArmWall-v0": "affenv.envs.arm_wall:ArmWallEnv",
     "affenv/ArmFree-v0": "affenv.envs.arm_free:ArmFreeEnv",
     "affenv/ArmHuman-v0": "affenv.envs.arm_human:ArmHumanEnv",
-    "affenv/ArmWallResidual-v0": "affenv.envs.arm_residual:ArmWallResidualEnv",
-    "affenv/ArmHumanResidual-v0": "affenv.envs.arm_residual:ArmHumanResidualEnv",
+    "affenv/ArmWallResidual-v0": "agents.residual_env:ArmWallResidualEnv",
+    "affenv/ArmHumanResidual-v0": "agents.residual_env:ArmHumanResidualEnv",
 }
 
 # Variants with a native vector env (affenv.envs.vector), the default of gym.make_vec; the

@@ -11,7 +11,7 @@
 - :mod:`agents.pretrained`: the shipped agents (``names()``, ``load()``).
 - :mod:`agents.callbacks`: model selection by the evaluation cost on validation seeds.
 
-The environment is ``affenv/ArmWallResidual-v0`` (:mod:`affenv.envs.arm_residual`).
+The environment is ``affenv/ArmWallResidual-v0`` (:mod:`agents.residual_env`).
 """
 
 from agents.algorithms import (

@@ -15,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from affenv.envs.arm_residual import ArmResidualEnv, step_cost
+from agents.residual_env import ArmResidualEnv, step_cost
 from affenv.metrics import episode_metrics
 from affenv.rollout import Rollout
 

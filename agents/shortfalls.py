@@ -16,7 +16,7 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-from affenv.envs.arm_residual import step_cost
+from agents.residual_env import step_cost
 from agents.algorithms import ZeroPolicy
 from agents.evaluation import run_scored_episode
 

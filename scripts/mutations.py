@@ -70,7 +70,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "reward = tracking + effort", "reward = tracking",
         "the base env's reward without its effort term"),
     Mutation(
-        "residual_half_scaled", "affenv/envs/arm_residual.py",
+        "residual_half_scaled", "agents/residual_env.py",
         "residual = np.zeros(2) if self.base_only else a * self.residual_bound",
         "residual = np.zeros(2) if self.base_only else 0.5 * a * self.residual_bound",
         "the agent's residual applied at half its documented scale"),
@@ -97,11 +97,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "self.weights += self.dt * weight_rate(", "self.weights -= self.dt * weight_rate(",
         "the updating laws' sign flipped only in the controllers' fused path"),
     Mutation(
-        "residual_change_penalty_on_action", "affenv/envs/arm_residual.py",
+        "residual_change_penalty_on_action", "agents/residual_env.py",
         "change = effective - self._prev_effective", "change = effective",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
-        "residual_force_cost_over_scale_once", "affenv/envs/arm_residual.py",
+        "residual_force_cost_over_scale_once", "agents/residual_env.py",
         "return track, force / force_scale**2", "return track, force / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
@@ -209,11 +209,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the Oracle without its gravity term"),
     # ---------------------------------------------------------------- added: residual env
     Mutation(
-        "residual_tracking_cost_against_x_d", "affenv/envs/arm_residual.py",
+        "residual_tracking_cost_against_x_d", "agents/residual_env.py",
         'step_cost(info["x"] - info["x_r"], r,', 'step_cost(info["x"] - info["x_d"], r,',
         "the residual env's tracking cost against x_d instead of the reference x_r"),
     Mutation(
-        "residual_acceleration_not_over_dt", "affenv/envs/arm_residual.py",
+        "residual_acceleration_not_over_dt", "agents/residual_env.py",
         'xddot = (info["xdot"] - xdot_prev) / dt', 'xddot = info["xdot"] - xdot_prev',
         "the backward-difference acceleration of the force cost not divided by dt"),
 )

@@ -11,7 +11,7 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
-from affenv.envs.arm_residual import ImpedanceCorrection
+from agents.residual_env import ImpedanceCorrection
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
 from agents.algorithms import (

@@ -121,7 +121,7 @@ def test_vector_env_bad_arguments():
         ArmVectorEnv(2, num_workers=3)
     with pytest.raises(ValueError, match="wall_x"):
         ArmVectorEnv(2, wall_x=5.0)
-    from affenv.envs.arm_residual import ArmWallResidualEnv
+    from agents.residual_env import ArmWallResidualEnv
 
     with pytest.raises(ValueError, match="env_class"):
         ArmVectorEnv(2, env_class=ArmWallResidualEnv)
