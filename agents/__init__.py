@@ -14,17 +14,29 @@
 The environment is ``affenv/ArmWallResidual-v0`` (:mod:`agents.residual_env`).
 """
 
-from agents.algorithms import (
-    ALGORITHMS,
-    ConstantPolicy,
-    ResidualPPO,
-    ResidualSAC,
-    ResidualTD3,
-    ZeroInitPPOPolicy,
-    ZeroInitSACPolicy,
-    ZeroInitTD3Policy,
-    ZeroPolicy,
+from importlib import import_module
+from typing import Any
+
+# The algorithms import stable-baselines3 and torch; they load on first use, so that the
+# residual environment (agents.residual_env, made by gym.make) needs neither.
+_ALGORITHM_NAMES = (
+    "ALGORITHMS",
+    "ConstantPolicy",
+    "ResidualPPO",
+    "ResidualSAC",
+    "ResidualTD3",
+    "ZeroInitPPOPolicy",
+    "ZeroInitSACPolicy",
+    "ZeroInitTD3Policy",
+    "ZeroPolicy",
 )
+
+
+def __getattr__(name: str) -> Any:
+    if name in _ALGORITHM_NAMES:
+        return getattr(import_module("agents.algorithms"), name)
+    raise AttributeError(f"module 'agents' has no attribute {name!r}")
+
 
 __all__ = [
     "ALGORITHMS",

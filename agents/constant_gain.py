@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.residual_env import ImpedanceCorrection
 from agents.algorithms import ZeroPolicy
+from agents.residual_env import ImpedanceCorrection
 
 GAINS_FILE = Path(__file__).resolve().parent / "pretrained" / "constant_gains.json"
 #: the untuned prior: the feedback law of the issue that motivated the impedance space

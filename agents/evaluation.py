@@ -15,9 +15,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.residual_env import ArmResidualEnv, step_cost
 from affenv.metrics import episode_metrics
 from affenv.rollout import Rollout
+from agents.residual_env import ArmResidualEnv, step_cost
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
 #: below TRAIN_SEED_LIMIT); each preset of PRESET_NAMES is scored on them.

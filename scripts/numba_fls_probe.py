@@ -19,9 +19,9 @@ import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401
-from baselines.bench import closed_loop_runner
 from baselines import AFFTCFIC
 from baselines.adaptive import FuzzyTerms
+from baselines.bench import closed_loop_runner
 
 try:
     import numba

@@ -11,7 +11,6 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
-from agents.residual_env import ImpedanceCorrection
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
 from agents.algorithms import (
@@ -32,6 +31,7 @@ from agents.evaluation import (
     rollout_cost,
     run_scored_episode,
 )
+from agents.residual_env import ImpedanceCorrection
 from baselines import CONTROLLERS
 
 torch.set_num_threads(1)
