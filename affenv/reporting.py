@@ -1,7 +1,9 @@
-"""Helpers for the reports that the evaluation and training tools write (one place)."""
+"""Helpers of the command-line tools and their reports (one place, the lowest layer that
+needs them): seed lists, JSON-ready data, package versions, regenerated Markdown blocks."""
 
 from __future__ import annotations
 
+import argparse
 import math
 import platform
 from dataclasses import asdict, is_dataclass
@@ -48,3 +50,38 @@ def package_versions(packages: tuple[str, ...] = CORE_PACKAGES,
         except metadata.PackageNotFoundError:
             out[pkg] = "not installed"
     return out
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0"``, ``"0,3,5"`` or ``"0-29"`` (inclusive) into a list of seeds."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part[1:]:
+            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
+            lo_i, hi_i = int(lo), int(hi)
+            if hi_i < lo_i:
+                raise argparse.ArgumentTypeError(f"--seeds range {part!r} is empty")
+            seeds.extend(range(lo_i, hi_i + 1))
+        else:
+            seeds.append(int(part))
+    if not seeds or any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"--seeds must list non-negative integers, got {text!r}")
+    return seeds
+
+
+def write_marked_block(path: Path, body: str, name: str = "results") -> None:
+    """Replace what stands between ``<!-- {name}:start -->`` and ``<!-- {name}:end -->`` in
+    the Markdown file ``path`` with ``body`` (appending the markers if they are missing), so
+    that a study script can regenerate its section of a document."""
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    doc = path.read_text() if path.exists() else ""
+    block = f"{start}\n{body.strip()}\n{end}"
+    if start in doc and end in doc:
+        head, rest = doc.split(start, 1)
+        doc = head + block + rest.split(end, 1)[1]
+    else:
+        doc = doc.rstrip() + "\n\n" + block + "\n"
+    path.write_text(doc)

@@ -162,7 +162,7 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
 def main(argv: list[str] | None = None) -> int:
     import torch
 
-    from baselines.evaluate import parse_seeds
+    from affenv.reporting import parse_seeds
 
     torch.set_num_threads(1)
     p = argparse.ArgumentParser(prog="affenv-eval-residual", description=__doc__.split("\n")[0],

@@ -30,7 +30,12 @@ from tqdm import tqdm
 
 import affenv
 from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
-from affenv.reporting import jsonable, package_versions
+from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
+    jsonable,
+    package_versions,
+    parse_seeds,
+    write_marked_block,
+)
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
 
@@ -94,26 +99,6 @@ TABLE_COLUMNS = (
 )
 _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
            "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"0"``, ``"0,3,5"`` or ``"0-29"`` (inclusive) into a list of seeds."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if "-" in part[1:]:
-            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
-            lo_i, hi_i = int(lo), int(hi)
-            if hi_i < lo_i:
-                raise argparse.ArgumentTypeError(f"--seeds range {part!r} is empty")
-            seeds.extend(range(lo_i, hi_i + 1))
-        else:
-            seeds.append(int(part))
-    if not seeds or any(s < 0 for s in seeds):
-        raise argparse.ArgumentTypeError(f"--seeds must list non-negative integers, got {text!r}")
-    return seeds
 
 
 def controller_names() -> list[str]:
@@ -273,21 +258,6 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
                 key: paired_difference(column(name, key), column(reference, key))
                 for key in ROBUST_KEYS}
         entry["robustness"] = robust
-
-
-def write_marked_block(path: Path, body: str, name: str = "results") -> None:
-    """Replace what stands between ``<!-- {name}:start -->`` and ``<!-- {name}:end -->`` in
-    the Markdown file ``path`` with ``body`` (appending the markers if they are missing), so
-    that a study script can regenerate its section of a document."""
-    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    doc = path.read_text() if path.exists() else ""
-    block = f"{start}\n{body.strip()}\n{end}"
-    if start in doc and end in doc:
-        head, rest = doc.split(start, 1)
-        doc = head + block + rest.split(end, 1)[1]
-    else:
-        doc = doc.rstrip() + "\n\n" + block + "\n"
-    path.write_text(doc)
 
 
 def _num(value: Any, scale: float, spec: str) -> str:

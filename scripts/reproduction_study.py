@@ -26,9 +26,9 @@ from tqdm import tqdm
 import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
 from affenv.observation import FIELD_SLICES
+from affenv.reporting import write_marked_block
 from affenv.rollout import run_episode
 from baselines import AFFTCFIC, AFIC, PD, AFFTCFICConfig, AFICConfig, Oracle
-from baselines.evaluate import write_marked_block
 
 WALLS: dict[str, dict[str, Any]] = {
     "soft (1000 N/m)": {"wall": "compliant", "wall_stiffness": 1000.0, "wall_damping": 20.0},

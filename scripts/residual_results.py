@@ -182,7 +182,7 @@ def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from baselines.evaluate import write_marked_block
+    from affenv.reporting import write_marked_block
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)

@@ -24,15 +24,10 @@ from tqdm import tqdm
 
 import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
-from affenv.reporting import jsonable
+from affenv.reporting import jsonable, parse_seeds, write_marked_block
 from affenv.rollout import run_episode
 from baselines import CONTROLLERS
-from baselines.evaluate import (
-    evaluate,
-    parse_seeds,
-    write_marked_block,
-    write_table,
-)
+from baselines.evaluate import evaluate, write_table
 
 PRESET_ORDER = ("nominal", "easy", "medium", "hard")
 PAYLOADS = tuple(np.round(np.linspace(0.0, 2.0, 9), 3))

@@ -23,8 +23,8 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv  # noqa: F401
+from affenv.reporting import write_marked_block
 from baselines import CONTROLLERS
-from baselines.evaluate import write_marked_block
 
 
 def rss_mib() -> float:

@@ -13,9 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
-from affenv.reporting import jsonable
+from affenv.reporting import jsonable, parse_seeds
 from agents.constant_gain import GAINS_FILE, tune
-from baselines.evaluate import parse_seeds
 
 
 def main(argv: list[str] | None = None) -> int:
