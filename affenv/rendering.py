@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
+from affenv.envs.record import info_value  # noqa: E402
 from affenv.model import elbow_position  # noqa: E402
 
 SCREEN_SIZE = 500
@@ -102,15 +103,17 @@ class ArmRenderer:
         bx, by = _to_screen(0.0, 0.0)
         pygame.draw.rect(surf, _LINK, pygame.Rect(bx - 15, by, 30, 8))
 
-        x_d = env._desired[0]
-        x_r = env._ref[0]
+        values = env.state_values()
+        x_d = info_value(values, "x_d")
+        x_r = info_value(values, "x_r")
+        x = info_value(values, "x")
         # x_d wide underneath, x_r narrow on top: where they coincide both stay visible.
         for trace, color, width in zip(env.traces, (_DESIRED, _REFERENCE), (6, 2), strict=True):
             if len(trace) > 1:
                 pygame.draw.lines(surf, color, False, [_to_screen(*p) for p in trace], width)
 
-        elbow = elbow_position(env._q, env.arm_params)
-        points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*env._x)]
+        elbow = elbow_position(info_value(values, "q"), env.arm_params)
+        points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*x)]
         pygame.draw.lines(surf, _LINK, False, points, 8)
         for p in points[:2]:
             pygame.draw.circle(surf, _JOINT, p, 7)
@@ -120,10 +123,10 @@ class ArmRenderer:
         pygame.draw.circle(surf, _REFERENCE, _to_screen(*x_r), 4)
 
         # The force the surroundings apply to the end-effector: -tau_e.
-        fx, fy = env._tau_e
+        fx, fy = info_value(values, "tau_e")
         magnitude = (fx * fx + fy * fy) ** 0.5
         if magnitude > 0:
-            tip = env._x
+            tip = x
             # Long arrows (impacts of hundreds of N) are capped at _ARROW_MAX_M.
             scale = min(_ARROW_M_PER_N, _ARROW_MAX_M / magnitude)
             end = _to_screen(tip[0] - scale * fx, tip[1] - scale * fy)

@@ -38,13 +38,13 @@ MUTATIONS: tuple[Mutation, ...] = (
         "        self._k = impedance.damping.ravel().tolist()",
         "B_d and K_d swapped in the impedance reference (3)"),
     Mutation(
-        "impedance_reference_ignores_force", "affenv/envs/arm_env.py",
-        "reference.step(self._tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
+        "impedance_reference_ignores_force", "affenv/task.py",
+        "reference.step(tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
         "tau_e dropped from (3): x_r never yields to the wall"),
     Mutation(
-        "force_mapped_with_jacobian", "affenv/envs/arm_env.py",
-        "t1 = j11 * f0 + j21 * f1\n                t2 = j12 * f0 + j22 * f1",
-        "t1 = j11 * f0 + j12 * f1\n                t2 = j21 * f0 + j22 * f1",
+        "force_mapped_with_jacobian", "affenv/actuators.py",
+        "t1 = j11 * u0 + j21 * u1\n            t2 = j12 * u0 + j22 * u1",
+        "t1 = j11 * u0 + j12 * u1\n            t2 = j21 * u0 + j22 * u1",
         "Cartesian force mapped to joint torques with J instead of J^T"),
     Mutation(
         "signed_power_unsigned", "baselines/common.py",
@@ -85,7 +85,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the 'after 2 s' RMS error taken over the whole run"),
     Mutation(
         "autoreset_returns_previous_observation", "affenv/envs/vector.py",
-        "_, info = env.reset()\n                values[i] = env._state_values()",
+        "_, info = env.reset()\n                values[i] = env.state_values()",
         "_, info = env.reset()\n                values[i] = previous[i]",
         "the vector env's autoreset step returns the last observation of the old episode"),
     Mutation(
@@ -105,7 +105,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "return track, force / force_scale**2", "return track, force / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
-        "tracking_reward_without_y", "affenv/envs/arm_env.py",
+        "tracking_reward_without_y", "affenv/task.py",
         "tracking = -self.tracking_weight * (ex * ex + ey * ey)",
         "tracking = -self.tracking_weight * (ex * ex)",
         "the base env's tracking reward without the y error"),

@@ -46,3 +46,57 @@ def test_the_check_sees_an_upward_import(tmp_path: Path) -> None:
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from agents.train import main\n    import baselines.pd\n")
     assert [p for _, p in _imported_packages(bad)] == ["agents", "baselines"]
+
+
+def _private_reads(path: Path, root: Path = ROOT) -> list[str]:
+    """Reads of another object's private members in ``path``: ``obj._name`` where ``obj`` is
+    not ``self``/``cls``/``super()`` and ``_name`` is not a member this file defines
+    (a module's own classes may read each other's state), and private names imported from
+    another module of the packages."""
+    tree = ast.parse(path.read_text(), str(path))
+    own: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            own.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            own.add(node.attr)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            own.add(node.id)
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
+                and not node.attr.startswith("__") and node.attr not in own:
+            value = node.value
+            if isinstance(value, ast.Name) and value.id in ("self", "cls"):
+                continue
+            if isinstance(value, ast.Call) and getattr(value.func, "id", None) == "super":
+                continue
+            out.append(f"{path.relative_to(root)}:{node.lineno} reads {ast.unparse(node)}")
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module \
+                and node.module.split(".")[0] in LAYERS:
+            out += [f"{path.relative_to(root)}:{node.lineno} imports {alias.name}"
+                    for alias in node.names
+                    if alias.name.startswith("_") and not alias.name.startswith("__")]
+    return out
+
+
+# The Levant differentiator's state read by AFFTCFIC: baselines/afftcfic.py is being
+# rewritten with the adaptive law (issue 12); remove the entry when that lands.
+_KNOWN_PRIVATE_READS = {"baselines/afftcfic.py"}
+
+
+@pytest.mark.parametrize("path", _package_files(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_reads_of_private_members(path: Path) -> None:
+    reads = _private_reads(path)
+    if str(path.relative_to(ROOT)) in _KNOWN_PRIVATE_READS and reads:
+        pytest.xfail("; ".join(reads))
+    assert not reads, "use the public contract instead: " + "; ".join(reads)
+
+
+def test_the_check_sees_a_private_read(tmp_path: Path) -> None:
+    bad = tmp_path / "probe.py"
+    bad.write_text("from affenv.envs.record import _HIDDEN\n\n\nclass A:\n"
+                   "    def f(self, env):\n        self._own = 1\n"
+                   "        return env._advance(self._own)\n")
+    assert sorted(_private_reads(bad, tmp_path)) == ["probe.py:1 imports _HIDDEN",
+                                                     "probe.py:7 reads env._advance"]

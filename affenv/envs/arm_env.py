@@ -1,11 +1,20 @@
 """The shared environment class: a pymunk arm (robot), a contact partner and the task.
 
-:class:`ArmContactEnv` joins :class:`affenv.world.ArmWorld` (the simulator), the analytic
-kinematics of :mod:`affenv.model` (what encoders and a force sensor would report) and the
-target-impedance task of :mod:`affenv.impedance`. The registered environments are thin
-subclasses, one per file: :mod:`affenv.envs.arm_wall`, :mod:`affenv.envs.arm_free` and
-:mod:`affenv.envs.arm_human`, whose docstrings hold the tables of observation, action,
-reward, start state and episode end.
+:class:`ArmContactEnv` composes its parts, after panda-gym's ``RobotTaskEnv``:
+
+- the simulator :class:`affenv.world.ArmWorld` (pymunk: the arm, the wall's contact);
+- the actuators :class:`affenv.actuators.Actuators` (clipping, the ``J^T`` map, torque
+  limits, input delay) and the sensors :class:`affenv.sensors.Sensors` (noise, bias,
+  delay), each a chain of the scenario's perturbations;
+- the task :class:`affenv.task.ImpedanceTask` (trajectory, impedance reference, reward and
+  its terms, truncation).
+
+One step is :meth:`ArmContactEnv.advance`, which returns the public
+:class:`affenv.envs.record.StepRecord`; ``step``, the native vector env and the renderer
+read the environment through it and :meth:`ArmContactEnv.state_values`. The registered
+environments are thin subclasses, one per file: :mod:`affenv.envs.arm_wall`,
+:mod:`affenv.envs.arm_free` and :mod:`affenv.envs.arm_human`, whose docstrings hold the
+tables of observation, action, reward, start state and episode end.
 """
 
 from __future__ import annotations
@@ -22,8 +31,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from affenv.actuators import ACTION_MODES, Actuators
+from affenv.envs.record import INFO_KEYS, N_VALUES, StepRecord
 from affenv.human import HumanProfile
-from affenv.impedance import ImpedanceReference, TargetImpedance
+from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
 from affenv.scenarios import (
@@ -33,25 +44,16 @@ from affenv.scenarios import (
     ScenarioMixture,
     make_distribution,
 )
-from affenv.trajectories import Trajectory, make_trajectory
+from affenv.sensors import Sensors
+from affenv.task import ImpedanceTask
+from affenv.trajectories import Trajectory
+from affenv.validation import check_choice, check_number
 from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 
-ACTION_MODES = ("cartesian_force", "joint_torque")
-# Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
-_SINGULAR_DET = 1e-9
-# ArmContactEnv._state_values: the 22 observed floats, then the info entries, each a pair.
-# The info keys "x", "xdot", "tau_e", "q", "qdot" are the plant's true values; the observation
-# holds the measured ones (they differ only under a scenario's sensor noise or delay). The
-# reference and force reading appear twice (in the observation and in info) so that the
-# info rows are one contiguous range, iterated as views without a copy.
-_OBS_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d",
-             "tau_e_measured", "obs_q", "obs_qdot")
-_INFO_KEYS = ("x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e_measured",
-              "tau", "torque", "x", "xdot", "tau_e", "q", "qdot")
-_VALUE_KEYS = _OBS_KEYS + _INFO_KEYS
-_INFO_ROWS = slice(len(_OBS_KEYS), None)
-_N_VALUES = 2 * len(_VALUE_KEYS)
-assert 2 * len(_OBS_KEYS) == OBSERVATION_SIZE
+__all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
+
+# The info rows of the values, as pairs (see affenv.envs.record).
+_INFO_ROWS = slice(OBSERVATION_SIZE // 2, None)
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
 _PIVOT_CHECK_EVERY = 10
@@ -62,16 +64,33 @@ _TRACE_LENGTH = 1000
 MAX_DT = 4e-3
 
 
-def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    ok = value >= 0 if allow_zero else value > 0
-    if not (math.isfinite(value) and ok):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be {bound} and finite, got {value}")
-    return value
+def _arm_parameters(arm_params: ArmParameters | dict[str, Any] | None,
+                    payload_mass: float | None) -> ArmParameters:
+    """The arm's true parameters from the constructor's ``arm_params`` and ``payload_mass``."""
+    if arm_params is None:
+        arm_params = ArmParameters()
+    elif isinstance(arm_params, dict):
+        arm_params = ArmParameters(**arm_params)
+    elif not isinstance(arm_params, ArmParameters):
+        raise ValueError(f"arm_params must be ArmParameters, a dict or None, "
+                         f"got {type(arm_params).__name__}")
+    if payload_mass is not None:
+        arm_params = replace(arm_params, payload_mass=payload_mass)
+    return arm_params
+
+
+def _wall_parameters(wall: str | None, wall_x: float, stiffness: float, damping: float,
+                     friction: float, reach: float) -> WallParameters | None:
+    """The wall of the constructor's arguments (``None``: free space); its surface ``wall_x``
+    (m) must lie inside the arm's ``reach`` (m)."""
+    if wall is None:
+        return None
+    params = WallParameters(position=float(wall_x), model=wall, stiffness=float(stiffness),
+                            damping=float(damping), friction=float(friction))
+    if not (-reach < params.position < reach):
+        raise ValueError(f"wall_x must lie within the arm's reach, in ({-reach}, {reach}) m, "
+                         f"got {wall_x}")
+    return params
 
 
 class ArmContactEnv(gym.Env):
@@ -158,39 +177,22 @@ class ArmContactEnv(gym.Env):
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
-        if arm_params is None:
-            arm_params = ArmParameters()
-        elif isinstance(arm_params, dict):
-            arm_params = ArmParameters(**arm_params)
-        elif not isinstance(arm_params, ArmParameters):
-            raise ValueError(f"arm_params must be ArmParameters, a dict or None, "
-                             f"got {type(arm_params).__name__}")
-        if payload_mass is not None:
-            arm_params = replace(arm_params, payload_mass=payload_mass)
-        self.arm_params: ArmParameters = arm_params
+        self.arm_params: ArmParameters = _arm_parameters(arm_params, payload_mass)
+        self._set_rates(dt, frame_skip)
+        self.start_noise = check_number("start_noise", start_noise, nonnegative=True)
+        self.ee_radius = check_number("ee_radius", ee_radius, positive=True)
+        self._actuators = Actuators(
+            check_choice("action_mode", action_mode, ACTION_MODES),
+            check_number("max_force", max_force, positive=True),
+            check_number("torque_limit", torque_limit, positive=True))
+        self._task = ImpedanceTask(
+            trajectory, target_mass, target_damping, target_stiffness,
+            check_number("tracking_weight", tracking_weight, nonnegative=True),
+            check_number("effort_weight", effort_weight, nonnegative=True),
+            check_number("duration", duration, positive=True))
         # The controller's (nominal) link lengths: what the kinematics of the encoders use.
-        self._link_lengths = arm_params.link_lengths
-
-        self.dt_physics = _positive("dt", dt)
-        if self.dt_physics > MAX_DT:
-            raise ValueError(f"dt must be in (0, {MAX_DT}] s: larger physics steps open the "
-                             f"arm's joints within a 10 s episode (docs/environments.md); got "
-                             f"{dt}. For a slower control rate, use frame_skip")
-        if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
-            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
-        self.frame_skip = int(frame_skip)
-        # Gymnasium's convention (as MuJoCo's Reacher-v5): one frame per env step in real time.
-        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.dt))}
-        self.duration = _positive("duration", duration)
-        self.max_force = _positive("max_force", max_force)
-        self.torque_limit = _positive("torque_limit", torque_limit)
-        self.tracking_weight = _positive("tracking_weight", tracking_weight, allow_zero=True)
-        self.effort_weight = _positive("effort_weight", effort_weight, allow_zero=True)
-        self.start_noise = _positive("start_noise", start_noise, allow_zero=True)
-        self.ee_radius = _positive("ee_radius", ee_radius)
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        self.action_mode = action_mode
+        self._link_lengths = self.arm_params.link_lengths
+        self._sensors = Sensors(self._link_lengths)
         if elbow_sign not in (-1, 1):
             raise ValueError(f"elbow_sign must be -1 or +1, got {elbow_sign!r}")
         self.elbow_sign = elbow_sign
@@ -198,37 +200,19 @@ class ArmContactEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
         self.render_mode = render_mode
-
-        reach = arm_params.reach
-        if wall is None:
-            self.wall = None
-        else:
-            self.wall = WallParameters(position=float(wall_x), model=wall,
-                                       stiffness=float(wall_stiffness),
-                                       damping=float(wall_damping),
-                                       friction=float(wall_friction))
-            if not (-reach < self.wall.position < reach):
-                raise ValueError(f"wall_x must lie within the arm's reach, in "
-                                 f"({-reach}, {reach}) m, got {wall_x}")
+        self.wall = _wall_parameters(wall, wall_x, wall_stiffness, wall_damping,
+                                     wall_friction, self.arm_params.reach)
         self.start_position = (float(start_position[0]), float(start_position[1]))
         self._start_q = self._start_joint_angles(self.start_position)
-
-        self.trajectory = make_trajectory(trajectory)
-        self.target_impedance = TargetImpedance(target_mass, target_damping, target_stiffness)
-        self._reference = ImpedanceReference(self.target_impedance)
         self._human: HumanProfile | None = None
         # Whether a subclass overrides _external_force (skips a call per step otherwise).
         self._pushed = type(self)._external_force is not ArmContactEnv._external_force
-
-        if action_mode == "cartesian_force":
-            bound = self.max_force
-        else:
-            bound = self.torque_limit
+        bound = self.max_force if action_mode == "cartesian_force" else self.torque_limit
         self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBSERVATION_SIZE,),
                                             dtype=np.float32)
         self.scenario_distribution = make_distribution(scenario)
-        self._world = ArmWorld(arm_params, self.wall, self.dt_physics, self.ee_radius)
+        self._world = ArmWorld(self.arm_params, self.wall, self.dt_physics, self.ee_radius)
         self._apply_scenario(NOMINAL)
         self._renderer = None
         # x_d and x_r traces for rendering, sampled every 10 ms of simulated time.
@@ -240,6 +224,18 @@ class ArmContactEnv(gym.Env):
         self._episode_start: tuple[dict[str, Any], dict[str, Any]] | None = None
         self._action_log = array("d")
         self._reset_state(self._start_q, (0.0, 0.0))
+
+    def _set_rates(self, dt: float, frame_skip: int) -> None:
+        self.dt_physics = check_number("dt", dt, positive=True)
+        if self.dt_physics > MAX_DT:
+            raise ValueError(f"dt must be in (0, {MAX_DT}] s: larger physics steps open the "
+                             f"arm's joints within a 10 s episode (docs/environments.md); got "
+                             f"{dt}. For a slower control rate, use frame_skip")
+        if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        self.frame_skip = int(frame_skip)
+        # Gymnasium's convention (as MuJoCo's Reacher-v5): one frame per env step in real time.
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.dt))}
 
     # ------------------------------------------------------------------ properties
     @property
@@ -262,6 +258,59 @@ class ArmContactEnv(gym.Env):
     def time(self) -> float:
         """Simulated time since reset, in s."""
         return self._step_count * self.dt_physics
+
+    # ------------------------------------------------------------------ the parts' settings
+    @property
+    def action_mode(self) -> str:
+        """``"cartesian_force"`` (N at the end-effector) or ``"joint_torque"`` (N m)."""
+        return self._actuators.action_mode
+
+    @property
+    def max_force(self) -> float:
+        """Bound of the Cartesian force action per axis, N."""
+        return self._actuators.max_force
+
+    @property
+    def torque_limit(self) -> float:
+        """Actuator limit per joint, N m (before a scenario's lower limit)."""
+        return self._actuators.torque_limit
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The desired trajectory ``t -> (x_d, xdot_d, xddot_d)`` (m, m/s, m/s^2)."""
+        return self._task.trajectory
+
+    @property
+    def target_impedance(self) -> TargetImpedance:
+        """The target impedance ``M_d``, ``B_d``, ``K_d`` of the task."""
+        return self._task.target_impedance
+
+    @property
+    def duration(self) -> float:
+        """Episode length in s before truncation."""
+        return self._task.duration
+
+    @duration.setter
+    def duration(self, value: float) -> None:
+        self._task.duration = check_number("duration", value, positive=True)
+
+    @property
+    def tracking_weight(self) -> float:
+        """Reward weight on ``|x - x_r|^2`` (per m^2)."""
+        return self._task.tracking_weight
+
+    @tracking_weight.setter
+    def tracking_weight(self, value: float) -> None:
+        self._task.tracking_weight = check_number("tracking_weight", value, nonnegative=True)
+
+    @property
+    def effort_weight(self) -> float:
+        """Reward weight on ``|tau|^2`` (per N^2)."""
+        return self._task.effort_weight
+
+    @effort_weight.setter
+    def effort_weight(self, value: float) -> None:
+        self._task.effort_weight = check_number("effort_weight", value, nonnegative=True)
 
     def config(self) -> dict[str, Any]:
         """The environment's configuration as plain data (for logs and reports)."""
@@ -299,22 +348,23 @@ class ArmContactEnv(gym.Env):
 
     def _reset_state(self, q: tuple[float, float], dq: tuple[float, float]) -> None:
         self._world.set_joint_state(q, dq)
-        self._reference.reset()
+        self._task.reset()
+        self._actuators.reset()
+        self._sensors.reset()
         self._step_count = 0
         self._tau_e = (0.0, 0.0)
-        self._measurements: deque = deque()
-        self._commands: deque = deque([(0.0, 0.0)] * self._input_delay_steps)
         self._tau = (0.0, 0.0)
-        self._torque = (0.0, 0.0)
-        self._saturated = False
         self._in_contact = False
         self._failure: str | None = None
+        self._reward_terms = (0.0, 0.0)
         self._read_state()
-        self._ref = self._reference.reference(*self._desired)
+        self._ref = self._task.reference_state(self._desired)
         self._measure()
         self._last_obs = self._observation()
 
     def _read_state(self) -> None:
+        """The plant's true joint state, end-effector state and Jacobian, and the desired
+        state at the current time."""
         q1, q2, dq1, dq2 = self._world.joint_state()
         l1, l2 = self._link_lengths
         self._q = (q1, q2)
@@ -323,33 +373,13 @@ class ArmContactEnv(gym.Env):
         self._x = (x, y)
         self._xdot = (vx, vy)
         self._jac = (j11, j12, j21, j22)
-        self._desired = self.trajectory(self._step_count * self.dt_physics)
+        self._desired = self._task.trajectory(self._step_count * self.dt_physics)
 
     def _measure(self) -> None:
-        """What the sensors report now: joint encoders and the force sensor, with the
-        scenario's bounded noise, bias and delay (the true values without a scenario)."""
-        if not self._sensing_perturbed:
-            self._obs_q, self._obs_dq = self._q, self._dq
-            self._obs_x, self._obs_xdot = self._x, self._xdot
-            self._tau_e_measured = self._tau_e
-            return
-        sc = self._scenario
-        noise = self.np_random.uniform(-1.0, 1.0, size=6) if self._noisy else np.zeros(6)
-        pn, vn, fn = sc.joint_position_noise, sc.joint_velocity_noise, sc.force_noise
-        sample = (self._q[0] + pn * noise[0], self._q[1] + pn * noise[1],
-                  self._dq[0] + vn * noise[2], self._dq[1] + vn * noise[3],
-                  self._tau_e[0] + sc.force_bias[0] + fn * noise[4],
-                  self._tau_e[1] + sc.force_bias[1] + fn * noise[5])
-        buffer = self._measurements
-        buffer.append(sample)
-        # Until the delay has elapsed the sensors report their first sample.
-        observed = buffer[0] if len(buffer) <= self._sensor_delay_steps else buffer.popleft()
-        q1, q2, dq1, dq2, fx, fy = observed
-        l1, l2 = self._link_lengths
-        x, y, vx, vy, *_ = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
-        self._obs_q, self._obs_dq = (q1, q2), (dq1, dq2)
-        self._obs_x, self._obs_xdot = (x, y), (vx, vy)
-        self._tau_e_measured = (fx, fy)
+        """What the sensors report now (:class:`affenv.sensors.Sensors`)."""
+        (self._obs_q, self._obs_dq, self._obs_x, self._obs_xdot,
+         self._tau_e_measured) = self._sensors.read(self._q, self._dq, self._x, self._xdot,
+                                                    self._tau_e, self)
 
     def _apply_scenario(self, scenario: Scenario) -> None:
         """Make ``scenario`` the plant, sensors, actuators and contact of the next episode."""
@@ -370,50 +400,47 @@ class ArmContactEnv(gym.Env):
         plant = scenario.plant(self.arm_params)
         if plant != self._world.params or wall != self._world.wall:
             self._world = ArmWorld(plant, wall, self.dt_physics, self.ee_radius)
-        self._episode_torque_limit = (self.torque_limit if scenario.torque_limit is None
-                                      else min(self.torque_limit, scenario.torque_limit))
-        self._sensor_delay_steps = round(scenario.sensor_delay / self.dt_physics)
-        self._input_delay_steps = round(scenario.input_delay / self.dt_physics)
-        self._noisy = (scenario.force_noise > 0 or scenario.joint_position_noise > 0
-                       or scenario.joint_velocity_noise > 0)
-        self._sensing_perturbed = (self._noisy or self._sensor_delay_steps > 0
-                                   or scenario.force_bias != (0.0, 0.0))
+        self._actuators.configure(scenario, self.dt_physics)
+        self._sensors.configure(scenario, self.dt_physics)
 
-    def _state_values(self) -> tuple[float, ...]:
-        """Plain floats in the order of ``_VALUE_KEYS``: the 22 observed entries, then the
-        reference, the force reading, tau, torque and the true x, xdot, tau_e, q, qdot."""
+    def state_values(self) -> tuple[float, ...]:
+        """The current values as plain floats, in the order of
+        :data:`affenv.envs.record.VALUE_KEYS`: the 22 observed entries, then the reference,
+        the force reading, tau, torque and the true x, xdot, tau_e, q, qdot."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref
         tau_e_measured = self._tau_e_measured
         return (*self._obs_x, *self._obs_xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d,
                 *xddot_d, *tau_e_measured, *self._obs_q, *self._obs_dq,
                 *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d, *tau_e_measured,
-                *self._tau, *self._torque, *self._x, *self._xdot, *self._tau_e, *self._q,
-                *self._dq)
+                *self._tau, *self._actuators.torque, *self._x, *self._xdot, *self._tau_e,
+                *self._q, *self._dq)
 
     def _observation(self) -> np.ndarray:
-        return np.array(self._state_values()[:OBSERVATION_SIZE], dtype=np.float32)
+        return np.array(self.state_values()[:OBSERVATION_SIZE], dtype=np.float32)
 
     def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
-            values = np.fromiter(self._state_values(), float, _N_VALUES)
+            values = np.fromiter(self.state_values(), float, N_VALUES)
         # strict=False: the lengths match by construction, and zip's strict check on an
         # array iterator costs 0.7 us per step.
-        info: dict[str, Any] = dict(zip(_INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
+        info: dict[str, Any] = dict(zip(INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
                                         strict=False))
         info["t"] = self._step_count * self.dt_physics
         info["in_contact"] = self._in_contact
-        info["saturated"] = self._saturated
+        info["saturated"] = self._actuators.saturated
         info["failure"] = self._failure
         return info
 
     def _validate_action(self, action: Any) -> tuple[float, float]:
-        if (type(action) is np.ndarray and action.shape == (2,)
-                and action.dtype.kind in "fiu"):  # the common case, fast
+        if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
             a0, a1 = action.tolist()
-            if math.isfinite(a0) and math.isfinite(a1):
-                return float(a0), float(a1)
+            try:
+                if math.isfinite(a0) and math.isfinite(a1):
+                    return a0, a1
+            except TypeError:  # not numbers (an array of strings): the error below
+                pass
         try:
             values = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
@@ -502,123 +529,72 @@ class ArmContactEnv(gym.Env):
         return ""
 
     def step(self, action: Any):
-        values, reward, terminated, truncated = self._advance(action)
+        record = self.advance(action)
+        values = record.values
         if values is not None:
-            array = np.fromiter(values, float, _N_VALUES)  # faster than np.array on a tuple
+            array = np.fromiter(values, float, N_VALUES)  # faster than np.array on a tuple
             obs = array[:OBSERVATION_SIZE].astype(np.float32)
             self._last_obs = obs
+            info = self._info(array)
         else:
             obs = self._last_obs.copy()  # the last finite observation
-        info = self._info(array) if not terminated else self._failure_info()
-        info["reward_tracking"], info["reward_effort"] = self._reward_terms
+            info = self._failure_info()
+        info["reward_tracking"] = record.reward_tracking
+        info["reward_effort"] = record.reward_effort
         if self.render_mode == "human":
             self.render()
         # obs is a fresh array each step; _last_obs keeps a reference only for failures.
-        return obs, reward, terminated, truncated, info
+        return obs, record.reward, record.terminated, record.truncated, info
 
-    def _advance(self, action: Any) -> tuple[tuple[float, ...] | None, float, bool, bool]:
-        """The physics and task of one step: ``(values, reward, terminated, truncated)``.
-
-        ``values`` are the plain floats of ``_VALUE_KEYS`` (observation, then info), or
-        ``None`` after a physics failure (divergence) or a non-finite state: the caller then
-        reports the last observation. A non-finite reward alone still returns the values.
-        ``self._reward_terms`` holds the reward's tracking and effort terms. :meth:`step` and
-        :class:`affenv.envs.vector.ArmVectorEnv` build their observations and info from these.
-        """
-        if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
-            a0, a1 = action.tolist()
-            try:
-                valid = math.isfinite(a0) and math.isfinite(a1)
-            except TypeError:  # not numbers (an array of strings)
-                valid = False
-            if not valid:
-                a0, a1 = self._validate_action(action)  # raises the error
-        else:
-            a0, a1 = self._validate_action(action)
+    def advance(self, action: Any) -> StepRecord:
+        """One environment step, the public step contract: hold the action for
+        ``frame_skip`` physics steps, then score it (see :class:`StepRecord`)."""
+        a0, a1 = self._validate_action(action)
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
         log = self._action_log  # for exact snapshots (__setstate__ replays it)
         log.append(a0)
         log.append(a1)
-        world = self._world
-        reference = self._reference
-        cartesian = self.action_mode == "cartesian_force"
-        limit = self._episode_torque_limit
-        dt = self.dt_physics
-        commands = self._commands if self._input_delay_steps else None
-        external = None
-        saturated = False
-        if cartesian:
-            bound = self.max_force
-            # Comparisons rather than min/max calls: this runs every step (inputs finite).
-            f0 = a0 if -bound <= a0 <= bound else math.copysign(bound, a0)
-            f1 = a1 if -bound <= a1 <= bound else math.copysign(bound, a1)
-            saturated = f0 != a0 or f1 != a1
+        held = self._actuators.hold(a0, a1)
         for _ in range(self.frame_skip):
-            j11, j12, j21, j22 = self._jac
-            if cartesian:
-                t1 = j11 * f0 + j21 * f1
-                t2 = j12 * f0 + j22 * f1
-            else:
-                t1, t2 = a0, a1
-            c1 = t1 if -limit <= t1 <= limit else math.copysign(limit, t1)
-            c2 = t2 if -limit <= t2 <= limit else math.copysign(limit, t2)
-            if c1 != t1 or c2 != t2:
-                saturated = True
-            if commands is not None:  # input delay: apply the command of d steps ago
-                commands.append((c1, c2))
-                applied = commands.popleft()
-            else:
-                applied = (c1, c2)
-            if self._pushed:
-                external = self._external_force(self._step_count * dt)
-            world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
-            self._step_count += 1
-            cx, cy = world.contact_force
-            # tau_e: force the end-effector exerts on its surroundings (reaction to what
-            # the wall and the human apply to it), the sign of the paper's eq. (1).
-            if external is None:
-                self._tau_e = (-cx, -cy)
-                self._in_contact = world.in_contact
-            else:
-                self._tau_e = (-(cx + external[0]), -(cy + external[1]))
-                self._in_contact = world.in_contact or external != (0.0, 0.0)
-            self._read_state()
-            if self._sensing_perturbed:
-                self._measure()
-            else:
-                self._obs_q, self._obs_dq = self._q, self._dq
-                self._obs_x, self._obs_xdot = self._x, self._xdot
-                self._tau_e_measured = self._tau_e
-            # The reference yields to the *measured* force, as on a real robot.
-            reference.step(self._tau_e_measured, dt)
-            self._ref = reference.reference(*self._desired)
-            dq1, dq2 = self._dq
-            # Only the joint speeds every step (NaN fails the test too); the rest of the state
-            # is checked for finiteness below and the pivots every few steps.
-            if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
-                     and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED)
-                    or self._step_count % _PIVOT_CHECK_EVERY == 0):
-                failure = world.diverged(*self._q, dq1, dq2,
-                                         check_pivots=self._step_count % _PIVOT_CHECK_EVERY == 0)
-                if failure is not None:
-                    self._failure = failure
-                    break
-        self._torque = applied
-        self._saturated = saturated
-        if cartesian and c1 == t1 and c2 == t2 and commands is None:
-            self._tau = (f0, f1)
-        else:
-            # Report the Cartesian force equivalent to the applied joint torques.
-            det = j11 * j22 - j12 * j21
-            if abs(det) > _SINGULAR_DET:
-                a1, a2 = applied
-                self._tau = ((j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det)
-            else:
-                self._tau = (0.0, 0.0)
+            if not self._physics_step(held):
+                break
+        self._tau = self._actuators.cartesian_force(held)
+        return self._score()
 
-        values: tuple[float, ...] | None = self._state_values()
+    def _physics_step(self, held: tuple[float, float]) -> bool:
+        """One physics step under the held command; False if the plant diverged."""
+        applied = self._actuators.joint_torques(held[0], held[1], self._jac)
+        world = self._world
+        external = self._external_force(self._step_count * self.dt_physics) \
+            if self._pushed else None
+        world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
+        self._step_count += 1
+        cx, cy = world.contact_force
+        # tau_e: force the end-effector exerts on its surroundings (reaction to what
+        # the wall and the human apply to it), the sign of the paper's eq. (1).
+        if external is None:
+            self._tau_e = (-cx, -cy)
+            self._in_contact = world.in_contact
+        else:
+            self._tau_e = (-(cx + external[0]), -(cy + external[1]))
+            self._in_contact = world.in_contact or external != (0.0, 0.0)
+        self._read_state()
+        self._measure()
+        self._ref = self._task.follow(self._tau_e_measured, self.dt_physics, self._desired)
+        dq1, dq2 = self._dq
+        # Only the joint speeds every step (NaN fails the test too); the rest of the state
+        # is checked for finiteness in _score and the pivots every few steps.
+        pivots = self._step_count % _PIVOT_CHECK_EVERY == 0
+        if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
+                 and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
+            self._failure = world.diverged(*self._q, dq1, dq2, check_pivots=pivots)
+        return self._failure is None
+
+    def _score(self) -> StepRecord:
+        """The values, reward, termination and truncation after a step."""
+        values: tuple[float, ...] | None = self.state_values()
         terminated = self._failure is not None
         # A sum of floats is finite only if every term is (or it overflowed: also bad).
         if not terminated and not math.isfinite(sum(values)):
@@ -626,22 +602,22 @@ class ArmContactEnv(gym.Env):
             terminated = True
         if terminated:
             values = None  # diverged or not finite: the caller reports the last observation
-        ex = self._x[0] - self._ref[0][0]
-        ey = self._x[1] - self._ref[0][1]
-        tracking = -self.tracking_weight * (ex * ex + ey * ey)
-        effort = -self.effort_weight * (self._tau[0] ** 2 + self._tau[1] ** 2)
+        task = self._task
+        tracking, effort = task.reward_terms(self._x, self._ref[0], self._tau)
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
             self._failure = "non-finite reward"
             terminated = True
         if terminated:
-            reward = -self.tracking_weight  # a finite penalty: 1 m^2 of tracking error
-        self._reward_terms = (tracking if math.isfinite(tracking) else -self.tracking_weight,
+            reward = task.failure_reward
+        self._reward_terms = (tracking if math.isfinite(tracking) else task.failure_reward,
                               effort if math.isfinite(effort) else 0.0)
-        truncated = (not terminated) and self._step_count * dt >= self.duration - 0.5 * dt
+        t = self._step_count * self.dt_physics
+        truncated = (not terminated) and task.truncated(t, self.dt_physics)
         if self.render_mode is not None and self._step_count % self._trace_every == 0:
             self._record_traces()
-        return values, float(reward), terminated, truncated
+        return StepRecord(values, float(reward), terminated, truncated, *self._reward_terms,
+                          t, self._in_contact, self._actuators.saturated, self._failure)
 
     def _failure_info(self) -> dict[str, Any]:
         info = self._info()
@@ -711,7 +687,10 @@ class ArmContactEnv(gym.Env):
         action log (the objects of ``state`` are left untouched)."""
         world = state["_world"]
         self._world = ArmWorld(world.params, world.wall, self.dt_physics, self.ee_radius)
-        self._reference = copy.deepcopy(state["_reference"])
+        # The parts hold the episode's state: fresh copies, as for the world.
+        self._task = copy.deepcopy(state["_task"])
+        self._actuators = copy.deepcopy(state["_actuators"])
+        self._sensors = copy.deepcopy(state["_sensors"])
         self.traces = (deque(maxlen=_TRACE_LENGTH), deque(maxlen=_TRACE_LENGTH))
         self._action_log = array("d")
         start = state["_episode_start"]
@@ -727,9 +706,9 @@ class ArmContactEnv(gym.Env):
         action = np.empty(2)
         for k in range(0, len(actions), 2):
             action[0], action[1] = actions[k], actions[k + 1]
-            values, *_ = self._advance(action)
+            values = self.advance(action).values
             if values is not None:  # as step() keeps the last finite observation
-                self._last_obs = np.fromiter(values, float, _N_VALUES)[
+                self._last_obs = np.fromiter(values, float, N_VALUES)[
                     :OBSERVATION_SIZE].astype(np.float32)
 
 

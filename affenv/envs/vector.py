@@ -5,8 +5,9 @@ registered ``vector_entry_point``; ``vectorization_mode="sync"`` or ``"async"`` 
 gymnasium's own vector envs). It returns exactly what gymnasium's ``SyncVectorEnv`` returns
 for the same environments (next-step autoreset, the same info keys with their ``_key``
 masks, the same values), but builds the batch without going through one ``info`` dict per
-sub-environment: each sub-environment's step (:meth:`ArmContactEnv._advance`) yields its
-plain floats, which fill one row of a ``(num_envs, ...)`` array; the observation and every
+sub-environment: each sub-environment's step (the public step contract,
+:meth:`ArmContactEnv.advance` and :class:`affenv.envs.record.StepRecord`) yields its plain
+floats, which fill one row of a ``(num_envs, ...)`` array; the observation and every
 ``info`` entry are column ranges of that array. That is where ``SyncVectorEnv`` spends most of
 its time on environments this small.
 
@@ -31,15 +32,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import CloudpickleWrapper, batch_space
 
-from affenv.envs.arm_env import _INFO_KEYS, _N_VALUES, ArmContactEnv
+from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.envs.record import INFO_RANGE, INFO_SLICES, N_VALUES
 from affenv.observation import OBSERVATION_SIZE
 
-# Column ranges of the value array for each info entry of shape (2,).
-_INFO_COLUMNS = {key: slice(OBSERVATION_SIZE + 2 * i, OBSERVATION_SIZE + 2 * i + 2)
-                 for i, key in enumerate(_INFO_KEYS)}
 _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
                  ("reward_tracking", np.float64), ("reward_effort", np.float64))
 
@@ -48,7 +47,7 @@ _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.b
 class _Batch:
     """One step of a contiguous group of sub-environments, before the info is assembled."""
 
-    values: np.ndarray  # (k, _N_VALUES) float64
+    values: np.ndarray  # (k, N_VALUES) float64
     rewards: np.ndarray  # (k,)
     terminations: np.ndarray  # (k,) bool
     truncations: np.ndarray  # (k,) bool
@@ -64,7 +63,7 @@ class _Group:
     def __init__(self, env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any]) -> None:
         self.envs = [env_class(**kwargs) for _ in range(n)]
         self.autoreset = np.zeros(n, dtype=bool)
-        self.values = np.zeros((n, _N_VALUES))
+        self.values = np.zeros((n, N_VALUES))
 
     def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
               mask: np.ndarray | None) -> _Batch:
@@ -75,7 +74,7 @@ class _Group:
             if mask is None or mask[i]:
                 _, info = env.reset(seed=seeds[i], options=None if options is None
                                     else dict(options))
-                values[i] = env._state_values()
+                values[i] = env.state_values()
                 reset_infos.append((i, info))
                 self.autoreset[i] = False
         self.values = values
@@ -85,7 +84,7 @@ class _Group:
 
     def step(self, actions: np.ndarray) -> _Batch:
         n = len(self.envs)
-        values = np.empty((n, _N_VALUES))
+        values = np.empty((n, N_VALUES))
         rewards = np.zeros(n)
         terminations = np.zeros(n, dtype=bool)
         truncations = np.zeros(n, dtype=bool)
@@ -98,24 +97,26 @@ class _Group:
         for i, env in enumerate(self.envs):
             if autoreset[i]:  # next-step autoreset, as gymnasium's vector envs
                 _, info = env.reset()
-                values[i] = env._state_values()
+                values[i] = env.state_values()
                 reset_infos.append((i, info))
                 stepped[i] = False
                 continue
-            row, rewards[i], terminated, truncated = env._advance(actions[i])
-            if row is None:  # not finite: the last finite observation, zeros for the rest
+            record = env.advance(actions[i])
+            rewards[i] = record.reward
+            if record.values is None:  # not finite: the last finite observation, zeros else
                 values[i] = previous[i]
-                values[i, OBSERVATION_SIZE:] = np.nan_to_num(
-                    np.array(env._state_values()[OBSERVATION_SIZE:]), nan=0.0, posinf=0.0,
+                values[i, INFO_RANGE] = np.nan_to_num(
+                    np.array(env.state_values()[INFO_RANGE]), nan=0.0, posinf=0.0,
                     neginf=0.0)
             else:
-                values[i] = row
+                values[i] = record.values
             if env.render_mode == "human":
                 env.render()
-            failures[i] = env._failure
-            terminations[i] = terminated
-            truncations[i] = truncated
-            scalars[i] = (env.time, env._in_contact, env._saturated, *env._reward_terms)
+            failures[i] = record.failure
+            terminations[i] = record.terminated
+            truncations[i] = record.truncated
+            scalars[i] = (record.t, record.in_contact, record.saturated,
+                          record.reward_tracking, record.reward_effort)
         self.autoreset = terminations | truncations
         self.values = values
         return _Batch(values, rewards, terminations, truncations, scalars, failures, stepped,
@@ -235,7 +236,7 @@ class ArmVectorEnv(VectorEnv):
         if not (isinstance(env_class, type) and issubclass(env_class, ArmContactEnv)
                 and env_class.step is ArmContactEnv.step):
             raise ValueError(f"env_class must be an ArmContactEnv subclass that keeps its step "
-                             f"(the vector env steps it through _advance), got {env_class!r}")
+                             f"(the vector env steps it through advance), got {env_class!r}")
         self.num_envs = int(num_envs)
         self.num_workers = int(num_workers)
         self.render_mode = render_mode
@@ -360,7 +361,7 @@ class ArmVectorEnv(VectorEnv):
         every = np.ones(n, dtype=bool)
         values, scalars = batch.values, batch.scalars
         # A reset row's values are its state after the reset: those of its reset info.
-        for key, columns in _INFO_COLUMNS.items():
+        for key, columns in INFO_SLICES.items():
             info[key], info[f"_{key}"] = values[:, columns], every.copy()
         for j, (key, dtype) in enumerate(_STEP_SCALARS[:3]):
             info[key], info[f"_{key}"] = scalars[:, j].astype(dtype), every.copy()

@@ -1,0 +1,75 @@
+"""The sensors: what the joint encoders and the force sensor report.
+
+The scenario's perturbations are applied in a chain (safe-control-gym's disturbances as
+the model): bounded uniform noise on the joint angles (rad), joint rates (rad/s) and the
+force reading (N), a constant force bias (N), then a delay (the reading of ``sensor_delay``
+s ago). The end-effector position and velocity (m, m/s, base frame) are computed from the
+measured joint state with the controller's (nominal) link lengths, as a robot's encoders
+would give them. Without perturbations the true values pass through unchanged.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from affenv.model import kinematics_scalar
+from affenv.scenarios import Scenario
+
+Pair = tuple[float, float]
+
+
+class Sensors:
+    """Joint encoders and a force sensor, with the scenario's noise, bias and delay.
+
+    Args:
+        link_lengths: the nominal link lengths (m) used to map joint readings to the
+            end-effector.
+    """
+
+    def __init__(self, link_lengths: Pair) -> None:
+        self.link_lengths = link_lengths
+        self.configure(Scenario(), 1.0)
+        self.reset()
+
+    def configure(self, scenario: Scenario, dt: float) -> None:
+        """The episode's noise amplitudes, bias and delay (in physics steps of ``dt`` s)."""
+        self.position_noise = scenario.joint_position_noise
+        self.velocity_noise = scenario.joint_velocity_noise
+        self.force_noise = scenario.force_noise
+        self.force_bias = scenario.force_bias
+        self.delay_steps = round(scenario.sensor_delay / dt)
+        self.noisy = (scenario.force_noise > 0 or scenario.joint_position_noise > 0
+                      or scenario.joint_velocity_noise > 0)
+        #: whether any reading differs from the true value
+        self.perturbed = (self.noisy or self.delay_steps > 0
+                          or scenario.force_bias != (0.0, 0.0))
+
+    def reset(self) -> None:
+        """Empty the delay line (the first reading is reported until it fills)."""
+        self._buffer: deque = deque()
+
+    def read(self, q: Pair, dq: Pair, x: Pair, xdot: Pair, tau_e: Pair,
+             owner: Any) -> tuple[Pair, Pair, Pair, Pair, Pair]:
+        """``(q, qdot, x, xdot, tau_e)`` as measured, from the true values; the noise is
+        drawn from ``owner.np_random`` (the environment's generator), six uniform numbers
+        per call, only when the scenario is noisy."""
+        if not self.perturbed:
+            return q, dq, x, xdot, tau_e
+        noise = owner.np_random.uniform(-1.0, 1.0, size=6) if self.noisy else np.zeros(6)
+        pn, vn, fn, bias = self.position_noise, self.velocity_noise, self.force_noise, \
+            self.force_bias
+        sample = (q[0] + pn * noise[0], q[1] + pn * noise[1],
+                  dq[0] + vn * noise[2], dq[1] + vn * noise[3],
+                  tau_e[0] + bias[0] + fn * noise[4],
+                  tau_e[1] + bias[1] + fn * noise[5])
+        buffer = self._buffer
+        buffer.append(sample)
+        # Until the delay has elapsed the sensors report their first sample.
+        observed = buffer[0] if len(buffer) <= self.delay_steps else buffer.popleft()
+        q1, q2, dq1, dq2, fx, fy = observed
+        l1, l2 = self.link_lengths
+        ox, oy, vx, vy, *_ = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
+        return (q1, q2), (dq1, dq2), (ox, oy), (vx, vy), (fx, fy)

@@ -1,0 +1,81 @@
+"""The task: follow the target impedance's reference along a desired trajectory.
+
+Following panda-gym's ``Task`` (reset, goal, reward, episode end), in plain floats:
+
+- the desired trajectory ``t -> (x_d, xdot_d, xddot_d)`` (m, m/s, m/s^2, base frame; see
+  :mod:`affenv.trajectories`);
+- the impedance reference ``x_r`` of eq. (3), integrated from the *measured* contact force
+  (:class:`affenv.impedance.ImpedanceReference`): where the arm must be;
+- the reward ``-tracking_weight |x - x_r|^2 - effort_weight |tau|^2`` and its two terms
+  (``x`` the true end-effector position in m, ``tau`` the applied Cartesian force in N);
+- the episode end: truncation after ``duration`` s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from affenv.impedance import ImpedanceReference, TargetImpedance
+from affenv.trajectories import Trajectory, make_trajectory
+
+Pair = tuple[float, float]
+State = tuple[Pair, Pair, Pair]
+
+
+class ImpedanceTask:
+    """Target-impedance tracking: trajectory, reference, reward and truncation.
+
+    Args:
+        trajectory: a name of :mod:`affenv.trajectories` or a callable
+            ``t -> (x_d, xdot_d, xddot_d)``.
+        target_mass, target_damping, target_stiffness: ``M_d`` (kg), ``B_d`` (N s/m),
+            ``K_d`` (N/m) of the target impedance: scalars, diagonal pairs or 2x2 matrices.
+        tracking_weight: reward weight on ``|x - x_r|^2`` (per m^2).
+        effort_weight: reward weight on ``|tau|^2`` (per N^2).
+        duration: episode length in s before truncation.
+    """
+
+    def __init__(self, trajectory: str | Trajectory, target_mass: Any, target_damping: Any,
+                 target_stiffness: Any, tracking_weight: float, effort_weight: float,
+                 duration: float) -> None:
+        self.trajectory = make_trajectory(trajectory)
+        self.target_impedance = TargetImpedance(target_mass, target_damping, target_stiffness)
+        self.reference = ImpedanceReference(self.target_impedance)
+        self.tracking_weight = tracking_weight
+        self.effort_weight = effort_weight
+        self.duration = duration
+
+    def reset(self) -> None:
+        """The reference starts on the desired trajectory."""
+        self.reference.reset()
+
+    def reference_state(self, desired: State) -> State:
+        """``(x_r, xdot_r, xddot_r)`` for the desired state, without advancing."""
+        return self.reference.reference(*desired)
+
+    def follow(self, tau_e_measured: Pair, dt: float, desired: State) -> State:
+        """Advance the reference by ``dt`` s under the measured force (N, what the arm
+        exerts) and return ``(x_r, xdot_r, xddot_r)`` for the desired state."""
+        reference = self.reference
+        # The reference yields to the *measured* force, as on a real robot.
+        reference.step(tau_e_measured, dt)
+        return reference.reference(*desired)
+
+    def reward_terms(self, x: Pair, x_r: Pair, tau: Pair) -> tuple[float, float]:
+        """``(tracking, effort)``: ``-tracking_weight |x - x_r|^2`` and
+        ``-effort_weight |tau|^2``; the reward is their sum."""
+        ex = x[0] - x_r[0]
+        ey = x[1] - x_r[1]
+        tracking = -self.tracking_weight * (ex * ex + ey * ey)
+        effort = -self.effort_weight * (tau[0] ** 2 + tau[1] ** 2)
+        return tracking, effort
+
+    @property
+    def failure_reward(self) -> float:
+        """The finite penalty of a failed step: 1 m^2 of tracking error."""
+        return -self.tracking_weight
+
+    def truncated(self, t: float, dt: float) -> bool:
+        """Whether ``t`` s (the time after the step) reaches the duration, within half a
+        physics step ``dt``."""
+        return t >= self.duration - 0.5 * dt
