@@ -105,3 +105,21 @@ class ImpedanceReference:
             (xdot_d[0] - de0, xdot_d[1] - de1),
             (xddot_d[0] - dde0, xddot_d[1] - dde1),
         )
+
+
+def backward_difference(value: ArrayLike, previous: ArrayLike, dt: float) -> NDArray[np.float64]:
+    """``(value - previous) / dt``: the one differentiation rule of the impedance residual.
+
+    The end-effector acceleration (m/s^2) in every impedance residual (the residual env's
+    cost, :func:`affenv.metrics.episode_metrics`, the agents' scoring) is the backward
+    difference of the velocity (m/s) over the step ``dt`` (s) that separates the samples:
+    causal, so that the residual env can charge it at the step where it happens.
+    """
+    return (np.asarray(value) - previous) / dt
+
+
+def recorded_acceleration(xdot: ArrayLike, dt: float) -> NDArray[np.float64]:
+    """The :func:`backward_difference` acceleration of a recorded velocity ``xdot`` of shape
+    ``(n, 2)`` sampled every ``dt`` s: shape ``(n - 1, 2)``, for samples ``1 .. n - 1``."""
+    xdot = np.asarray(xdot)
+    return backward_difference(xdot[1:], xdot[:-1], dt)

@@ -1,5 +1,8 @@
 """Metrics of one episode: the one place that scores controllers and agents alike.
 
+Statistics over seeds (means, intervals, paired differences, win rates) are in
+:mod:`baselines.statistics`.
+
 All errors are between the end-effector ``x`` and the impedance reference ``x_r`` (the
 target of the task), in the base frame. Forces are the sensor's ``tau_e`` (N); the control
 input is the Cartesian force ``tau`` applied (N).
@@ -12,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.impedance import TargetImpedance
+from affenv.impedance import TargetImpedance, recorded_acceleration
 from affenv.rollout import Rollout
 
 SETTLE_TOLERANCE = 5e-3  # m
@@ -64,13 +67,17 @@ def force_overshoot(t: np.ndarray, normal_force: np.ndarray, in_contact: np.ndar
 
 
 def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarray:
-    """``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` per sample (N).
+    """``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (N) for samples
+    ``1 .. n - 1`` (shape ``(n - 1, 2)``).
 
-    The end-effector's acceleration is the finite difference of its measured velocity.
+    The end-effector's acceleration is the backward difference of its measured velocity
+    (:func:`affenv.impedance.backward_difference`, the rule of the residual env's cost).
     """
-    xddot = np.gradient(rollout["xdot"], rollout.t, axis=0)
-    return impedance.residual(rollout["xddot_d"], rollout["xdot_d"], rollout["x_d"], xddot,
-                              rollout["xdot"], rollout["x"], rollout["tau_e"])
+    xddot = recorded_acceleration(rollout["xdot"], rollout.dt)
+    later = slice(1, None)
+    return impedance.residual(rollout["xddot_d"][later], rollout["xdot_d"][later],
+                              rollout["x_d"][later], xddot, rollout["xdot"][later],
+                              rollout["x"][later], rollout["tau_e"][later])
 
 
 def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, Any]:
@@ -105,7 +112,9 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
     m["peak_contact_force"] = _max(force_norm)
     m["mean_contact_force"] = float(np.mean(force_norm[contact])) if contact.any() else 0.0
     m["force_overshoot"] = force_overshoot(t, rollout["tau_e"][:, 0], contact)
-    m["rms_impedance_residual"] = _rms(residual[contact]) if contact.any() else math.nan
+    # The reset sample has no acceleration estimate (and no contact: it starts free).
+    m["rms_impedance_residual"] = (_rms(residual[contact[1:]]) if contact[1:].any()
+                                   else math.nan)
     m["rms_control"] = _rms(control_norm)
     m["peak_control"] = _max(control_norm)
     m["saturation_count"] = int(np.count_nonzero(rollout["saturated"]))
@@ -114,49 +123,3 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
     sim = rollout.simulated_time
     m["wall_seconds_per_sim_second"] = rollout.wall_time / sim if sim > 0 else math.nan
     return m
-
-
-def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
-    """Summary over seeds: the mean and 95 % normal-approximation half-width of every
-    numeric metric (over its finite values; ``inf`` when none is finite but some are
-    infinite, e.g. a settling time never reached), the failure count and seed count."""
-    out: dict[str, Any] = {"n_seeds": len(per_seed)}
-    keys = [k for k, v in per_seed[0].items() if isinstance(v, (int, float)) and k != "failure"]
-    for key in keys:
-        values = np.array([s[key] for s in per_seed], dtype=float)
-        finite = values[np.isfinite(values)]
-        if finite.size:
-            out[key] = float(np.mean(finite))
-        else:
-            out[key] = math.inf if np.any(np.isinf(values)) else math.nan
-        if len(per_seed) > 1:
-            half = 1.96 * np.std(finite, ddof=1) / np.sqrt(finite.size) if finite.size > 1 else 0
-            out[f"{key}_ci95"] = float(half)
-    out["failures"] = sum(1 for s in per_seed if s["failure"])
-    return out
-
-
-def cvar(values: np.ndarray, fraction: float = 0.1) -> float:
-    """Conditional value at risk: the mean of the worst ``fraction`` of ``values`` (at
-    least one value), for costs where larger is worse."""
-    v = np.sort(np.asarray(values, dtype=float))[::-1]
-    if v.size == 0:
-        return math.nan
-    k = max(1, int(math.ceil(fraction * v.size)))
-    return float(np.mean(v[:k]))
-
-
-def paired_difference(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
-    """Statistics of ``a - b`` over the same scenario seeds (costs: negative favours a).
-
-    Returns the mean difference, its 95 % normal-approximation half-width, and the win
-    rate of ``a`` (fraction of seeds where ``a < b``; ties count half).
-    """
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    d = a[ok] - b[ok]
-    if d.size == 0:
-        return {"mean": math.nan, "ci95": math.nan, "win_rate": math.nan, "n": 0}
-    half = 1.96 * float(np.std(d, ddof=1)) / math.sqrt(d.size) if d.size > 1 else math.nan
-    wins = float(np.mean((d < 0) + 0.5 * (d == 0)))
-    return {"mean": float(np.mean(d)), "ci95": half, "win_rate": wins, "n": int(d.size)}

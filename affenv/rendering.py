@@ -16,18 +16,17 @@ from __future__ import annotations
 import math
 import os
 import time
-from typing import TYPE_CHECKING
+from collections import deque
+from typing import Any, Protocol
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from affenv.envs.arm_env import ArmContactEnv
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
 from affenv.envs.record import info_value  # noqa: E402
-from affenv.model import elbow_position  # noqa: E402
+from affenv.model import ArmParameters, elbow_position  # noqa: E402
+from affenv.world import WallParameters  # noqa: E402
 
 SCREEN_SIZE = 500
 # Visible world window (m): x from -1.0 to 1.2, y from -0.3 to 1.9.
@@ -51,15 +50,29 @@ _REFERENCE = (40, 170, 80)
 _FORCE = (220, 30, 30)
 
 
+class Drawn(Protocol):
+    """What the renderer reads of an environment (:class:`affenv.envs.ArmContactEnv`):
+    its public values, the traces of ``x_d`` and ``x_r`` (m), the wall, the arm and the
+    end-effector radius (m)."""
+
+    metadata: dict[str, Any]
+    traces: tuple[deque, deque]
+    wall: WallParameters | None
+    arm_params: ArmParameters
+    ee_radius: float
+
+    def state_values(self) -> tuple[float, ...]: ...
+
+
 def _to_screen(x: float, y: float) -> tuple[int, int]:
     return (int(round((x - _VIEW_X0) * _PIXELS_PER_M)),
             int(round(SCREEN_SIZE - (y - _VIEW_Y0) * _PIXELS_PER_M)))
 
 
 class ArmRenderer:
-    """Draws an :class:`ArmContactEnv`; keeps the last ``x_d`` and ``x_r`` points as traces."""
+    """Draws an environment (:class:`Drawn`) with the traces of ``x_d`` and ``x_r``."""
 
-    def __init__(self, env: ArmContactEnv, human: bool) -> None:
+    def __init__(self, env: Drawn, human: bool) -> None:
         self.human = human
         self.surface = pygame.Surface((SCREEN_SIZE, SCREEN_SIZE))
         self.window = None
@@ -89,7 +102,7 @@ class ArmRenderer:
         self._last_drawn = now
         return True
 
-    def render(self, env: ArmContactEnv) -> np.ndarray | None:
+    def render(self, env: Drawn) -> np.ndarray | None:
         if self.human:
             pygame.event.pump()
             if not self._keep_real_time():

@@ -41,6 +41,9 @@ class Rollout:
         failure: the environment's failure reason, or ``None``.
         wall_time: wall-clock seconds spent in ``predict`` and ``step``.
         dt: duration of one environment step in s.
+        info_sums: the sums over the steps of the ``info`` entries asked for
+            (:func:`run_episode`'s ``sum_info``), added in step order.
+        reset_info: the ``info`` of the reset.
     """
 
     t: np.ndarray
@@ -50,6 +53,8 @@ class Rollout:
     failure: str | None = None
     wall_time: float = 0.0
     dt: float = 1e-3
+    info_sums: dict[str, float] = field(default_factory=dict)
+    reset_info: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
@@ -67,13 +72,18 @@ def _diagnostics(policy: Any) -> dict[str, np.ndarray] | None:
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
-                options: dict[str, Any] | None = None, max_steps: int | None = None) -> Rollout:
-    """Run ``policy`` on ``env`` from ``reset(seed, options)`` until the episode ends.
+                options: dict[str, Any] | None = None, max_steps: int | None = None,
+                sum_info: tuple[str, ...] = ()) -> Rollout:
+    """Run ``policy`` on ``env`` from ``reset(seed, options)`` until the episode ends: the
+    one episode loop of every command.
 
     The policy's ``predict`` receives each observation with ``episode_start`` set on the
-    first step, as in stable-baselines3's ``evaluate_policy``.
+    first step, as in stable-baselines3's ``evaluate_policy``. The ``info`` entries named in
+    ``sum_info`` are summed over the steps (``Rollout.info_sums``).
     """
     obs, info = env.reset(seed=seed, options=options)
+    reset_info = info
+    sums = dict.fromkeys(sum_info, 0.0)
     records: dict[str, list] = {k: [info[k]] for k in RECORDED_KEYS + RECORDED_FLAGS}
     times = [info["t"]]
     diags: dict[str, list] = {}
@@ -94,6 +104,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
             records[k].append(info[k])
         times.append(info["t"])
         rewards.append(reward)
+        for k in sums:
+            sums[k] += info[k]
         d = _diagnostics(policy)
         if d:
             for k, v in d.items():
@@ -112,4 +124,6 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
         failure=failure,
         wall_time=wall,
         dt=float(env.unwrapped.dt),
+        info_sums=sums,
+        reset_info=reset_info,
     )

@@ -9,15 +9,16 @@ cost per agent step (``info["cost"]``), failures included.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from affenv.impedance import recorded_acceleration
 from affenv.metrics import episode_metrics
-from affenv.rollout import Rollout
+from affenv.rollout import Rollout, run_episode
 from agents.residual_env import ArmResidualEnv, step_cost
+from baselines.statistics import mean_ci, paired_difference
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
 #: below TRAIN_SEED_LIMIT); each preset of PRESET_NAMES is scored on them.
@@ -33,7 +34,7 @@ def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
     """Mean tracking and force cost over the physics steps of a recorded episode, the
     reward's terms recomputed from the recording (they match the reward to rounding)."""
     xdot = rollout["xdot"]
-    xddot = np.diff(xdot, axis=0) / env.inner.dt_physics
+    xddot = recorded_acceleration(xdot, env.inner.dt_physics)
     r = env.target_impedance.residual(rollout["xddot_d"][1:], rollout["xdot_d"][1:],
                                       rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
                                       rollout["tau_e"][1:])
@@ -54,66 +55,39 @@ def residual_share(rollout: Rollout) -> float:
 
 def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
                        options: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One deterministic episode of ``policy`` in a residual env made with ``record=True``:
-    the episode metrics, the cost (the mean of ``info["cost"]`` per agent step, failures
-    included), the return, the residual share and the scenario."""
+    """One deterministic episode of ``policy`` (:func:`affenv.rollout.run_episode`) in a
+    residual env made with ``record=True``: the episode metrics, the cost (the mean of
+    ``info["cost"]`` per agent step, failures included), the return, the residual share and
+    the scenario."""
     unwrapped: ArmResidualEnv = env.unwrapped
     if not unwrapped.record:
         raise ValueError("run_scored_episode needs a residual env made with record=True")
-    obs, info = env.reset(seed=seed, options=options)
-    scenario = info.get("scenario", {})
-    ret, cost = 0.0, 0.0
-    state, start = None, np.array([True])
-    while True:
-        action, state = policy.predict(obs, state=state, episode_start=start,
-                                       deterministic=True)
-        start = np.array([False])
-        obs, reward, terminated, truncated, info = env.step(action)
-        ret += reward
-        cost += info["cost"]
-        if terminated or truncated:
-            break
+    episode = run_episode(env, policy, seed=seed, options=options, sum_info=("cost",))
+    ret = 0.0
+    for reward in episode.reward:  # in step order
+        ret += float(reward)
     rollout = unwrapped.physics_rollout()
     m = episode_metrics(rollout, unwrapped.target_impedance)
     m.update(rollout_cost(rollout, unwrapped))
     m["return"] = ret
-    m["cost"] = cost / unwrapped.episode_steps
+    m["cost"] = episode.info_sums["cost"] / unwrapped.episode_steps
     m["residual_share"] = residual_share(rollout)
     m["seed"] = seed
-    m["scenario"] = scenario
+    m["scenario"] = episode.reset_info.get("scenario", {})
     return m
-
-
-def _t95(n: int) -> float:
-    """Two-sided 95 % Student-t quantile for ``n - 1`` degrees of freedom."""
-    try:
-        from scipy.stats import t
-
-        return float(t.ppf(0.975, n - 1))
-    except ImportError:  # pragma: no cover
-        return 1.96
-
-
-def mean_ci(values: Any) -> tuple[float, float]:
-    """Mean and 95 % Student-t half-width (0 for one value)."""
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return math.nan, math.nan
-    if v.size == 1:
-        return float(v[0]), 0.0
-    return float(v.mean()), float(_t95(v.size) * v.std(ddof=1) / math.sqrt(v.size))
 
 
 def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "cost"
                       ) -> dict[str, float]:
-    """Paired difference ``candidate - reference`` of ``key`` over the same seeds: mean,
-    95 % half-width, the win rate (share of seeds where the candidate is lower) and n."""
+    """Paired difference ``candidate - reference`` of ``key`` over the same seeds
+    (:func:`baselines.statistics.paired_difference`): mean, 95 % Student-t half-width, the
+    win rate (share of seeds where the candidate is lower, ties counting half), the ties
+    and n."""
     by_seed = {r["seed"]: r[key] for r in reference}
-    diffs = [c[key] - by_seed[c["seed"]] for c in candidate if c["seed"] in by_seed]
-    mean, half = mean_ci(diffs)
-    wins = float(np.mean([d < 0 for d in diffs])) if diffs else math.nan
-    return {"mean_diff": mean, "ci95": half, "win_rate": wins, "n": len(diffs)}
+    pairs = [(c[key], by_seed[c["seed"]]) for c in candidate if c["seed"] in by_seed]
+    d = paired_difference([p[0] for p in pairs], [p[1] for p in pairs])
+    return {"mean_diff": d["mean"], "ci95": d["ci95"], "win_rate": d["win_rate"],
+            "ties": d["ties"], "n": d["n"]}
 
 
 SUMMARY_KEYS = ("cost", "cost_tracking", "cost_force", "rms_error_x", "rms_error_y",
@@ -154,18 +128,3 @@ def base_kwargs_of(env_kwargs: dict[str, Any]) -> dict[str, Any]:
     if kwargs.get("base", "AFFTCFIC") is None:
         kwargs["base"] = "AFFTCFIC"
     return kwargs
-
-
-def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0
-                       ) -> dict[str, float]:
-    """Interquartile mean (the mean of the middle 50 %, ``scipy.stats.trim_mean(v, 0.25)``)
-    and a 95 % percentile-bootstrap interval over runs (rliable's convention for results
-    across training seeds)."""
-    from scipy.stats import trim_mean
-
-    v = np.asarray(values, dtype=float)
-    iqm = float(trim_mean(v, 0.25))
-    rng = np.random.default_rng(seed)
-    boot = [trim_mean(rng.choice(v, v.size), 0.25) for _ in range(n_boot)]
-    lo, hi = np.percentile(boot, [2.5, 97.5])
-    return {"iqm": iqm, "ci_low": float(lo), "ci_high": float(hi), "n": int(v.size)}

@@ -40,7 +40,7 @@ exactly, as in the base environments.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -50,8 +50,11 @@ from gymnasium import spaces
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.impedance import backward_difference
 from affenv.observation import FIELD_SLICES
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
+from affenv.validation import check_choice, check_number, check_pair
+from baselines import CONTROLLERS
 
 TASKS: dict[str, type[ArmContactEnv]] = {"wall": ArmWallEnv, "human": ArmHumanEnv}
 RESIDUAL_MODES = ("force", "impedance")
@@ -73,14 +76,6 @@ def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.nd
     track = np.sum(np.square(err), axis=-1) / error_scale**2
     force = np.where(in_contact, np.sum(np.square(impedance_residual), axis=-1), 0.0)
     return track, force / force_scale**2
-
-
-def _pair(name: str, value: Any, *, nonnegative: bool) -> tuple[float, float]:
-    v = np.broadcast_to(np.asarray(value, dtype=float), (2,))
-    if not (np.all(np.isfinite(v)) and (not nonnegative or np.all(v >= 0))):
-        bound = ">= 0 and finite" if nonnegative else "finite"
-        raise ValueError(f"{name} must be a number or an (x, y) pair, {bound}, got {value!r}")
-    return float(v[0]), float(v[1])
 
 
 @dataclass(frozen=True)
@@ -110,10 +105,10 @@ class ImpedanceCorrection:
     correction_bound: float = 30.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "kp", _pair("kp", self.kp, nonnegative=True))
-        object.__setattr__(self, "kd", _pair("kd", self.kd, nonnegative=True))
+        object.__setattr__(self, "kp", check_pair("kp", self.kp, nonnegative=True))
+        object.__setattr__(self, "kd", check_pair("kd", self.kd, nonnegative=True))
         object.__setattr__(self, "feedforward",
-                           _pair("feedforward", self.feedforward, nonnegative=False))
+                           check_pair("feedforward", self.feedforward, nonnegative=False))
         for name in ("kp_span", "kd_span", "feedforward_span", "correction_bound"):
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value >= 0):
@@ -125,6 +120,73 @@ class ImpedanceCorrection:
         kp = np.maximum(np.add(self.kp, self.kp_span * action[0:2]), 0.0)
         kd = np.maximum(np.add(self.kd, self.kd_span * action[2:4]), 0.0)
         return kp, kd, np.add(self.feedforward, self.feedforward_span * action[4:6])
+
+
+def _correction_of(value: ImpedanceCorrection | dict[str, Any] | None
+                   ) -> ImpedanceCorrection | None:
+    """An :class:`ImpedanceCorrection` from itself, a dict of its fields or ``None``."""
+    return ImpedanceCorrection(**value) if isinstance(value, dict) else value
+
+
+def _check_arguments(task: str, base: str | None, residual: str, constant_correction: Any,
+                     env_kwargs: dict[str, Any]) -> None:
+    """The residual env's choices that must agree with each other and the base env's."""
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+    check_choice("residual", residual, RESIDUAL_MODES)
+    if "scenarios" in env_kwargs:
+        raise ValueError("the residual env's 'scenarios' kwarg is gone: use scenario= "
+                         "(a preset name, 'train' or a distribution), as in the base envs")
+    if env_kwargs.get("frame_skip", 1) != 1:
+        raise ValueError("frame_skip must be 1: the base controller runs at the physics "
+                         "rate; set agent_dt for the agent's rate")
+    if env_kwargs.get("action_mode", "cartesian_force") != "cartesian_force":
+        raise ValueError("the residual environment needs action_mode='cartesian_force'")
+    if base is not None and base not in CONTROLLERS:
+        raise ValueError(f"base must be None or one of {sorted(CONTROLLERS)}, got {base!r}")
+    if constant_correction is not None and residual != "force":
+        raise ValueError("constant_correction needs residual='force' (the impedance "
+                         "space sets those gains itself: use impedance= for its centre)")
+    if constant_correction is not None and base is None:
+        raise ValueError("constant_correction needs a base controller (base=None is "
+                         "learning from scratch)")
+
+
+@dataclass
+class _Correction:
+    """What one agent action sets for its physics steps: a fixed force ``residual`` (N), or
+    the gains of a feedback correction (``kp`` N/m, ``kd`` N s/m, ``feedforward`` N, clipped
+    to ``bound`` N) plus, on a constant-gain correction, the ``learned_force`` (N)."""
+
+    impedance_mode: bool
+    corrected_force: bool
+    residual: np.ndarray
+    kp: np.ndarray | None = None
+    kd: np.ndarray | None = None
+    feedforward: np.ndarray | None = None
+    bound: float = 0.0
+    learned_force: np.ndarray | None = None
+
+
+@dataclass
+class _PhysicsRun:
+    """The sums over the physics steps of one agent step (costs per :func:`step_cost`)."""
+
+    residual: np.ndarray
+    correction_sum: np.ndarray
+    n: int = 0
+    track_sum: float = 0.0
+    force_sum: float = 0.0
+    clipped_sum: float = 0.0
+    terminated: bool = False
+    truncated: bool = False
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def add_cost(self, track: float, force: float, force_weight: float,
+                 cost_clip: float) -> None:
+        self.track_sum += track
+        self.force_sum += force
+        self.clipped_sum += min(track + force_weight * force, cost_clip)
 
 
 class ArmResidualEnv(gym.Env):
@@ -212,69 +274,48 @@ class ArmResidualEnv(gym.Env):
         **env_kwargs: Any,
     ) -> None:
         super().__init__()
-        if task not in TASKS:
-            raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
-        if residual not in RESIDUAL_MODES:
-            raise ValueError(f"residual must be one of {RESIDUAL_MODES}, got {residual!r}")
-        if "scenarios" in env_kwargs:
-            raise ValueError("the residual env's 'scenarios' kwarg is gone: use scenario= "
-                             "(a preset name, 'train' or a distribution), as in the base envs")
-        if env_kwargs.get("frame_skip", 1) != 1:
-            raise ValueError("frame_skip must be 1: the base controller runs at the physics "
-                             "rate; set agent_dt for the agent's rate")
-        if env_kwargs.get("action_mode", "cartesian_force") != "cartesian_force":
-            raise ValueError("the residual environment needs action_mode='cartesian_force'")
-        for name, value in (("residual_scale", residual_scale), ("force_bound", force_bound),
-                            ("error_scale", error_scale), ("force_scale", force_scale),
-                            ("cost_clip", cost_clip)):
-            if not (math.isfinite(float(value)) and float(value) > 0):
-                raise ValueError(f"{name} must be > 0 and finite, got {value!r}")
-        for name, value in (("force_weight", force_weight), ("residual_weight", residual_weight),
-                            ("change_weight", change_weight), ("failure_cost", failure_cost),
-                            ("deviation_weight", deviation_weight)):
-            if not (math.isfinite(float(value)) and float(value) >= 0):
-                raise ValueError(f"{name} must be >= 0 and finite, got {value!r}")
-        from baselines import CONTROLLERS
-
-        if base is not None and base not in CONTROLLERS:
-            raise ValueError(f"base must be None or one of {sorted(CONTROLLERS)}, got {base!r}")
-        if isinstance(impedance, dict):
-            impedance = ImpedanceCorrection(**impedance)
-        if isinstance(constant_correction, dict):
-            constant_correction = ImpedanceCorrection(**constant_correction)
-        if constant_correction is not None and residual != "force":
-            raise ValueError("constant_correction needs residual='force' (the impedance "
-                             "space sets those gains itself: use impedance= for its centre)")
-        if constant_correction is not None and base is None:
-            raise ValueError("constant_correction needs a base controller (base=None is "
-                             "learning from scratch)")
+        _check_arguments(task, base, residual, constant_correction, env_kwargs)
         self.task = task
         self.base_name = base
         self.base_config = base_config
         self.residual = residual
-        self.impedance = impedance or ImpedanceCorrection()
-        self.constant_correction = constant_correction
+        self.impedance = _correction_of(impedance) or ImpedanceCorrection()
+        self.constant_correction = _correction_of(constant_correction)
         self.base_only = bool(base_only)
-        self.residual_scale = float(residual_scale)
-        self.force_bound = float(force_bound)
+        self.residual_scale = check_number("residual_scale", residual_scale, positive=True)
+        self.force_bound = check_number("force_bound", force_bound, positive=True)
         self.residual_bound = self.residual_scale * self.force_bound
         self.observe_base_command = bool(observe_base_command)
         self.observe_base_state = bool(observe_base_state)
         self.observe_phase = bool(observe_phase)
-        self.error_scale = float(error_scale)
-        self.force_scale = float(force_scale)
-        self.force_weight = float(force_weight)
-        self.residual_weight = float(residual_weight)
-        self.change_weight = float(change_weight)
-        self.deviation_weight = float(deviation_weight)
-        self.failure_cost = float(failure_cost)
-        self.cost_clip = float(cost_clip)
+        self.error_scale = check_number("error_scale", error_scale, positive=True)
+        self.force_scale = check_number("force_scale", force_scale, positive=True)
+        self.force_weight = check_number("force_weight", force_weight, nonnegative=True)
+        self.residual_weight = check_number("residual_weight", residual_weight,
+                                            nonnegative=True)
+        self.change_weight = check_number("change_weight", change_weight, nonnegative=True)
+        self.deviation_weight = check_number("deviation_weight", deviation_weight,
+                                             nonnegative=True)
+        self.failure_cost = check_number("failure_cost", failure_cost, nonnegative=True)
+        self.cost_clip = check_number("cost_clip", cost_clip, positive=True)
         self.record = bool(record)
         self.render_mode = render_mode
         self._env_kwargs = dict(env_kwargs)
         self.inner: ArmContactEnv = TASKS[task](**env_kwargs, render_mode=render_mode)
         self.controller = (None if base is None else
                            CONTROLLERS[base].from_env(self.inner, base_config))
+        self._set_agent_rate(agent_dt)
+        n_action = 2 if residual == "force" else 6
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self._state_keys: tuple[str, ...] = (
+            tuple(getattr(self.controller, "STATE_KEYS", ())) if self.observe_base_state else ())
+        self._names = self._build_names(n_action)
+        self.observation_space = spaces.Box(-OBSERVATION_CLIP, OBSERVATION_CLIP,
+                                            shape=(len(self._names),), dtype=np.float32)
+        self._reset_episode_state(np.zeros(self.inner.observation_space.shape), 0.0)
+
+    # ------------------------------------------------------------------ construction
+    def _set_agent_rate(self, agent_dt: float) -> None:
         dt = self.inner.dt_physics
         ratio = float(agent_dt) / dt
         if not (ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
@@ -286,16 +327,7 @@ class ArmResidualEnv(gym.Env):
         self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.agent_dt))}
         self.episode_steps = int(math.ceil(self.inner.duration / self.agent_dt - 1e-9))
         self.max_force = self.inner.max_force
-        n_action = 2 if residual == "force" else 6
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
-        self._state_keys: tuple[str, ...] = (
-            tuple(getattr(self.controller, "STATE_KEYS", ())) if self.observe_base_state else ())
-        self._names = self._build_names(n_action)
-        self.observation_space = spaces.Box(-OBSERVATION_CLIP, OBSERVATION_CLIP,
-                                            shape=(len(self._names),), dtype=np.float32)
-        self._reset_episode_state(np.zeros(self.inner.observation_space.shape), 0.0)
 
-    # ------------------------------------------------------------------ construction
     def _build_names(self, n_action: int) -> tuple[str, ...]:
         names = ["e_x", "e_y", "edot_x", "edot_y", "x_x", "x_y", "xdot_x", "xdot_y",
                  "deflection_x", "deflection_y", "tau_e_x", "tau_e_y"]
@@ -443,54 +475,93 @@ class ArmResidualEnv(gym.Env):
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
-        impedance_mode = self.residual == "impedance" and not self.base_only
+        plan = self._correction(a)
+        run = self._run_physics_steps(plan)
+        self._agent_steps += 1
+        n = max(run.n, 1)
+        effective = self._effective_correction(a, plan, run.correction_sum, n)
+        change = effective - self._prev_effective
+        self._prev_effective = effective
+        self._prev_action = a
+        effort = (self.residual_weight * float(effective @ effective)
+                  + self.change_weight * float(change @ change))
+        # training only: a pull towards the zero action (the centre gains), not a cost
+        deviation = self.deviation_weight * float(a @ a) if plan.impedance_mode else 0.0
+        truncated = run.truncated
+        if run.terminated:
+            left = max(self.episode_steps - self._agent_steps, 0)
+            cost = self.failure_cost * (left + 1)
+            reward = -self.cost_clip * (left + 1) - effort - deviation
+            truncated = False
+        else:
+            cost = (run.track_sum + self.force_weight * run.force_sum) / n
+            reward = -run.clipped_sum / n - effort - deviation
+        out = dict(run.info)
+        out.update(
+            base_command=self._base.copy(),
+            residual=(run.correction_sum / n if plan.impedance_mode
+                      else run.correction_sum / n + plan.learned_force if plan.corrected_force
+                      else run.residual),
+            command=np.clip(self._base + run.residual, -self.max_force, self.max_force),
+            cost=cost + effort,
+            cost_tracking=run.track_sum / n, cost_force=run.force_sum / n,
+            reward_tracking=reward + effort + deviation, reward_effort=-effort,
+            reward_deviation=-deviation, failure=self._failure,
+        )
+        if plan.impedance_mode:
+            out.update(kp=plan.kp, kd=plan.kd, feedforward=plan.feedforward)
+        return self._agent_observation(), float(reward), bool(run.terminated), bool(truncated), out
+
+    def _correction(self, a: np.ndarray) -> _Correction:
+        """What the action ``a`` (validated) sets for this agent step."""
         # the force residual on top of a constant-gain correction: the correction's gains
         # are the centre's whatever the action
-        corrected_force = self.constant_correction is not None and not self.base_only
-        if impedance_mode:
+        if self.residual == "impedance" and not self.base_only:
             kp, kd, feedforward = self.impedance.gains(a)
-            corr_bound = self.impedance.correction_bound
-            residual = np.zeros(2)
-        elif corrected_force:
+            return _Correction(True, False, np.zeros(2), kp, kd, feedforward,
+                               self.impedance.correction_bound)
+        if self.constant_correction is not None and not self.base_only:
             kp, kd, feedforward = self.constant_correction.gains(np.zeros(6))
-            corr_bound = self.constant_correction.correction_bound
-            learned_force = a * self.residual_bound
-            residual = np.zeros(2)
-        else:
-            residual = np.zeros(2) if self.base_only else a * self.residual_bound
-        bound = self.max_force
+            return _Correction(False, True, np.zeros(2), kp, kd, feedforward,
+                               self.constant_correction.correction_bound,
+                               learned_force=a * self.residual_bound)
+        residual = np.zeros(2) if self.base_only else a * self.residual_bound
+        return _Correction(False, False, residual)
+
+    def _run_physics_steps(self, plan: _Correction) -> _PhysicsRun:
+        """The physics steps of one agent step: base command plus correction, the inner
+        env's step, the cost terms of :func:`step_cost`, the base's next command."""
         impedance = self.inner.target_impedance
         dt = self.inner.dt_physics
-        track_sum = force_sum = clipped_sum = 0.0
-        correction_sum = np.zeros(2)
-        n = 0
-        terminated = truncated = False
-        info: dict[str, Any] = {}
+        bound = self.max_force
+        run = _PhysicsRun(residual=plan.residual, correction_sum=np.zeros(2))
+        feedback = plan.impedance_mode or plan.corrected_force
         xdot_prev = self._xdot_prev
         o = self._inner_obs
         for _ in range(self.n_inner):
             base = self._base
-            if impedance_mode or corrected_force:
-                residual = kp * (o[_X_R] - o[_X]) + kd * (o[_XDOT_R] - o[_XDOT]) + feedforward
-                np.clip(residual, -corr_bound, corr_bound, out=residual)
-                correction_sum += residual
-                if corrected_force:
-                    residual = residual + learned_force
-            command = np.clip(base + residual, -bound, bound)
-            obs, _, terminated, truncated, info = self.inner.step(command)
-            n += 1
-            if terminated:
+            if feedback:
+                residual = (plan.kp * (o[_X_R] - o[_X]) + plan.kd * (o[_XDOT_R] - o[_XDOT])
+                            + plan.feedforward)
+                np.clip(residual, -plan.bound, plan.bound, out=residual)
+                run.correction_sum += residual
+                if plan.corrected_force:
+                    residual = residual + plan.learned_force
+                run.residual = residual
+            command = np.clip(base + run.residual, -bound, bound)
+            obs, _, run.terminated, run.truncated, run.info = self.inner.step(command)
+            info = run.info
+            run.n += 1
+            if run.terminated:
                 self._failure = info.get("failure") or "terminated"
                 break
-            xddot = (info["xdot"] - xdot_prev) / dt
+            xddot = backward_difference(info["xdot"], xdot_prev, dt)
             xdot_prev = info["xdot"]
             r = impedance.residual(info["xddot_d"], info["xdot_d"], info["x_d"], xddot,
                                    info["xdot"], info["x"], info["tau_e"])
             track, force = step_cost(info["x"] - info["x_r"], r, np.array(info["in_contact"]),
                                      self.error_scale, self.force_scale)
-            track_sum += float(track)
-            force_sum += float(force)
-            clipped_sum += min(float(track) + self.force_weight * float(force), self.cost_clip)
+            run.add_cost(float(track), float(force), self.force_weight, self.cost_clip)
             self._record(info, base, command - base)
             o = self._inner_obs = obs.astype(np.float64)
             self._t = float(info["t"])
@@ -498,52 +569,26 @@ class ArmResidualEnv(gym.Env):
                 self._base = self._base_command(obs, episode_start=False)
             except FloatingPointError as err:
                 self._failure = f"base controller diverged: {err}"
-                terminated = True
+                run.terminated = True
                 break
-            if truncated:
+            if run.truncated:
                 break
         self._xdot_prev = xdot_prev
-        self._agent_steps += 1
-        if impedance_mode:
-            effective = correction_sum / (max(n, 1) * max(self.impedance.correction_bound, 1e-12))
-        elif corrected_force:
+        return run
+
+    def _effective_correction(self, a: np.ndarray, plan: _Correction,
+                              correction_sum: np.ndarray, n: int) -> np.ndarray:
+        """The applied correction in units of its bound (the mean over the ``n`` physics
+        steps of a feedback correction), what the effort terms charge."""
+        if plan.impedance_mode:
+            return correction_sum / (n * max(self.impedance.correction_bound, 1e-12))
+        if plan.corrected_force:
             # both parts charged as their own spaces charge them, so that the zero action
             # costs exactly what the constant-gain reference costs in the impedance space
-            effective = np.concatenate([correction_sum / (max(n, 1) * max(corr_bound, 1e-12)), a])
-        elif self.base_only:
-            effective = np.zeros(2)
-        else:
-            effective = a
-        change = effective - self._prev_effective
-        self._prev_effective = effective
-        self._prev_action = a
-        effort = (self.residual_weight * float(effective @ effective)
-                  + self.change_weight * float(change @ change))
-        # training only: a pull towards the zero action (the centre gains), not a cost
-        deviation = self.deviation_weight * float(a @ a) if impedance_mode else 0.0
-        if terminated:
-            left = max(self.episode_steps - self._agent_steps, 0)
-            cost = self.failure_cost * (left + 1)
-            reward = -self.cost_clip * (left + 1) - effort - deviation
-            truncated = False
-        else:
-            cost = (track_sum + self.force_weight * force_sum) / max(n, 1)
-            reward = -clipped_sum / max(n, 1) - effort - deviation
-        out = dict(info)
-        out.update(
-            base_command=self._base.copy(),
-            residual=(correction_sum / max(n, 1) if impedance_mode
-                      else correction_sum / max(n, 1) + learned_force if corrected_force
-                      else residual),
-            command=np.clip(self._base + residual, -bound, bound),
-            cost=cost + effort,
-            cost_tracking=track_sum / max(n, 1), cost_force=force_sum / max(n, 1),
-            reward_tracking=reward + effort + deviation, reward_effort=-effort,
-            reward_deviation=-deviation, failure=self._failure,
-        )
-        if impedance_mode:
-            out.update(kp=kp, kd=kd, feedforward=feedforward)
-        return self._agent_observation(), float(reward), bool(terminated), bool(truncated), out
+            return np.concatenate([correction_sum / (n * max(plan.bound, 1e-12)), a])
+        if self.base_only:
+            return np.zeros(2)
+        return a
 
     # ------------------------------------------------------------------ recording
     def physics_rollout(self) -> Rollout:

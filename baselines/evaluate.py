@@ -29,7 +29,7 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv
-from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
+from affenv.metrics import episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
     jsonable,
     package_versions,
@@ -38,6 +38,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
 )
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
+from baselines.statistics import aggregate, cvar, paired_difference
 
 
 @dataclass(frozen=True)
@@ -307,9 +308,10 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
                      f"{_num(cv, 1e3, '.3g')} | " + " | ".join(diff) + " |")
     lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
               "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
-              "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds; "
+              "forces are |tau_e|; ± is a 95 % Student-t interval over seeds; "
               "paired differences are controller minus reference on the same seeds "
-              "(negative: better than the reference); CVaR10 is the mean of the worst 10 % "
+              "(negative: better than the reference), win rate the share of seeds where the "
+              "controller is lower (ties count half); CVaR10 is the mean of the worst 10 % "
               "of seeds; impacts: times contact begins after at least "
               f"{1e3 * IMPACT_GAP:g} ms off the wall."]
     notes = variant_notes(results)

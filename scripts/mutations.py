@@ -213,7 +213,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         'step_cost(info["x"] - info["x_r"], r,', 'step_cost(info["x"] - info["x_d"], r,',
         "the residual env's tracking cost against x_d instead of the reference x_r"),
     Mutation(
-        "residual_acceleration_not_over_dt", "agents/residual_env.py",
-        'xddot = (info["xdot"] - xdot_prev) / dt', 'xddot = info["xdot"] - xdot_prev',
-        "the backward-difference acceleration of the force cost not divided by dt"),
+        "residual_acceleration_not_over_dt", "affenv/impedance.py",
+        "return (np.asarray(value) - previous) / dt", "return np.asarray(value) - previous",
+        "the backward-difference acceleration of every impedance residual not divided by dt"),
 )

@@ -67,7 +67,7 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
     import matplotlib.pyplot as plt
 
     from agents.compare import validation_curves
-    from agents.evaluation import mean_ci
+    from baselines.statistics import mean_ci
 
     groups: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
     for run, (t, cost) in validation_curves(runs).items():
@@ -100,7 +100,7 @@ def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
     """Paired statistics against the base and the constant-gain correction, and the
     interquartile mean across the training seeds of each configuration."""
     from agents.compare import add_paired
-    from agents.evaluation import interquartile_mean
+    from baselines.statistics import interquartile_mean
 
     across: dict[str, Any] = {}
     for preset, rows in results.items():

@@ -7,13 +7,13 @@ import pytest
 
 from affenv.impedance import TargetImpedance
 from affenv.metrics import (
-    aggregate,
     episode_metrics,
     first_within,
     force_overshoot,
     settling_time,
 )
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
+from baselines.statistics import aggregate, mean_ci, paired_difference
 
 
 def synthetic(t, **overrides):
@@ -72,5 +72,24 @@ def test_aggregate_mean_ci_and_infinite():
     runs = [{"a": 1.0, "s": math.inf, "failure": None}, {"a": 3.0, "s": math.inf,
                                                           "failure": "x"}]
     out = aggregate(runs)
-    assert out["a"] == 2.0 and out["a_ci95"] == pytest.approx(1.96 * np.sqrt(2) / np.sqrt(2))
+    # Student t with one degree of freedom: t_0.975 = 12.706
+    assert out["a"] == 2.0 and out["a_ci95"] == pytest.approx(12.7062 * np.sqrt(2) / np.sqrt(2),
+                                                              rel=1e-4)
     assert out["s"] == math.inf and out["failures"] == 1 and out["n_seeds"] == 2
+
+
+def test_mean_ci_is_student_t():
+    mean, half = mean_ci([1.0, 2.0, 3.0, 4.0, np.nan])  # the NaN is left out
+    assert mean == 2.5 and half == pytest.approx(3.1824 * np.std([1, 2, 3, 4], ddof=1) / 2,
+                                                 rel=1e-4)
+    assert mean_ci([5.0]) == (5.0, 0.0)
+    assert all(math.isnan(v) for v in mean_ci([]))
+
+
+def test_paired_difference_counts_a_tie_half_and_reports_ties():
+    a = np.array([1.0, 2.0, 3.0, 4.0, np.inf])
+    b = np.array([2.0, 2.0, 1.0, 5.0, 0.0])  # a wins twice, one tie, one loss; inf left out
+    d = paired_difference(a, b)
+    assert d["n"] == 4 and d["ties"] == 1 and d["win_rate"] == pytest.approx(2.5 / 4)
+    assert paired_difference(b[:4], a[:4])["win_rate"] == pytest.approx(1 - 2.5 / 4)
+    assert d["mean"] == pytest.approx(0.0)
