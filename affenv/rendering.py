@@ -24,8 +24,8 @@ import numpy as np
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
-from affenv.envs.record import info_value  # noqa: E402
 from affenv.model import ArmParameters, elbow_position  # noqa: E402
+from affenv.record import info_value  # noqa: E402
 from affenv.world import WallParameters  # noqa: E402
 
 SCREEN_SIZE = 500

@@ -85,3 +85,27 @@ def write_marked_block(path: Path, body: str, name: str = "results") -> None:
     else:
         doc = doc.rstrip() + "\n\n" + block + "\n"
     path.write_text(doc)
+
+
+def format_number(value: Any, scale: float = 1.0, spec: str = ".3g", *,
+                  missing: str | None = "-", infinite: str | None = None,
+                  snap_below: float = 0.0) -> str:
+    """One number of a report table: ``value * scale`` formatted with ``spec`` (``.3g``: three
+    significant digits), the one formatter of every command.
+
+    ``None`` and NaN (also NaN stored as the JSON text ``"nan"``) print as ``missing`` (its
+    ``str`` if ``missing`` is None); infinities as ``infinite`` (if given); a finite value
+    below ``snap_below`` in magnitude as 0 (the rounding noise of identical seeds); booleans
+    as ``yes``/``no``; anything else as its ``str``.
+    """
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)) and math.isfinite(value):
+        if abs(value) < snap_below:
+            value = 0.0
+        return format(value * scale, spec)
+    if value is None or value == "nan" or (isinstance(value, float) and math.isnan(value)):
+        return str(value) if missing is None else missing
+    if infinite is not None and isinstance(value, float) and math.isinf(value):
+        return infinite
+    return str(value)

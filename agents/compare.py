@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.reporting import jsonable
+from affenv.reporting import format_number, jsonable
 from agents.evaluation import (
     PRESET_NAMES,
     TEST_SEEDS,
@@ -56,11 +56,11 @@ def load_run(run_dir: str | Path, which: str = "last") -> tuple[Any, dict[str, A
 
 
 def _fmt(mean: float, half: float | None = None, scale: float = 1.0, digits: int = 3) -> str:
-    if not isinstance(mean, (int, float)) or not math.isfinite(mean):
-        return str(mean)
-    text = f"{mean * scale:.{digits}g}"
-    if half is not None and math.isfinite(half):
-        text += f" ± {half * scale:.2g}"
+    """``mean`` (and ``± half`` if finite) times ``scale``, ``digits`` significant digits."""
+    text = format_number(mean, scale, f".{digits}g", missing=None)
+    if isinstance(mean, (int, float)) and math.isfinite(mean) and half is not None \
+            and math.isfinite(half):
+        text += f" ± {format_number(half, scale, '.2g')}"
     return text
 
 

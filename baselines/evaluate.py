@@ -31,6 +31,7 @@ from tqdm import tqdm
 import affenv
 from affenv.metrics import episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
+    format_number,
     jsonable,
     package_versions,
     parse_seeds,
@@ -262,14 +263,8 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
 
 
 def _num(value: Any, scale: float, spec: str) -> str:
-    """``value * scale`` formatted with ``spec``; non-numbers (NaN stored as text) as is."""
-    if isinstance(value, (int, float)) and math.isfinite(value):
-        if abs(value) < 1e-12:  # rounding noise of identical seeds
-            value = 0.0
-        return format(value * scale, spec)
-    if value is None or value == "nan" or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    return str(value)
+    """``value * scale`` formatted with ``spec``; NaN and None as ``-``."""
+    return format_number(value, scale, spec, snap_below=1e-12)
 
 
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:

@@ -26,7 +26,7 @@ from tqdm import tqdm
 import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
 from affenv.observation import FIELD_SLICES
-from affenv.reporting import write_marked_block
+from affenv.reporting import format_number, write_marked_block
 from affenv.rollout import run_episode
 from baselines import AFFTCFIC, AFIC, PD, AFFTCFICConfig, AFICConfig, Oracle
 
@@ -98,17 +98,7 @@ def run(env_kwargs: dict[str, Any], factory: Callable[[gym.Env], Any]) -> dict[s
 
 
 def fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, (int, float)):
-        if math.isinf(v):
-            return "never"
-        if math.isnan(v):
-            return "-"
-        return f"{v * scale:.{digits}g}"
-    return str(v)
+    return format_number(v, scale, f".{digits}g", infinite="never")
 
 
 def main_table(results: dict[str, dict[str, dict[str, Any]]], dt: str) -> list[str]:

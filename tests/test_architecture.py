@@ -95,8 +95,26 @@ def test_no_reads_of_private_members(path: Path) -> None:
 
 def test_the_check_sees_a_private_read(tmp_path: Path) -> None:
     bad = tmp_path / "probe.py"
-    bad.write_text("from affenv.envs.record import _HIDDEN\n\n\nclass A:\n"
+    bad.write_text("from affenv.record import _HIDDEN\n\n\nclass A:\n"
                    "    def f(self, env):\n        self._own = 1\n"
                    "        return env._advance(self._own)\n")
     assert sorted(_private_reads(bad, tmp_path)) == ["probe.py:1 imports _HIDDEN",
                                                      "probe.py:7 reads env._advance"]
+
+
+#: the longest a package function may be, in lines (signature and docstring included)
+MAX_FUNCTION_LINES = 80
+# agents/train.py's train() is being changed by the parallel-execution work (issue 14);
+# split it after that lands and remove the entry.
+_KNOWN_LONG_FUNCTIONS = {("agents/train.py", "train")}
+
+
+@pytest.mark.parametrize("path", _package_files(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_functions_are_short(path: Path) -> None:
+    rel = str(path.relative_to(ROOT))
+    long = [f"{rel}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)"
+            for node in ast.walk(ast.parse(path.read_text(), rel))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+            and (rel, node.name) not in _KNOWN_LONG_FUNCTIONS]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines: " + "; ".join(long)

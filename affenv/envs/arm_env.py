@@ -10,7 +10,7 @@
   its terms, truncation).
 
 One step is :meth:`ArmContactEnv.advance`, which returns the public
-:class:`affenv.envs.record.StepRecord`; ``step``, the native vector env and the renderer
+:class:`affenv.record.StepRecord`; ``step``, the native vector env and the renderer
 read the environment through it and :meth:`ArmContactEnv.state_values`. The registered
 environments are thin subclasses, one per file: :mod:`affenv.envs.arm_wall`,
 :mod:`affenv.envs.arm_free` and :mod:`affenv.envs.arm_human`, whose docstrings hold the
@@ -32,11 +32,11 @@ import numpy as np
 from gymnasium import spaces
 
 from affenv.actuators import ACTION_MODES, Actuators
-from affenv.envs.record import INFO_KEYS, N_VALUES, StepRecord
 from affenv.human import HumanProfile
 from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
+from affenv.record import INFO_KEYS, N_VALUES, StepRecord
 from affenv.scenarios import (
     NOMINAL,
     Scenario,
@@ -52,7 +52,7 @@ from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 
 __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
-# The info rows of the values, as pairs (see affenv.envs.record).
+# The info rows of the values, as pairs (see affenv.record).
 _INFO_ROWS = slice(OBSERVATION_SIZE // 2, None)
 # The pivots open only when the integration blows up; checking them costs a few pymunk
 # calls, so every this many physics steps (joint speeds are checked every step).
@@ -405,7 +405,7 @@ class ArmContactEnv(gym.Env):
 
     def state_values(self) -> tuple[float, ...]:
         """The current values as plain floats, in the order of
-        :data:`affenv.envs.record.VALUE_KEYS`: the 22 observed entries, then the reference,
+        :data:`affenv.record.VALUE_KEYS`: the 22 observed entries, then the reference,
         the force reading, tau, torque and the true x, xdot, tau_e, q, qdot."""
         x_d, xdot_d, xddot_d = self._desired
         x_r, xdot_r, xddot_r = self._ref

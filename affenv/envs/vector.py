@@ -6,7 +6,7 @@ gymnasium's own vector envs). It returns exactly what gymnasium's ``SyncVectorEn
 for the same environments (next-step autoreset, the same info keys with their ``_key``
 masks, the same values), but builds the batch without going through one ``info`` dict per
 sub-environment: each sub-environment's step (the public step contract,
-:meth:`ArmContactEnv.advance` and :class:`affenv.envs.record.StepRecord`) yields its plain
+:meth:`ArmContactEnv.advance` and :class:`affenv.record.StepRecord`) yields its plain
 floats, which fill one row of a ``(num_envs, ...)`` array; the observation and every
 ``info`` entry are column ranges of that array. That is where ``SyncVectorEnv`` spends most of
 its time on environments this small.
@@ -36,8 +36,8 @@ from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.envs.record import INFO_RANGE, INFO_SLICES, N_VALUES
 from affenv.observation import OBSERVATION_SIZE
+from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES
 
 _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
                  ("reward_tracking", np.float64), ("reward_effort", np.float64))
