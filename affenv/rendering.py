@@ -16,17 +16,17 @@ from __future__ import annotations
 import math
 import os
 import time
-from typing import TYPE_CHECKING
+from collections import deque
+from typing import Any, Protocol
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from affenv.envs.arm_env import ArmContactEnv
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
-from affenv.model import elbow_position  # noqa: E402
+from affenv.model import ArmParameters, elbow_position  # noqa: E402
+from affenv.record import info_value  # noqa: E402
+from affenv.world import WallParameters  # noqa: E402
 
 SCREEN_SIZE = 500
 # Visible world window (m): x from -1.0 to 1.2, y from -0.3 to 1.9.
@@ -50,15 +50,29 @@ _REFERENCE = (40, 170, 80)
 _FORCE = (220, 30, 30)
 
 
+class Drawn(Protocol):
+    """What the renderer reads of an environment (:class:`affenv.envs.ArmContactEnv`):
+    its public values, the traces of ``x_d`` and ``x_r`` (m), the wall, the arm and the
+    end-effector radius (m)."""
+
+    metadata: dict[str, Any]
+    traces: tuple[deque, deque]
+    wall: WallParameters | None
+    arm_params: ArmParameters
+    ee_radius: float
+
+    def state_values(self) -> tuple[float, ...]: ...
+
+
 def _to_screen(x: float, y: float) -> tuple[int, int]:
     return (int(round((x - _VIEW_X0) * _PIXELS_PER_M)),
             int(round(SCREEN_SIZE - (y - _VIEW_Y0) * _PIXELS_PER_M)))
 
 
 class ArmRenderer:
-    """Draws an :class:`ArmContactEnv`; keeps the last ``x_d`` and ``x_r`` points as traces."""
+    """Draws an environment (:class:`Drawn`) with the traces of ``x_d`` and ``x_r``."""
 
-    def __init__(self, env: ArmContactEnv, human: bool) -> None:
+    def __init__(self, env: Drawn, human: bool) -> None:
         self.human = human
         self.surface = pygame.Surface((SCREEN_SIZE, SCREEN_SIZE))
         self.window = None
@@ -88,7 +102,7 @@ class ArmRenderer:
         self._last_drawn = now
         return True
 
-    def render(self, env: ArmContactEnv) -> np.ndarray | None:
+    def render(self, env: Drawn) -> np.ndarray | None:
         if self.human:
             pygame.event.pump()
             if not self._keep_real_time():
@@ -102,15 +116,17 @@ class ArmRenderer:
         bx, by = _to_screen(0.0, 0.0)
         pygame.draw.rect(surf, _LINK, pygame.Rect(bx - 15, by, 30, 8))
 
-        x_d = env._desired[0]
-        x_r = env._ref[0]
+        values = env.state_values()
+        x_d = info_value(values, "x_d")
+        x_r = info_value(values, "x_r")
+        x = info_value(values, "x")
         # x_d wide underneath, x_r narrow on top: where they coincide both stay visible.
         for trace, color, width in zip(env.traces, (_DESIRED, _REFERENCE), (6, 2), strict=True):
             if len(trace) > 1:
                 pygame.draw.lines(surf, color, False, [_to_screen(*p) for p in trace], width)
 
-        elbow = elbow_position(env._q, env.arm_params)
-        points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*env._x)]
+        elbow = elbow_position(info_value(values, "q"), env.arm_params)
+        points = [_to_screen(0.0, 0.0), _to_screen(*elbow), _to_screen(*x)]
         pygame.draw.lines(surf, _LINK, False, points, 8)
         for p in points[:2]:
             pygame.draw.circle(surf, _JOINT, p, 7)
@@ -120,10 +136,10 @@ class ArmRenderer:
         pygame.draw.circle(surf, _REFERENCE, _to_screen(*x_r), 4)
 
         # The force the surroundings apply to the end-effector: -tau_e.
-        fx, fy = env._tau_e
+        fx, fy = info_value(values, "tau_e")
         magnitude = (fx * fx + fy * fy) ** 0.5
         if magnitude > 0:
-            tip = env._x
+            tip = x
             # Long arrows (impacts of hundreds of N) are capped at _ARROW_MAX_M.
             scale = min(_ARROW_M_PER_N, _ARROW_MAX_M / magnitude)
             end = _to_screen(tip[0] - scale * fx, tip[1] - scale * fy)

@@ -29,10 +29,17 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv
-from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
-from affenv.reporting import jsonable, package_versions
+from affenv.metrics import episode_metrics
+from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
+    format_number,
+    jsonable,
+    package_versions,
+    parse_seeds,
+    write_marked_block,
+)
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
+from baselines.statistics import aggregate, cvar, paired_difference
 
 
 @dataclass(frozen=True)
@@ -94,26 +101,6 @@ TABLE_COLUMNS = (
 )
 _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
            "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"0"``, ``"0,3,5"`` or ``"0-29"`` (inclusive) into a list of seeds."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if "-" in part[1:]:
-            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
-            lo_i, hi_i = int(lo), int(hi)
-            if hi_i < lo_i:
-                raise argparse.ArgumentTypeError(f"--seeds range {part!r} is empty")
-            seeds.extend(range(lo_i, hi_i + 1))
-        else:
-            seeds.append(int(part))
-    if not seeds or any(s < 0 for s in seeds):
-        raise argparse.ArgumentTypeError(f"--seeds must list non-negative integers, got {text!r}")
-    return seeds
 
 
 def controller_names() -> list[str]:
@@ -275,30 +262,9 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
         entry["robustness"] = robust
 
 
-def write_marked_block(path: Path, body: str, name: str = "results") -> None:
-    """Replace what stands between ``<!-- {name}:start -->`` and ``<!-- {name}:end -->`` in
-    the Markdown file ``path`` with ``body`` (appending the markers if they are missing), so
-    that a study script can regenerate its section of a document."""
-    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    doc = path.read_text() if path.exists() else ""
-    block = f"{start}\n{body.strip()}\n{end}"
-    if start in doc and end in doc:
-        head, rest = doc.split(start, 1)
-        doc = head + block + rest.split(end, 1)[1]
-    else:
-        doc = doc.rstrip() + "\n\n" + block + "\n"
-    path.write_text(doc)
-
-
 def _num(value: Any, scale: float, spec: str) -> str:
-    """``value * scale`` formatted with ``spec``; non-numbers (NaN stored as text) as is."""
-    if isinstance(value, (int, float)) and math.isfinite(value):
-        if abs(value) < 1e-12:  # rounding noise of identical seeds
-            value = 0.0
-        return format(value * scale, spec)
-    if value is None or value == "nan" or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    return str(value)
+    """``value * scale`` formatted with ``spec``; NaN and None as ``-``."""
+    return format_number(value, scale, spec, snap_below=1e-12)
 
 
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:
@@ -337,9 +303,10 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
                      f"{_num(cv, 1e3, '.3g')} | " + " | ".join(diff) + " |")
     lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
               "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
-              "forces are |tau_e|; ± is a 95 % normal-approximation interval over seeds; "
+              "forces are |tau_e|; ± is a 95 % Student-t interval over seeds; "
               "paired differences are controller minus reference on the same seeds "
-              "(negative: better than the reference); CVaR10 is the mean of the worst 10 % "
+              "(negative: better than the reference), win rate the share of seeds where the "
+              "controller is lower (ties count half); CVaR10 is the mean of the worst 10 % "
               "of seeds; impacts: times contact begins after at least "
               f"{1e3 * IMPACT_GAP:g} ms off the wall."]
     notes = variant_notes(results)

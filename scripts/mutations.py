@@ -38,13 +38,13 @@ MUTATIONS: tuple[Mutation, ...] = (
         "        self._k = impedance.damping.ravel().tolist()",
         "B_d and K_d swapped in the impedance reference (3)"),
     Mutation(
-        "impedance_reference_ignores_force", "affenv/envs/arm_env.py",
-        "reference.step(self._tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
+        "impedance_reference_ignores_force", "affenv/task.py",
+        "reference.step(tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
         "tau_e dropped from (3): x_r never yields to the wall"),
     Mutation(
-        "force_mapped_with_jacobian", "affenv/envs/arm_env.py",
-        "t1 = j11 * f0 + j21 * f1\n                t2 = j12 * f0 + j22 * f1",
-        "t1 = j11 * f0 + j12 * f1\n                t2 = j21 * f0 + j22 * f1",
+        "force_mapped_with_jacobian", "affenv/actuators.py",
+        "t1 = j11 * u0 + j21 * u1\n            t2 = j12 * u0 + j22 * u1",
+        "t1 = j11 * u0 + j12 * u1\n            t2 = j21 * u0 + j22 * u1",
         "Cartesian force mapped to joint torques with J instead of J^T"),
     Mutation(
         "signed_power_unsigned", "baselines/laws.py",
@@ -71,7 +71,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "reward = tracking + effort", "reward = tracking",
         "the base env's reward without its effort term"),
     Mutation(
-        "residual_half_scaled", "affenv/envs/arm_residual.py",
+        "residual_half_scaled", "agents/residual_env.py",
         "residual = np.zeros(2) if self.base_only else a * self.residual_bound",
         "residual = np.zeros(2) if self.base_only else 0.5 * a * self.residual_bound",
         "the agent's residual applied at half its documented scale"),
@@ -86,7 +86,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the 'after 2 s' RMS error taken over the whole run"),
     Mutation(
         "autoreset_returns_previous_observation", "affenv/envs/vector.py",
-        "_, info = env.reset()\n                values[i] = env._state_values()",
+        "_, info = env.reset()\n                values[i] = env.state_values()",
         "_, info = env.reset()\n                values[i] = previous[i]",
         "the vector env's autoreset step returns the last observation of the old episode"),
     Mutation(
@@ -98,15 +98,15 @@ MUTATIONS: tuple[Mutation, ...] = (
         "weights[j, k] = w + dt * weight_rate(", "weights[j, k] = w - dt * weight_rate(",
         "the Euler step of the updating laws taken backwards (the compiled fused path)"),
     Mutation(
-        "residual_change_penalty_on_action", "affenv/envs/arm_residual.py",
+        "residual_change_penalty_on_action", "agents/residual_env.py",
         "change = effective - self._prev_effective", "change = effective",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
-        "residual_force_cost_over_scale_once", "affenv/envs/arm_residual.py",
+        "residual_force_cost_over_scale_once", "agents/residual_env.py",
         "return track, force / force_scale**2", "return track, force / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
-        "tracking_reward_without_y", "affenv/envs/arm_env.py",
+        "tracking_reward_without_y", "affenv/task.py",
         "tracking = -self.tracking_weight * (ex * ex + ey * ey)",
         "tracking = -self.tracking_weight * (ex * ex)",
         "the base env's tracking reward without the y error"),
@@ -212,11 +212,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the Oracle without its gravity term"),
     # ---------------------------------------------------------------- added: residual env
     Mutation(
-        "residual_tracking_cost_against_x_d", "affenv/envs/arm_residual.py",
+        "residual_tracking_cost_against_x_d", "agents/residual_env.py",
         'step_cost(info["x"] - info["x_r"], r,', 'step_cost(info["x"] - info["x_d"], r,',
         "the residual env's tracking cost against x_d instead of the reference x_r"),
     Mutation(
-        "residual_acceleration_not_over_dt", "affenv/envs/arm_residual.py",
-        'xddot = (info["xdot"] - xdot_prev) / dt', 'xddot = info["xdot"] - xdot_prev',
-        "the backward-difference acceleration of the force cost not divided by dt"),
+        "residual_acceleration_not_over_dt", "affenv/impedance.py",
+        "return (np.asarray(value) - previous) / dt", "return np.asarray(value) - previous",
+        "the backward-difference acceleration of every impedance residual not divided by dt"),
 )

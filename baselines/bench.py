@@ -513,7 +513,7 @@ def run_case_in_subprocess(case: str, steps: int, repeats: int, n_envs: int = 64
 
 def _run_child(case: str, steps: int, repeats: int, n_envs: int, batched_steps: int,
                controller: str | None = None) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "affenv.bench", "--case", case, "--steps", str(steps),
+    cmd = [sys.executable, "-m", "baselines.bench", "--case", case, "--steps", str(steps),
            "--repeats", str(repeats), "--n-envs", str(n_envs),
            "--batched-steps", str(batched_steps)]
     if controller:
