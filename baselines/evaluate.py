@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -26,13 +27,14 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import affenv
 from affenv.metrics import aggregate, cvar, episode_metrics, paired_difference
 from affenv.reporting import jsonable, package_versions
 from affenv.rollout import Rollout, run_episode
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
+from baselines import execution as ex
+from baselines.execution import Execution, Job, SweepError, run_jobs
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,9 @@ TABLE_COLUMNS = (
     ("failures", "failures", 1.0),
     ("wall_seconds_per_sim_second", "wall s / sim s", 1.0),
 )
+#: the folder of ``--out`` that holds the finished jobs while a run goes on (removed at the
+#: end; what an interrupted run leaves for ``--resume``)
+JOBS_FOLDER = ".jobs"
 _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
            "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
 
@@ -194,45 +199,78 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="write metrics only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    ex.add_arguments(parser)
     return parser
 
 
-def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
-             seeds: list[int], progress: bool = True, reference: str = "AFFTCFIC"
-             ) -> tuple[dict[str, Any], dict[str, Rollout]]:
-    """Run every controller on every seed. Returns (metrics by controller, the first
-    seed's rollout by controller)."""
+def episode_job(controller: str, env_id: str, env_kwargs: dict[str, Any], seed: int,
+                keep_rollout: bool = False) -> dict[str, Any]:
+    """One evaluation episode, a job of :mod:`baselines.execution`: ``controller`` (a name
+    of :func:`controller_names`) in a fresh ``env_id(**env_kwargs)`` from ``reset(seed)``.
+    Returns ``{"metrics": ..., "rollout": ...}`` (the rollout only with ``keep_rollout``
+    and if the controller did not diverge)."""
     env = gym.make(env_id, **env_kwargs)
     impedance = env.unwrapped.target_impedance
-    results: dict[str, Any] = {}
-    first: dict[str, Rollout] = {}
-    jobs = [(name, seed) for name in controllers for seed in seeds]
-    per_seed: dict[str, list[dict[str, Any]]] = {name: [] for name in controllers}
+    built = build_controller(controller, env)
+    built.reset()
+    try:
+        rollout = run_episode(env, built, seed=seed)
+    except FloatingPointError as err:  # the controller's own state diverged
+        rollout = None
+        failure = f"controller diverged: {err}"
+    finally:
+        env.close()
+    if rollout is not None:
+        metrics = episode_metrics(rollout, impedance)
+        metrics["impacts"] = count_impacts(rollout["in_contact"], rollout.dt)
+        metrics["contact_time"] = float(np.count_nonzero(rollout["in_contact"][1:])
+                                        * rollout.dt)
+    else:
+        metrics = {"failure": failure}
+    metrics["seed"] = seed
+    return {"metrics": metrics, "rollout": rollout if keep_rollout else None}
+
+
+def job_name(controller: str, seed: int, tag: str = "") -> str:
+    """The name of an evaluation episode in a sweep (and of its file in the store)."""
+    return f"{tag}{controller}_seed{seed}"
+
+
+def evaluation_jobs(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
+                    seeds: list[int], rollouts: bool = True, tag: str = "") -> list[Job]:
+    """The episodes of :func:`evaluate`: every controller on every seed (the first seed's
+    rollout kept with ``rollouts``); ``tag`` prefixes their names."""
+    return [Job(job_name(name, seed, tag), episode_job,
+                {"controller": name, "env_id": env_id, "env_kwargs": env_kwargs,
+                 "seed": seed, "keep_rollout": rollouts and seed == seeds[0]})
+            for name in controllers for seed in seeds]
+
+
+def collect_evaluation(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
+                       seeds: list[int], done: dict[str, Any], reference: str = "AFFTCFIC",
+                       tag: str = "", rollouts: bool = True
+                       ) -> tuple[dict[str, Any], dict[str, Rollout]]:
+    """:func:`evaluate`'s results from the finished jobs ``done`` (job name -> result of
+    :func:`episode_job`) of :func:`evaluation_jobs` with the same arguments."""
+    env = gym.make(env_id, **env_kwargs)
     built = {name: build_controller(name, env) for name in controllers}
-    bar = tqdm(jobs, desc="affenv-eval", unit="episode", disable=not progress)
-    for name, seed in bar:
-        bar.set_postfix_str(f"{name} seed {seed}")
-        controller = built[name]
-        controller.reset()
-        try:
-            rollout = run_episode(env, controller, seed=seed)
-        except FloatingPointError as err:  # the controller's own state diverged
-            rollout = None
-            failure = f"controller diverged: {err}"
-        if rollout is not None:
-            metrics = episode_metrics(rollout, impedance)
-            metrics["impacts"] = count_impacts(rollout["in_contact"], rollout.dt)
-            metrics["contact_time"] = float(np.count_nonzero(rollout["in_contact"][1:])
-                                            * rollout.dt)
-            first.setdefault(name, rollout)
-        else:
-            metrics = {"failure": failure}
-        metrics["seed"] = seed
-        per_seed[name].append(metrics)
+    env.reset(seed=seeds[-1])  # the configuration records the last episode's scenario
     env_config = env.unwrapped.config()
     env.close()
+    results: dict[str, Any] = {}
+    first: dict[str, Rollout] = {}
     for name in controllers:
-        runs = per_seed[name]
+        runs = [done[job_name(name, seed, tag)]["metrics"] for seed in seeds]
+        if rollouts:
+            rollout = done[job_name(name, seeds[0], tag)]["rollout"]
+            # the first seed diverged: the first later one that did not (run here again)
+            for seed, run in zip(seeds[1:], runs[1:], strict=True):
+                if rollout is not None:
+                    break
+                if "rms_error_x" in run:
+                    rollout = episode_job(name, env_id, env_kwargs, seed, True)["rollout"]
+            if rollout is not None:
+                first[name] = rollout
         ok = [r for r in runs if "rms_error_x" in r]
         summary = aggregate(ok) if ok else {"n_seeds": 0}
         summary["failures"] = sum(1 for r in runs if r.get("failure"))
@@ -249,6 +287,22 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
         }
     add_robustness(results, reference if reference in results else controllers[0])
     return results, first
+
+
+def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
+             seeds: list[int], progress: bool = True, reference: str = "AFFTCFIC",
+             execution: Execution | None = None, store: Path | None = None,
+             rollouts: bool = True) -> tuple[dict[str, Any], dict[str, Rollout]]:
+    """Run every controller on every seed, one job per episode on ``execution`` (default:
+    serially here; ``store``: folder for the finished jobs, see
+    :func:`baselines.execution.run_jobs`). Returns (metrics by controller, the first
+    seed's rollout by controller; empty without ``rollouts``)."""
+    if execution is None:
+        execution = Execution(progress=progress)
+    jobs = evaluation_jobs(controllers, env_id, env_kwargs, seeds, rollouts)
+    done = run_jobs(jobs, execution, store=store, desc="affenv-eval")
+    return collect_evaluation(controllers, env_id, env_kwargs, seeds, done, reference,
+                              rollouts=rollouts)
 
 
 ROBUST_KEYS = ("rms_error_after_2s", "peak_contact_force")
@@ -645,12 +699,15 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["duration"] = args.duration
     if args.scenario is not None:
         env_kwargs["scenario"] = args.scenario
+    execution = ex.from_args(parser, args, progress=not args.no_progress)
     wall_x = _check_environment(parser, args.env, env_kwargs)
     created = _prepare_output(parser, args.out)
+    store = args.out / JOBS_FOLDER
     start = time.perf_counter()
     try:
         results, first = evaluate(controllers, args.env, env_kwargs, args.seeds,
-                                  progress=not args.no_progress, reference=reference)
+                                  reference=reference, execution=execution, store=store,
+                                  rollouts=not args.no_figures)
         results = jsonable(results)
         for entry in results.values():
             entry["versions"] = package_versions()
@@ -659,9 +716,18 @@ def main(argv: list[str] | None = None) -> int:
         table = write_table(results, args.out / "metrics.md", title)
         if not args.no_figures and first:
             write_figures(first, args.out, wall_x)
+    except SweepError as err:
+        print(f"affenv-eval: {err}\nthe other jobs are kept in {store}/: fix the cause and "
+              f"run the same command with --resume", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"affenv-eval: interrupted; the finished jobs are kept in {store}/: run the "
+              f"same command with --resume to finish", file=sys.stderr)
+        return 130
     except BaseException:
         _remove_empty(created)  # a run that wrote nothing leaves no folder behind
         raise
+    ex.clear_store(store)
     print(table)
     print(f"wrote {args.out}/ in {time.perf_counter() - start:.1f} s")
     return 0
