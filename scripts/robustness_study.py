@@ -14,51 +14,71 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
 from affenv.reporting import jsonable
 from affenv.rollout import run_episode
 from baselines import CONTROLLERS
+from baselines import execution as ex
 from baselines.evaluate import (
-    evaluate,
+    collect_evaluation,
+    evaluation_jobs,
     parse_seeds,
     write_marked_block,
     write_table,
 )
+from baselines.execution import Job, run_jobs
 
 PRESET_ORDER = ("nominal", "easy", "medium", "hard")
 PAYLOADS = tuple(np.round(np.linspace(0.0, 2.0, 9), 3))
 _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue", "Oracle": "tab:green"}
 
 
-def payload_sweep(controllers: list[str], progress: bool) -> dict[str, dict[str, list[float]]]:
+def payload_job(controller: str, payload: float) -> dict[str, Any]:
+    """One episode of the payload sweep (a job of :mod:`baselines.execution`): seed 0 of
+    ``affenv/ArmWall-v0`` with the unknown ``payload`` (kg) pinned, the controller built
+    for the nominal model."""
     env = gym.make("affenv/ArmWall-v0")
     impedance = env.unwrapped.target_impedance
-    out: dict[str, dict[str, list[float]]] = {
-        n: {"rms_error_after_2s": [], "peak_contact_force": [], "failure": []}
-        for n in controllers}
-    jobs = [(n, p) for n in controllers for p in PAYLOADS]
-    for name, payload in tqdm(jobs, desc="payload sweep", disable=not progress):
-        controller = CONTROLLERS[name].from_env(env)
-        try:
-            rollout = run_episode(env, controller, seed=0,
-                                  options={"scenario": {"payload_mass": float(payload)}})
-            m = episode_metrics(rollout, impedance)
-            out[name]["rms_error_after_2s"].append(m["rms_error_after_2s"])
-            out[name]["peak_contact_force"].append(m["peak_contact_force"])
-            out[name]["failure"].append(m["failure"])
-        except FloatingPointError as err:
-            out[name]["rms_error_after_2s"].append(float("nan"))
-            out[name]["peak_contact_force"].append(float("nan"))
-            out[name]["failure"].append(f"controller diverged: {err}")
+    built = CONTROLLERS[controller].from_env(env)
+    try:
+        rollout = run_episode(env, built, seed=0,
+                              options={"scenario": {"payload_mass": float(payload)}})
+        m = episode_metrics(rollout, impedance)
+        return {"rms_error_after_2s": m["rms_error_after_2s"],
+                "peak_contact_force": m["peak_contact_force"], "failure": m["failure"]}
+    except FloatingPointError as err:
+        return {"rms_error_after_2s": float("nan"), "peak_contact_force": float("nan"),
+                "failure": f"controller diverged: {err}"}
+    finally:
+        env.close()
+
+
+def payload_jobs(controllers: list[str]) -> list[Job]:
+    """Every controller at every payload of :data:`PAYLOADS`."""
+    return [Job(f"payload_{name}_{payload:g}kg", payload_job,
+                {"controller": name, "payload": float(payload)})
+            for name in controllers for payload in PAYLOADS]
+
+
+def payload_sweep(controllers: list[str], done: dict[str, Any]
+                  ) -> dict[str, dict[str, list[float]]]:
+    """The sweep's curves from the finished :func:`payload_jobs`."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for job in payload_jobs(controllers):
+        name = job.kwargs["controller"]
+        curves = out.setdefault(name, {"rms_error_after_2s": [], "peak_contact_force": [],
+                                       "failure": []})
+        for key, value in done[job.name].items():
+            curves[key].append(value)
     return out
 
 
@@ -96,20 +116,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--figure", type=Path, default=Path("docs/robustness_payload.png"))
     parser.add_argument("--json", type=Path, default=Path("docs/robustness_results.json"))
     parser.add_argument("--no-progress", action="store_true")
+    ex.add_arguments(parser, store_flag=True)
     args = parser.parse_args(argv)
+    execution = ex.from_args(parser, args, progress=not args.no_progress)
+    store = args.jobs_dir or args.json.with_name(args.json.stem + ".jobs")
     start = time.perf_counter()
+    # every episode of the study is one job of one sweep: one progress bar, all workers busy
+    jobs = [job for preset in args.presets
+            for job in evaluation_jobs(args.controllers, "affenv/ArmWall-v0",
+                                       {"scenario": preset}, args.seeds, rollouts=False,
+                                       tag=f"{preset}_")]
+    jobs += payload_jobs(args.controllers)
+    try:
+        done = run_jobs(jobs, execution, store=store, desc="robustness study")
+    except ex.SweepError as err:
+        print(f"{err}\nthe other jobs are kept in {store}/: fix the cause and run the same "
+              f"command with --resume", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"interrupted; the finished jobs are kept in {store}/: run the same command "
+              f"with --resume to finish", file=sys.stderr)
+        return 130
     sections: list[str] = []
     raw: dict[str, Any] = {}
     for preset in args.presets:
-        results, _ = evaluate(args.controllers, "affenv/ArmWall-v0", {"scenario": preset},
-                              args.seeds, progress=not args.no_progress)
+        results, _ = collect_evaluation(args.controllers, "affenv/ArmWall-v0",
+                                        {"scenario": preset}, args.seeds, done,
+                                        tag=f"{preset}_", rollouts=False)
         results = jsonable(results)
         raw[preset] = {n: {"metrics": e["metrics"], "robustness": e["robustness"],
                            "per_seed": e["per_seed"]} for n, e in results.items()}
         table = write_table(results, Path("/dev/null"),
                             f"Preset `{preset}`, seeds {args.seeds[0]}-{args.seeds[-1]}")
         sections.append(table.replace("# Preset", "### Preset", 1))
-    sweep = payload_sweep(args.controllers, not args.no_progress)
+    sweep = payload_sweep(args.controllers, done)
     raw["payload_sweep"] = {"payload_kg": list(PAYLOADS), **sweep}
     draw_sweep(sweep, args.figure)
     elapsed = time.perf_counter() - start
@@ -137,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     ])
     args.json.write_text(json.dumps(jsonable(raw), indent=1) + "\n")
     write_marked_block(args.doc, block)
+    ex.clear_store(store)
     print(block)
     return 0
 
