@@ -16,9 +16,12 @@ base, win rates, failures), ``results.md`` (one table per preset) and, for run f
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
+import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +32,15 @@ from agents.evaluation import (
     PRESET_NAMES,
     TEST_SEEDS,
     base_kwargs_of,
-    evaluate_on_seeds,
     paired_comparison,
 )
+from baselines import execution as ex
 
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
 BASE = "AFFTCFIC alone"
 CONSTANT = "constant-gain correction"
+#: the folder of ``--out`` that holds the finished jobs while a run goes on
+JOBS_FOLDER = ".jobs"
 
 
 def load_run(run_dir: str | Path, which: str = "last") -> tuple[Any, dict[str, Any]]:
@@ -129,31 +134,87 @@ def add_paired(rows: dict[str, Any]) -> None:
                                                             rows[CONSTANT]["per_seed"])
 
 
+@dataclass(frozen=True)
+class ModelRef:
+    """A trained model named by where it lives, so that a worker process loads it itself
+    (:func:`load_policy`): a shipped agent (``kind="pretrained"``, ``source`` its name) or
+    a run folder of affenv-train (``kind="run"``, ``source`` the folder, ``which`` the
+    model of :data:`MODEL_FILES`)."""
+
+    kind: str
+    source: str
+    which: str = "last"
+
+
+@functools.cache
+def _load_model(ref: ModelRef) -> Any:
+    if ref.kind == "pretrained":
+        from agents import pretrained
+
+        return pretrained.load(ref.source)[0]
+    if ref.kind == "run":
+        return load_run(ref.source, ref.which)[0]
+    raise ValueError(f"ModelRef.kind must be 'pretrained' or 'run', got {ref.kind!r}")
+
+
+def load_policy(policy: Any) -> Any:
+    """The policy of a :class:`ModelRef` (loaded once per process), or ``policy`` itself."""
+    return _load_model(policy) if isinstance(policy, ModelRef) else policy
+
+
+def episode_job(env_kwargs: dict[str, Any], policy: Any, scenario: str, seed: int
+                ) -> dict[str, Any]:
+    """One scored episode (a job of :mod:`baselines.execution`): ``policy`` (a
+    :class:`ModelRef` or a picklable policy) in a fresh residual env of ``env_kwargs`` on
+    ``scenario`` and ``seed``; the per-seed entry of
+    :func:`agents.evaluation.evaluate_on_seeds`."""
+    import gymnasium as gym
+    import torch
+
+    import affenv  # noqa: F401  (registers the IDs)
+    from agents.evaluation import run_scored_episode
+
+    torch.set_num_threads(1)
+    kwargs = {k: v for k, v in env_kwargs.items() if k not in ("scenario", "record")}
+    env = gym.make("affenv/ArmWallResidual-v0", scenario=scenario, record=True, **kwargs)
+    try:
+        return run_scored_episode(env, load_policy(policy), int(seed))
+    finally:
+        env.close()
+
+
 def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
-            seeds: list[int], *, constant_gain: bool = True, progress: bool = True
-            ) -> dict[str, Any]:
-    """Score the base, the constant-gain correction and ``agents`` (label -> ``(model, env
-    kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one deterministic episode,
-    seed 0). The base runs in the env of the first agent. Returns ``{preset: {method:
-    {"per_seed", "summary", "paired", ...}}}``."""
+            seeds: list[int], *, constant_gain: bool = True, progress: bool = True,
+            execution: Any = None, store: Path | None = None) -> dict[str, Any]:
+    """Score the base, the constant-gain correction and ``agents`` (label -> ``(model or
+    ModelRef, env kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one
+    deterministic episode, seed 0), one job per episode on ``execution``
+    (:class:`baselines.execution.Execution`; default: serially here; ``store``: folder of
+    the finished jobs, for resume). The base runs in the env of the first agent. Returns
+    ``{preset: {method: {"per_seed", "summary", "paired", ...}}}``."""
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
+    from agents.evaluation import summarize
+    from baselines.execution import Execution, Job, run_jobs
 
     constant_kwargs = constant_gain_env_kwargs() if constant_gain else None
     base_kwargs, zero = base_reference(next(iter(agents.values()), (None, {}))[1])
+    methods: dict[str, tuple[dict[str, Any], Any]] = {BASE: (base_kwargs, zero)}
+    if constant_kwargs is not None:
+        methods[CONSTANT] = (constant_kwargs, constant_gain_policy())
+    methods.update({label: (kwargs, model) for label, (model, kwargs) in agents.items()})
+    plan = {preset: [0] if preset == "nominal" else list(seeds) for preset in presets}
+    jobs = [Job(f"{preset}|{label}|seed{seed}", episode_job,
+                {"env_kwargs": kwargs, "policy": policy, "scenario": preset, "seed": seed})
+            for preset, preset_seeds in plan.items()
+            for label, (kwargs, policy) in methods.items() for seed in preset_seeds]
+    done = run_jobs(jobs, execution or Execution(progress=progress), store=store,
+                    desc="affenv-eval-residual")
     out: dict[str, Any] = {}
-    for preset in presets:
-        preset_seeds = [0] if preset == "nominal" else list(seeds)
-
-        def score(kwargs: dict[str, Any], policy: Any, desc: str,
-                  preset: str = preset, preset_seeds: list[int] = preset_seeds) -> dict:
-            return evaluate_on_seeds(kwargs, policy, preset_seeds, scenario=preset,
-                                     progress=progress, desc=f"{preset}: {desc}")
-
-        rows: dict[str, Any] = {BASE: score(base_kwargs, zero, "base")}
-        if constant_kwargs is not None:
-            rows[CONSTANT] = score(constant_kwargs, constant_gain_policy(), "constant gains")
-        for label, (model, kwargs) in agents.items():
-            rows[label] = score(kwargs, model, label)
+    for preset, preset_seeds in plan.items():
+        rows: dict[str, Any] = {}
+        for label in methods:
+            per_seed = [done[f"{preset}|{label}|seed{seed}"] for seed in preset_seeds]
+            rows[label] = {"per_seed": per_seed, "summary": summarize(per_seed)}
         add_paired(rows)
         out[preset] = rows
     return out
@@ -182,7 +243,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-constant-gain", action="store_true",
                    help="leave out the constant-gain correction")
     p.add_argument("--no-progress", action="store_true")
+    ex.add_arguments(p)
     args = p.parse_args(argv)
+    execution = ex.from_args(p, args, progress=not args.no_progress)
     if any(s < 10_000 for s in args.seeds):
         p.error("--seeds must be >= 10000 (seeds below are used for training)")
     for path, flag in ((args.out, "--out"), (args.json, "--json")):
@@ -196,23 +259,42 @@ def main(argv: list[str] | None = None) -> int:
         from agents import pretrained
 
         for name in args.pretrained:
-            model, _ = pretrained.load(name)
-            agents[f"{name} (shipped)"] = (model, pretrained.config(name)["env_kwargs"])
+            ref = ModelRef("pretrained", name)
+            load_policy(ref)  # a bad name is a usage error now, not in a worker
+            agents[f"{name} (shipped)"] = (ref, pretrained.config(name)["env_kwargs"])
         for run_dir in args.runs:
             for which in args.models:
-                model, cfg = load_run(run_dir, which)
+                ref = ModelRef("run", str(run_dir), which)
+                load_policy(ref)
+                cfg = json.loads((run_dir / "config.json").read_text())
                 kind = "from scratch" if cfg["no_base"] else "residual"
                 agents[f"{cfg['algo'].upper()} {kind}, {which} ({run_dir.name})"] = (
-                    model, cfg["env_kwargs"])
+                    ref, cfg["env_kwargs"])
             run_dirs.append(run_dir)
     except (FileNotFoundError, ValueError, LookupError) as err:
         p.error(str(err))
     if not agents and args.no_constant_gain:
         p.error("nothing to compare: give run folders or --pretrained, or keep the "
                 "constant-gain correction")
+    store = (args.out / JOBS_FOLDER if args.out is not None
+             else args.json.with_name(args.json.stem + ".jobs") if args.json is not None
+             else None)
+    if args.resume and store is None:
+        p.error("--resume needs --out or --json (where the finished jobs are kept)")
     start = time.perf_counter()
-    results = compare(agents, args.scenario, args.seeds,
-                      constant_gain=not args.no_constant_gain, progress=not args.no_progress)
+    try:
+        results = compare(agents, args.scenario, args.seeds,
+                          constant_gain=not args.no_constant_gain, execution=execution,
+                          store=store)
+    except ex.SweepError as err:
+        print(f"affenv-eval-residual: {err}\nthe other jobs are kept in {store}/: fix the "
+              f"cause and run the same command with --resume", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        where = (f"the finished jobs are kept in {store}/: run the same command with "
+                 f"--resume to finish" if store is not None else "nothing was kept (no --out)")
+        print(f"affenv-eval-residual: interrupted; {where}", file=sys.stderr)
+        return 130
     meta = {"seeds": args.seeds, "presets": args.scenario,
             "eval_seconds": time.perf_counter() - start}
     text = "".join(f"\n### scenario `{preset}`\n\n" + results_table(rows)
@@ -231,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(payload)
         print(f"wrote {args.json}")
+    if store is not None:
+        ex.clear_store(store)
     print(f"{meta['eval_seconds']:.0f} s")
     return 0
 
