@@ -2,6 +2,7 @@
 
     affenv-train --algo sac --seed 0 --out runs/           # residual SAC, the standard run
     affenv-train --algo sac --no-base --seed 0 --out runs/ # SAC from scratch, same budget
+    affenv-train --algo td3 --seeds 0-2 --workers 3 --out runs/  # 3 seeds side by side
 
 Each run writes ``<out>/<name>/``: ``model.zip``, ``config.json`` (arguments,
 hyperparameters, environment configuration), ``versions.json``, ``eval/evaluations.npz``
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from affenv.reporting import jsonable, package_versions
+from baselines import execution as ex
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ENV_ID = "affenv/ArmWallResidual-v0"
@@ -216,6 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timesteps", type=int, default=None,
                    help="agent steps (default: the file's run.total_timesteps)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=_seeds, default=None,
+                   help='several training seeds, e.g. "0-2": one run folder each '
+                        '(<name>_seed<N>), run side by side on --backend/--workers; '
+                        'overrides --seed')
     p.add_argument("--out", default="runs", help="parent folder of the run folder")
     p.add_argument("--name", default=None, help="run folder name")
     p.add_argument("--env-kwargs", type=json.loads, default={},
@@ -231,7 +238,74 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing run folder of the same name")
     p.add_argument("--verbose", type=int, default=0)
+    ex.add_arguments(p)
     return p
+
+
+def _seeds(text: str) -> list[int]:
+    from baselines.evaluate import parse_seeds
+
+    return parse_seeds(text)
+
+
+def run_names(args: argparse.Namespace) -> list[tuple[int, str]]:
+    """``(seed, run folder name)`` of each run of ``--seeds``."""
+    stem = args.name or f"{args.algo}_{'scratch' if args.no_base else 'residual'}"
+    return [(seed, f"{stem}_seed{seed}") for seed in args.seeds]
+
+
+def summary_line(report: dict[str, Any]) -> str:
+    """One line on a finished run: steps, speed and (with the final evaluation) the test
+    cost against the base."""
+    line = (f"{report['name']}: {report['total_timesteps']} steps in "
+            f"{report['train_seconds']:.0f} s ({report['agent_steps_per_second']:.0f} steps/s)")
+    if "paired_cost" in report:
+        pc = report["paired_cost"]
+        line += (f"; test cost agent {report['agent']['summary']['cost']:.3f} vs base "
+                 f"{report['base']['summary']['cost']:.3f}, paired diff {pc['mean_diff']:+.3f} "
+                 f"± {pc['ci95']:.3f}, win rate {pc['win_rate']:.2f}")
+    return line
+
+
+def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
+               hp: dict[str, Any]) -> int:
+    """``--seeds``: one training run per seed, each in its own run folder, as jobs of one
+    sweep; a finished run is kept by ``--resume``."""
+    execution = ex.from_args(parser, args, progress=not args.no_progress)
+    out = Path(args.out)
+    names = run_names(args)
+    if not (args.overwrite or args.resume):
+        for _, name in names:
+            folder = out / name
+            if folder.is_dir() and any(folder.iterdir()):
+                parser.error(f"run folder {folder} already holds a run; choose another --name "
+                             f"or --out, pass --overwrite to replace it, or --resume to "
+                             f"finish an interrupted --seeds run")
+    common = dict(algo=args.algo, out=str(out), hyperparams=hp,
+                  total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
+                  no_base=args.no_base, tensorboard=args.tensorboard, progress_bar=False,
+                  final_eval=not args.no_final_eval, n_test=args.n_test, overwrite=True,
+                  verbose=args.verbose)
+    jobs = [ex.Job(name, train, {**common, "seed": seed, "name": name})
+            for seed, name in names]
+    stem = names[0][1].rsplit("_seed", 1)[0]
+    store = out / f".{stem}.jobs"
+    try:
+        reports = ex.run_jobs(jobs, execution, store=store, desc="affenv-train")
+    except ex.SweepError as err:
+        for report in err.results.values():
+            print(summary_line(report))
+        print(f"affenv-train: {err}\nthe finished runs are kept; run the same command with "
+              f"--resume to train the others", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("affenv-train: interrupted; the finished runs are kept: run the same command "
+              "with --resume to train the others", file=sys.stderr)
+        return 130
+    ex.clear_store(store)
+    for report in reports.values():
+        print(summary_line(report))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -241,8 +315,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--n-test must lie in [1, 20] (the held-out test seeds), got {args.n_test}")
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    if args.seeds is None:
+        for flag in ("backend", "workers", "address"):
+            if getattr(args, flag) is not None:
+                parser.error(f"--{flag} runs several trainings side by side: give --seeds")
+        if args.resume:
+            parser.error("--resume finishes an interrupted --seeds run: give --seeds")
     try:
         hp = load_hyperparams(args.algo, args.hyperparams)
+        if args.seeds is not None:
+            return main_seeds(parser, args, hp)
         report = train(args.algo, seed=args.seed, out=args.out, name=args.name, hyperparams=hp,
                        total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
                        no_base=args.no_base, tensorboard=args.tensorboard,
@@ -250,14 +332,7 @@ def main(argv: list[str] | None = None) -> int:
                        n_test=args.n_test, overwrite=args.overwrite, verbose=args.verbose)
     except (FileExistsError, FileNotFoundError, ValueError) as err:
         parser.error(str(err))
-    line = (f"{report['name']}: {report['total_timesteps']} steps in "
-            f"{report['train_seconds']:.0f} s ({report['agent_steps_per_second']:.0f} steps/s)")
-    if "paired_cost" in report:
-        pc = report["paired_cost"]
-        line += (f"; test cost agent {report['agent']['summary']['cost']:.3f} vs base "
-                 f"{report['base']['summary']['cost']:.3f}, paired diff {pc['mean_diff']:+.3f} "
-                 f"± {pc['ci95']:.3f}, win rate {pc['win_rate']:.2f}")
-    print(line)
+    print(summary_line(report))
     return 0
 
 
