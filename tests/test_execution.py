@@ -4,6 +4,7 @@ Ray (2 CPUs) in a child process inside a private network namespace (docs/scale.m
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import pickle
@@ -226,6 +227,54 @@ def test_affenv_eval_interrupted_then_resumed_equals_an_uninterrupted_run(tmp_pa
     assert not (out / JOBS_FOLDER).exists()
 
 
+def _descendants(pid: int) -> set[int]:
+    """The processes below ``pid`` (from /proc)."""
+    out, todo = set(), [pid]
+    while todo:
+        parent = todo.pop()
+        for task in Path(f"/proc/{parent}/task").glob("*"):
+            try:
+                kids = [int(k) for k in (task / "children").read_text().split()]
+            except OSError:
+                continue
+            out.update(kids)
+            todo.extend(kids)
+    return out
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_workers_and_leaves_a_resumable_folder(tmp_path):
+    """SIGINT to affenv-eval on two worker processes: exit code 130 at once, no worker
+    left running, the finished episodes kept; --resume then completes the run."""
+    out = tmp_path / "res"
+    command = [sys.executable, "-m", "baselines.evaluate", "--controllers", "PD", "AFFTCFIC",
+               "--seeds", "0-9", "--duration", "1.5", "--no-figures", "--no-progress",
+               "--workers", "2", "--out", str(out)]
+    child = subprocess.Popen(command, env=_child_env(), stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    store = out / ".jobs"
+    deadline = time.monotonic() + 240
+    while len(list(store.glob("*.pkl"))) < 2:
+        assert child.poll() is None and time.monotonic() < deadline, "no job finished"
+        time.sleep(0.05)
+    workers = _descendants(child.pid)
+    assert workers
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=30)
+    assert child.returncode == 130 and "--resume" in err
+    time.sleep(0.5)
+    assert not [pid for pid in workers if Path(f"/proc/{pid}").exists()
+                and "Z" not in Path(f"/proc/{pid}/stat").read_text().split(")")[1][:3]]
+    kept = len(list(store.glob("*.pkl")))
+    assert 2 <= kept < 20 and not (out / "metrics.json").exists()
+    assert not list(store.glob("*.tmp"))
+    done = subprocess.run([*command, "--resume"], env=_child_env(), capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [len(e["per_seed"]) for e in metrics.values()] == [10, 10]
+
+
 def _without_timing(path: Path):
     def strip(value):
         if isinstance(value, dict):
@@ -238,6 +287,7 @@ def _without_timing(path: Path):
     return sweep_jobs.exact(strip(json.loads(path.read_text())))
 
 
+@pytest.mark.slow
 def test_affenv_train_seeds_give_one_run_folder_each_as_single_runs(tmp_path):
     """--seeds 0-1 on two processes: the runs of --seed 0 and --seed 1 (same weights)."""
     import yaml
@@ -277,9 +327,7 @@ def test_affenv_train_seeds_give_one_run_folder_each_as_single_runs(tmp_path):
 # ------------------------------------------------------------------ a real local Ray
 def _ray_available() -> str | None:
     """Why the Ray tests cannot run here, or None."""
-    try:
-        import ray  # noqa: F401
-    except ImportError:
+    if importlib.util.find_spec("ray") is None:
         return "Ray is not installed (python -m pip install -e '.[ray]')"
     if shutil.which("unshare") is None:
         return "unshare (util-linux) is missing"
@@ -289,16 +337,17 @@ def _ray_available() -> str | None:
     return None
 
 
-needs_ray = pytest.mark.skipif(_ray_available() is not None,
-                               reason=_ray_available() or "")
+_WHY_NOT = _ray_available()
+needs_ray = pytest.mark.skipif(_WHY_NOT is not None, reason=_WHY_NOT or "")
 
 
 def _in_private_network(command: str) -> list[str]:
     """``command`` in a network namespace of its own, loopback only: Ray's traffic stays on
-    127.0.0.1 (../shared/notes/ray.md)."""
+    127.0.0.1 (docs/scale.md)."""
     return ["unshare", "-n", "bash", "-c", f"ip link set lo up; {command}"]
 
 
+@pytest.mark.slow  # a local Ray starts in 3 to 20 s here; the full suite (CI) runs it
 @needs_ray
 def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
     markers = tmp_path / "markers"
@@ -325,6 +374,7 @@ def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
     assert [sweep_jobs.runs(markers, f"square{x}") for x in range(6)] == [1] * 6
 
 
+@pytest.mark.slow  # a local Ray starts in 3 to 20 s here; the full suite (CI) runs it
 @needs_ray
 def test_affenv_eval_on_local_ray_writes_the_serial_per_seed_metrics(tmp_path):
     argv = ("--controllers PD AFFTCFIC --scenario hard --seeds 0-5 --duration 0.5 "
