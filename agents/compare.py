@@ -264,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
             agents[f"{name} (shipped)"] = (ref, pretrained.config(name)["env_kwargs"])
         for run_dir in args.runs:
             for which in args.models:
-                ref = ModelRef("run", str(run_dir), which)
+                ref = ModelRef("run", str(run_dir.resolve()), which)  # for any worker
                 load_policy(ref)
                 cfg = json.loads((run_dir / "config.json").read_text())
                 kind = "from scratch" if cfg["no_base"] else "residual"

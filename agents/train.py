@@ -281,7 +281,8 @@ def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
                 parser.error(f"run folder {folder} already holds a run; choose another --name "
                              f"or --out, pass --overwrite to replace it, or --resume to "
                              f"finish an interrupted --seeds run")
-    common = dict(algo=args.algo, out=str(out), hyperparams=hp,
+    # absolute: a Ray worker need not start in this folder
+    common = dict(algo=args.algo, out=str(out.resolve()), hyperparams=hp,
                   total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
                   no_base=args.no_base, tensorboard=args.tensorboard, progress_bar=False,
                   final_eval=not args.no_final_eval, n_test=args.n_test, overwrite=True,

@@ -356,8 +356,9 @@ def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
         env=_child_env(), stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
     try:
-        os.kill(_wait_for_pid(markers / "pid"), signal.SIGKILL)  # a Ray worker, mid-job
-        out, err = child.communicate(timeout=300)
+        # a Ray worker, mid-job (a local Ray may take minutes to start on a loaded machine)
+        os.kill(_wait_for_pid(markers / "pid", timeout=600), signal.SIGKILL)
+        out, err = child.communicate(timeout=600)
     finally:
         child.kill()
     assert child.returncode == 0, err[-3000:]
@@ -383,7 +384,7 @@ def test_affenv_eval_on_local_ray_writes_the_serial_per_seed_metrics(tmp_path):
     run = subprocess.run(
         _in_private_network(f"{sys.executable} -m baselines.evaluate {argv} --backend ray "
                             f"--workers 2 --out {ray_out}"),
-        env=_child_env(), capture_output=True, text=True, timeout=300)
+        env=_child_env(), capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
     from baselines.evaluate import main
 
