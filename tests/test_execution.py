@@ -143,9 +143,15 @@ def test_a_worker_killed_from_outside_is_retried(tmp_path):
     assert results == {"killed": 42, **{f"square{x}": x ** 2 + 0.1 * x for x in range(4)}}
 
 
-def _wait_for_pid(path: Path, timeout: float = 180.0) -> int:
+def _wait_for_pid(path: Path, timeout: float = 180.0,
+                  child: subprocess.Popen | None = None) -> int:
+    """The process id a :func:`sweep_jobs.wait_to_be_killed` job wrote to ``path``; fails
+    at once with the child's error output if ``child`` (the sweep) ends first."""
     deadline = time.monotonic() + timeout
     while not path.exists():
+        if child is not None and child.poll() is not None:
+            raise AssertionError(f"the sweep ended before a worker wrote {path}:\n"
+                                 f"{child.stderr.read()[-3000:] if child.stderr else ''}")
         assert time.monotonic() < deadline, f"no worker wrote {path}"
         time.sleep(0.05)
     return int(path.read_text())
@@ -357,7 +363,7 @@ def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
         stderr=subprocess.PIPE, text=True)
     try:
         # a Ray worker, mid-job (a local Ray may take minutes to start on a loaded machine)
-        os.kill(_wait_for_pid(markers / "pid", timeout=600), signal.SIGKILL)
+        os.kill(_wait_for_pid(markers / "pid", timeout=600, child=child), signal.SIGKILL)
         out, err = child.communicate(timeout=600)
     finally:
         child.kill()
