@@ -220,12 +220,9 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    import torch
-
+def _parser() -> argparse.ArgumentParser:
     from affenv.reporting import parse_seeds
 
-    torch.set_num_threads(1)
     p = argparse.ArgumentParser(prog="affenv-eval-residual", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("runs", nargs="*", type=Path, help="run folders written by affenv-train")
@@ -244,15 +241,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="leave out the constant-gain correction")
     p.add_argument("--no-progress", action="store_true")
     ex.add_arguments(p)
-    args = p.parse_args(argv)
-    execution = ex.from_args(p, args, progress=not args.no_progress)
-    if any(s < 10_000 for s in args.seeds):
-        p.error("--seeds must be >= 10000 (seeds below are used for training)")
-    for path, flag in ((args.out, "--out"), (args.json, "--json")):
-        if path is not None and flag == "--out" and path.exists() and not path.is_dir():
-            p.error(f"--out {path} exists and is not a folder")
-        if path is not None and flag == "--json" and path.is_dir():
-            p.error(f"--json {path} is a folder; give a file name")
+    return p
+
+
+def _agents_to_score(p: argparse.ArgumentParser, args: argparse.Namespace
+                     ) -> tuple[dict[str, tuple[Any, dict[str, Any]]], list[Path]]:
+    """The shipped agents and run folders named on the command line, each checked to load
+    here (a bad name is a usage error, not a worker's failure)."""
     agents: dict[str, tuple[Any, dict[str, Any]]] = {}
     run_dirs: list[Path] = []
     try:
@@ -260,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
 
         for name in args.pretrained:
             ref = ModelRef("pretrained", name)
-            load_policy(ref)  # a bad name is a usage error now, not in a worker
+            load_policy(ref)
             agents[f"{name} (shipped)"] = (ref, pretrained.config(name)["env_kwargs"])
         for run_dir in args.runs:
             for which in args.models:
@@ -273,6 +268,24 @@ def main(argv: list[str] | None = None) -> int:
             run_dirs.append(run_dir)
     except (FileNotFoundError, ValueError, LookupError) as err:
         p.error(str(err))
+    return agents, run_dirs
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    torch.set_num_threads(1)
+    p = _parser()
+    args = p.parse_args(argv)
+    execution = ex.from_args(p, args, progress=not args.no_progress)
+    if any(s < 10_000 for s in args.seeds):
+        p.error("--seeds must be >= 10000 (seeds below are used for training)")
+    for path, flag in ((args.out, "--out"), (args.json, "--json")):
+        if path is not None and flag == "--out" and path.exists() and not path.is_dir():
+            p.error(f"--out {path} exists and is not a folder")
+        if path is not None and flag == "--json" and path.is_dir():
+            p.error(f"--json {path} is a folder; give a file name")
+    agents, run_dirs = _agents_to_score(p, args)
     if not agents and args.no_constant_gain:
         p.error("nothing to compare: give run folders or --pretrained, or keep the "
                 "constant-gain correction")

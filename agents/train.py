@@ -101,19 +101,10 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     emptied first), so that two runs never mix in one folder."""
     import gymnasium as gym
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.env_util import make_vec_env
 
     import affenv  # noqa: F401  (registers the IDs)
-    from agents.callbacks import ValidationCostCallback
-    from agents.compare import base_reference
-    from agents.evaluation import (
-        TEST_SEEDS,
-        TRAIN_SEED_LIMIT,
-        VALIDATION_SEEDS,
-        evaluate_on_seeds,
-        paired_comparison,
-    )
+    from agents.evaluation import TEST_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
 
     torch.set_num_threads(1)
     if algo not in ("sac", "td3", "ppo"):
@@ -143,14 +134,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     model = make_model(algo, train_env, hp, seed,
                        tensorboard_log=str(run_dir / "tb") if tensorboard else None,
                        verbose=verbose)
-    eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
-    callbacks = CallbackList([
-        ValidationCostCallback(eval_env, val_seeds, eval_freq=eval_freq,
-                               log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
-                               asynchronous=bool(run_cfg.get("async_validation", True))),
-        CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
-                           str(run_dir / "checkpoints"), name_prefix="model"),
-    ])
+    callbacks = _callbacks(run_cfg, n_envs, eval_env, val_seeds, run_dir)
     config = {
         "algo": algo, "seed": seed, "env_id": ENV_ID, "env_kwargs": kwargs,
         "no_base": no_base, "hyperparams": hp, "run": run_cfg,
@@ -179,23 +163,48 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
                    f"{__import__('os').cpu_count()} cores",
     }
     if final_eval:
-        seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
-        t0 = time.perf_counter()
-        agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent")
-        base_kwargs, zero = base_reference(kwargs)
-        base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base")
-        nominal = {
-            "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal")["per_seed"][0],
-            "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal")["per_seed"][0],
-        }
-        report.update(
-            test_seeds=list(seeds), agent=agent, base=base, nominal=nominal,
-            paired_cost=paired_comparison(agent["per_seed"], base["per_seed"]),
-            nominal_cost_diff=nominal["agent"]["cost"] - nominal["base"]["cost"],
-            eval_seconds=time.perf_counter() - t0,
-        )
+        report.update(held_out_report(kwargs, model, TEST_SEEDS[: n_test or len(TEST_SEEDS)],
+                                      progress_bar))
     (run_dir / "report.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     return report
+
+
+def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_env: Any, val_seeds: Any,
+               run_dir: Path) -> Any:
+    """Model selection on the validation seeds and periodic checkpoints."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    from agents.callbacks import ValidationCostCallback
+
+    eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
+    return CallbackList([
+        ValidationCostCallback(eval_env, val_seeds, eval_freq=eval_freq,
+                               log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
+                               asynchronous=bool(run_cfg.get("async_validation", True))),
+        CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
+                           str(run_dir / "checkpoints"), name_prefix="model"),
+    ])
+
+
+def held_out_report(kwargs: dict[str, Any], model: Any, seeds: Any,
+                    progress_bar: bool = False) -> dict[str, Any]:
+    """The trained model against the base alone on held-out test ``seeds`` and on the
+    nominal case (the ``report.json`` entries of a run)."""
+    from agents.compare import base_reference
+    from agents.evaluation import evaluate_on_seeds, paired_comparison
+
+    t0 = time.perf_counter()
+    agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent")
+    base_kwargs, zero = base_reference(kwargs)
+    base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base")
+    nominal = {
+        "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal")["per_seed"][0],
+        "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal")["per_seed"][0],
+    }
+    return {"test_seeds": list(seeds), "agent": agent, "base": base, "nominal": nominal,
+            "paired_cost": paired_comparison(agent["per_seed"], base["per_seed"]),
+            "nominal_cost_diff": nominal["agent"]["cost"] - nominal["base"]["cost"],
+            "eval_seconds": time.perf_counter() - t0}
 
 
 def prepare_run_dir(run_dir: Path, overwrite: bool) -> Path:

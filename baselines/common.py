@@ -252,15 +252,7 @@ class Controller:
             self._allocate(n)
             self._n = n
         if episode_start is not None:
-            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if mask.shape != (n,):
-                raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
-                                 f"got {np.shape(episode_start)}")
-            if n == 1:
-                if mask[0]:
-                    self._allocate(1)
-            elif mask.any():
-                self._reset_rows(mask)
+            self._reset_marked(n, episode_start)
         # One Observation per axis: its fields are that axis' values (x[j], xdot[j], ...).
         axes = (_new_observation(Observation, values[0::2]),
                 _new_observation(Observation, values[1::2]))
@@ -287,6 +279,18 @@ class Controller:
         if self.action_bound is not None:
             np.clip(action, -self.action_bound, self.action_bound, out=action)
         return action.astype(np.float32), state
+
+    def _reset_marked(self, n: int, episode_start: ArrayLike) -> None:
+        """Reset the rows that ``episode_start`` marks (a boolean array ``(n,)``)."""
+        mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+        if mask.shape != (n,):
+            raise ValueError(f"{self.name}: episode_start must have shape ({n},), "
+                             f"got {np.shape(episode_start)}")
+        if n == 1:
+            if mask[0]:
+                self._allocate(1)
+        elif mask.any():
+            self._reset_rows(mask)
 
     def _predict_rows(self, obs: NDArray[np.floating], n: int,
                       episode_start: ArrayLike | None) -> NDArray[np.float32]:

@@ -80,9 +80,7 @@ def _private_reads(path: Path, root: Path = ROOT) -> list[str]:
     return out
 
 
-# The Levant differentiator's state read by AFFTCFIC: baselines/afftcfic.py is being
-# rewritten with the adaptive law (issue 12); remove the entry when that lands.
-_KNOWN_PRIVATE_READS = {"baselines/afftcfic.py"}
+_KNOWN_PRIVATE_READS: set[str] = set()
 
 
 @pytest.mark.parametrize("path", _package_files(), ids=lambda p: str(p.relative_to(ROOT)))
@@ -104,9 +102,7 @@ def test_the_check_sees_a_private_read(tmp_path: Path) -> None:
 
 #: the longest a package function may be, in lines (signature and docstring included)
 MAX_FUNCTION_LINES = 80
-# agents/train.py's train() is being changed by the parallel-execution work (issue 14);
-# split it after that lands and remove the entry.
-_KNOWN_LONG_FUNCTIONS = {("agents/train.py", "train")}
+_KNOWN_LONG_FUNCTIONS: set[tuple[str, str]] = set()
 
 
 @pytest.mark.parametrize("path", _package_files(), ids=lambda p: str(p.relative_to(ROOT)))
