@@ -327,8 +327,10 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
 def _run_processes(jobs: Sequence[Job], execution: Execution, done: Done,
                    failed: Failed) -> None:
     """Local worker processes. A worker that dies breaks the pool
-    (:class:`BrokenProcessPool`): the pool is rebuilt and every unfinished job of it is
-    resubmitted, each at most :data:`MAX_RETRIES` times."""
+    (:class:`BrokenProcessPool`) and the pool is rebuilt. A pool cannot tell which of the
+    jobs it was running killed it, so when several were, they are run again one at a time
+    (uncharged); a job whose worker dies while it runs alone is charged, and retried (alone)
+    at most :data:`MAX_RETRIES` times."""
     import multiprocessing
 
     workers = min(execution.workers or os.cpu_count() or 1, len(jobs))
@@ -336,43 +338,56 @@ def _run_processes(jobs: Sequence[Job], execution: Execution, done: Done,
     context = multiprocessing.get_context("spawn")
     attempts = {job.name: 0 for job in jobs}
     pending = list(jobs)
-    while pending:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                   initializer=_ignore_sigint)
-        # at most one job per worker in flight: a broken pool then charges only the jobs
-        # that were running, and Ctrl-C has nothing queued to drain
-        in_flight: dict[Future, Job] = {}
-        broken: list[Job] = []
-        try:
-            while (pending and not broken) or in_flight:
-                while pending and not broken and len(in_flight) < workers:
-                    job = pending.pop(0)
-                    in_flight[pool.submit(call, job.fn, job.kwargs)] = job
-                finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    job = in_flight.pop(future)
-                    try:
-                        result = future.result()
-                    except BrokenProcessPool:
-                        broken.append(job)
-                        continue
-                    except Exception as err:  # noqa: BLE001
-                        failed(_failure(job, err))
-                        continue
-                    done(job, result)
-        except BaseException:
-            _stop_pool(pool)
-            raise
-        pool.shutdown(wait=True)
-        retry = []
+    suspects: list[Job] = []  # were running when a pool broke under several jobs
+    while pending or suspects:
+        solo = bool(suspects)
+        queue, limit = (suspects, 1) if solo else (pending, workers)
+        broken = _pool_round(queue, limit, context, done, failed)
+        if len(broken) > 1:  # the culprit is among them: find it by running them alone
+            suspects.extend(broken)
+            continue
         for job in broken:
             attempts[job.name] += 1
             if attempts[job.name] > MAX_RETRIES:
                 failed(JobFailure(job.name, f"its worker process died {attempts[job.name]} "
                                             f"times (killed, or out of memory?)"))
             else:
-                retry.append(job)
-        pending = retry + pending
+                queue.insert(0, job)
+
+
+def _pool_round(queue: list[Job], limit: int, context: Any, done: Done,
+                failed: Failed) -> list[Job]:
+    """Run jobs from the front of ``queue`` in one pool, at most ``limit`` at a time, until
+    the queue is empty or the pool breaks; returns the jobs that were running when it
+    broke."""
+    pool = ProcessPoolExecutor(max_workers=limit, mp_context=context,
+                               initializer=_ignore_sigint)
+    # at most one job per worker in flight: a broken pool then holds only the jobs that
+    # were running, and Ctrl-C has nothing queued to drain
+    in_flight: dict[Future, Job] = {}
+    broken: list[Job] = []
+    try:
+        while (queue and not broken) or in_flight:
+            while queue and not broken and len(in_flight) < limit:
+                job = queue.pop(0)
+                in_flight[pool.submit(call, job.fn, job.kwargs)] = job
+            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in finished:
+                job = in_flight.pop(future)
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    broken.append(job)
+                    continue
+                except Exception as err:  # noqa: BLE001
+                    failed(_failure(job, err))
+                    continue
+                done(job, result)
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return broken
 
 
 def _run_ray(jobs: Sequence[Job], execution: Execution, done: Done, failed: Failed) -> None:

@@ -82,7 +82,7 @@ def test_from_env_still_takes_single_envs():
 
 
 def test_bench_takes_the_controller_period_from_the_vector_env():
-    from affenv import bench
+    from baselines import bench
 
     envs = gym.make_vec("affenv/ArmWall-v0", num_envs=2, frame_skip=3)
     controller = bench._batched_controller(envs)
