@@ -38,14 +38,4 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'agents' has no attribute {name!r}")
 
 
-__all__ = [
-    "ALGORITHMS",
-    "ConstantPolicy",
-    "ResidualPPO",
-    "ResidualSAC",
-    "ResidualTD3",
-    "ZeroInitPPOPolicy",
-    "ZeroInitSACPolicy",
-    "ZeroInitTD3Policy",
-    "ZeroPolicy",
-]
+__all__ = list(_ALGORITHM_NAMES)
