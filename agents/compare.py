@@ -19,7 +19,6 @@ import argparse
 import functools
 import json
 import math
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -299,15 +298,8 @@ def main(argv: list[str] | None = None) -> int:
         results = compare(agents, args.scenario, args.seeds,
                           constant_gain=not args.no_constant_gain, execution=execution,
                           store=store)
-    except ex.SweepError as err:
-        print(f"affenv-eval-residual: {err}\nthe other jobs are kept in {store}/: fix the "
-              f"cause and run the same command with --resume", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        where = (f"the finished jobs are kept in {store}/: run the same command with "
-                 f"--resume to finish" if store is not None else "nothing was kept (no --out)")
-        print(f"affenv-eval-residual: interrupted; {where}", file=sys.stderr)
-        return 130
+    except (ex.SweepError, KeyboardInterrupt) as err:
+        return ex.report_stopped("affenv-eval-residual", err, store)
     meta = {"seeds": args.seeds, "presets": args.scenario,
             "eval_seconds": time.perf_counter() - start}
     text = "".join(f"\n### scenario `{preset}`\n\n" + results_table(rows)

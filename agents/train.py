@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
-import sys
+import resource
 import time
 from pathlib import Path
 from typing import Any
@@ -89,6 +90,14 @@ def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
                             tensorboard_log=tensorboard_log, **kwargs)
 
 
+def _cpu_seconds() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process and of its finished child processes
+    (the asynchronous validation worker, once it has been shut down)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+
+
 def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
           name: str | None = None, hyperparams: dict[str, Any] | None = None,
           total_timesteps: int | None = None, env_kwargs: dict[str, Any] | None = None,
@@ -146,21 +155,22 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
     (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), _cpu_seconds()
     model.learn(total_timesteps=int(run_cfg["total_timesteps"]), callback=callbacks,
                 progress_bar=progress_bar)
     train_seconds = time.perf_counter() - start
+    # CPU time is the budget that does not depend on what else shares the machine
+    train_cpu, validation_cpu = np.subtract(_cpu_seconds(), cpu_start).tolist()
     model.save(run_dir / "model.zip")
     train_env.close()
     eval_env.close()
 
     report: dict[str, Any] = {
         "name": name, "algo": algo, "seed": seed, "no_base": no_base,
-        "total_timesteps": int(model.num_timesteps),
-        "train_seconds": train_seconds,
+        "total_timesteps": int(model.num_timesteps), "train_seconds": train_seconds,
         "agent_steps_per_second": model.num_timesteps / train_seconds,
-        "machine": f"{platform.processor() or platform.machine()}, "
-                   f"{__import__('os').cpu_count()} cores",
+        "train_cpu_seconds": train_cpu, "validation_cpu_seconds": validation_cpu,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
     }
     if final_eval:
         report.update(held_out_report(kwargs, model, TEST_SEEDS[: n_test or len(TEST_SEEDS)],
@@ -305,16 +315,10 @@ def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
     store = out / f".{stem}.jobs"
     try:
         reports = ex.run_jobs(jobs, execution, store=store, desc="affenv-train")
-    except ex.SweepError as err:
-        for report in err.results.values():
+    except (ex.SweepError, KeyboardInterrupt) as err:
+        for report in getattr(err, "results", {}).values():
             print(summary_line(report))
-        print(f"affenv-train: {err}\nthe finished runs are kept; run the same command with "
-              f"--resume to train the others", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("affenv-train: interrupted; the finished runs are kept: run the same command "
-              "with --resume to train the others", file=sys.stderr)
-        return 130
+        return ex.report_stopped("affenv-train", err, store, kept="runs")
     ex.clear_store(store)
     for report in reports.values():
         print(summary_line(report))

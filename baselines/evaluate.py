@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -683,14 +682,8 @@ def main(argv: list[str] | None = None) -> int:
         table = write_table(results, args.out / "metrics.md", title)
         if not args.no_figures and first:
             write_figures(first, args.out, wall_x)
-    except SweepError as err:
-        print(f"affenv-eval: {err}\nthe other jobs are kept in {store}/: fix the cause and "
-              f"run the same command with --resume", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"affenv-eval: interrupted; the finished jobs are kept in {store}/: run the "
-              f"same command with --resume to finish", file=sys.stderr)
-        return 130
+    except (SweepError, KeyboardInterrupt) as err:
+        return ex.report_stopped("affenv-eval", err, store)
     except BaseException:
         _remove_empty(created)  # a run that wrote nothing leaves no folder behind
         raise

@@ -33,6 +33,7 @@ import hashlib
 import os
 import pickle
 import signal
+import sys
 import traceback
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -201,6 +202,23 @@ def _save(store: Path, job: Job, result: Any) -> None:
     with tmp.open("wb") as f:
         pickle.dump((STORE_VERSION, job.key(), result), f, protocol=pickle.HIGHEST_PROTOCOL)
     os.replace(tmp, path)
+
+
+def report_stopped(command: str, err: BaseException, store: Path | None,
+                   kept: str = "jobs") -> int:
+    """Print to stderr why ``command``'s sweep stopped and how to finish it; return the exit
+    code (1 after failed jobs, 130 after Ctrl-C). ``err`` is the :class:`SweepError` or
+    ``KeyboardInterrupt`` that ended :func:`run_jobs`; ``store`` the folder that keeps the
+    finished ``kept`` (``None``: nothing was kept)."""
+    where = (f"the finished {kept} are kept in {store}/" if store is not None
+             else "nothing was kept (no store folder)")
+    resume = "; run the same command with --resume to finish" if store is not None else ""
+    if isinstance(err, KeyboardInterrupt):
+        print(f"{command}: interrupted; {where}{resume}", file=sys.stderr)
+        return 130
+    print(f"{command}: {err}\n{where}{resume}, after fixing the cause of the failures",
+          file=sys.stderr)
+    return 1
 
 
 def clear_store(store: Path) -> None:

@@ -11,6 +11,11 @@ Conventions, stated once:
   95 % Student-t half-width, and the **win rate** of ``a``: the share of seeds where
   ``a < b`` (lower is better), **a tie counting half** (so that the win rates of ``a``
   against ``b`` and of ``b`` against ``a`` add up to 1); the number of ties is reported too.
+- **Cost ratios** ``a / b`` over the same seeds (both positive and finite): the geometric
+  mean of the per-seed ratios with the 95 % Student-t interval of the mean log ratio,
+  mapped back. Unlike the paired difference, a ratio is not dominated by the seeds where
+  ``b`` blows up, so it reads the typical seed of a heavy-tailed cost; it supplements the
+  paired difference and never replaces it.
 - **CVaR**: the mean of the worst ``fraction`` of values (largest costs).
 - **Interquartile mean** across training runs, with a percentile-bootstrap interval
   (rliable's convention).
@@ -60,6 +65,19 @@ def paired_difference(a: Any, b: Any) -> dict[str, float]:
     ties = int(np.count_nonzero(d == 0))
     wins = (int(np.count_nonzero(d < 0)) + 0.5 * ties) / d.size
     return {"mean": mean, "ci95": half, "win_rate": wins, "ties": ties, "n": int(d.size)}
+
+
+def paired_ratio(a: Any, b: Any) -> dict[str, float]:
+    """Geometric mean of ``a / b`` over the seeds where both are finite and positive, with
+    the 95 % interval ``exp(mean(log(a / b)) +- half-width)`` (below 1 favours ``a`` for
+    costs), and the number of pairs ``n``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b) & (a > 0) & (b > 0)
+    if not ok.any():
+        return {"ratio": math.nan, "low": math.nan, "high": math.nan, "n": 0}
+    mean, half = mean_ci(np.log(a[ok] / b[ok]))
+    return {"ratio": math.exp(mean), "low": math.exp(mean - half),
+            "high": math.exp(mean + half), "n": int(ok.sum())}
 
 
 def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:

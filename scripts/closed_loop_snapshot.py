@@ -12,7 +12,14 @@ reports, per loop and signal, whether the arrays are bit-identical (NaN equal to
 exits 1 if any differs. The loops: every controller on the compliant and the rigid wall;
 AFFTCFIC on ArmHuman, on ArmFree and under the ``hard`` scenario (each controller); seeded
 random joint torques with ``frame_skip=5``; the native vector env with autoresets (one and
-two processes); the residual env in both residual modes and with ``constant_correction``.
+two processes); the residual env in both residual modes, with ``constant_correction`` and
+with the zero action. The controllers' inner signals are recorded too: the float32 action
+and every diagnostic of ``last`` at every step for AFFTCFIC on the rigid wall with half
+feed-forward, with the literal ``phi2`` derivative, AFFTCFIC and AFIC with random initial
+weights, per-axis gains and an episode restart, and the batched AFFTCFIC and AFIC on 6
+native vector envs with row restarts. About two minutes.
+(``tests/data/reference_trajectories.npz`` is the tolerance-checked reference of the tests;
+this is the stricter, local check.)
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401  (registers the environments)
-from baselines import CONTROLLERS
+from baselines import AFFTCFIC, AFIC, CONTROLLERS, AFFTCFICConfig, AFICConfig
 
 Signals = dict[str, np.ndarray]
 
@@ -116,6 +123,88 @@ def residual_loop(seed: int = 3, **kwargs: Any) -> Signals:
                        duration=3.0, **kwargs)
 
 
+def _with_last(rows: dict[str, list], ctrl: Any) -> None:
+    for key, value in ctrl.last.items():
+        rows.setdefault(f"last/{key}", []).append(np.array(value, dtype=float))
+
+
+def internals_loop(ctrl_of: Callable[[Any], Any], steps: int, reset_at: tuple[int, ...] = (),
+                   **env_kwargs: Any) -> Signals:
+    """``steps`` steps of ``ctrl_of(env)`` in ArmWall(``**env_kwargs``), seed 0: the
+    observation, the float32 action and every diagnostic of the controller's ``last``;
+    the controller restarts (``episode_start``) at the steps in ``reset_at``."""
+    env = gym.make("affenv/ArmWall-v0", **env_kwargs)
+    ctrl = ctrl_of(env)
+    obs, _ = env.reset(seed=0)
+    rows: dict[str, list] = {}
+    for k in range(steps):
+        action, _ = ctrl.predict(obs, episode_start=np.array([k == 0 or k in reset_at]))
+        rows.setdefault("obs", []).append(np.asarray(obs, dtype=np.float64))
+        rows.setdefault("act", []).append(np.asarray(action, dtype=np.float64))
+        _with_last(rows, ctrl)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()
+    return _stack(rows)
+
+
+def batched_loop(cls: Any, num_envs: int = 6, steps: int = 3000) -> Signals:
+    """The batched controller ``cls`` on ``num_envs`` native vector envs, one row
+    restarting every 700 steps (in turn): actions and diagnostics."""
+    envs = gym.make_vec("affenv/ArmWall-v0", num_envs=num_envs)
+    ctrl = cls.from_env(envs)
+    obs, _ = envs.reset(seed=0)
+    rows: dict[str, list] = {}
+    for k in range(steps):
+        start = np.zeros(num_envs, dtype=bool)
+        start[k % num_envs] = k % 700 == 699
+        action, _ = ctrl.predict(obs, episode_start=start)
+        rows.setdefault("act", []).append(np.asarray(action, dtype=np.float64))
+        _with_last(rows, ctrl)
+        obs, *_ = envs.step(action)
+    envs.close()
+    return _stack(rows)
+
+
+def zero_action_residual_loop(steps: int = 300) -> Signals:
+    """The residual env (defaults) with the zero action: observations and rewards."""
+    env = gym.make("affenv/ArmWallResidual-v0")
+    obs, _ = env.reset(seed=0)
+    rows: dict[str, list] = {}
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(zero)
+        rows.setdefault("obs", []).append(np.asarray(obs, dtype=np.float64))
+        rows.setdefault("reward", []).append(float(reward))
+        if terminated or truncated:
+            break
+    env.close()
+    return _stack(rows)
+
+
+def _internals_loops() -> dict[str, Callable[[], Signals]]:
+    rng = np.random.default_rng(5)
+    initial = (rng.normal(size=(2, 5, 2)), rng.normal(size=(2, 5, 2)), rng.normal(size=(2, 5)))
+    return {
+        "internals/AFFTCFIC_rigid_ff05": lambda: internals_loop(
+            lambda env: AFFTCFIC.from_env(env, AFFTCFICConfig(force_feedforward=0.5)),
+            10_000, wall="rigid"),
+        "internals/AFFTCFIC_phi2": lambda: internals_loop(
+            lambda env: AFFTCFIC.from_env(env, AFFTCFICConfig(differentiator_output="phi2")),
+            3000),
+        "internals/AFFTCFIC_init_restart": lambda: internals_loop(
+            lambda env: AFFTCFIC.from_env(env, AFFTCFICConfig(
+                initial_weights=initial, k1=(5.0, 7.0), kr=(0.2, 0.0))), 5000,
+            reset_at=(1500,)),
+        "internals/AFIC_init_restart": lambda: internals_loop(
+            lambda env: AFIC.from_env(env, AFICConfig(initial_weights=initial)), 5000,
+            reset_at=(1500,)),
+        "internals/batch_AFFTCFIC": lambda: batched_loop(AFFTCFIC),
+        "internals/batch_AFIC": lambda: batched_loop(AFIC),
+    }
+
+
 def loops() -> dict[str, Callable[[], Signals]]:
     """Every recorded loop: name -> a function that runs it."""
     out: dict[str, Callable[[], Signals]] = {}
@@ -144,6 +233,8 @@ def loops() -> dict[str, Callable[[], Signals]]:
     out["residual/human_hard"] = lambda: random_loop(
         "affenv/ArmHumanResidual-v0", steps=200, scale=1.0, seed=9, duration=2.0,
         scenario="hard", residual="impedance")
+    out["residual/zero_action"] = zero_action_residual_loop
+    out.update(_internals_loops())
     return out
 
 

@@ -148,6 +148,63 @@ def bars(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
+PERFECT = "a perfect controller (cost 0 on every seed)"
+
+
+def perfect_controller_bars(results: dict[str, Any]) -> dict[str, Any]:
+    """The bars of :func:`bars` for a controller whose cost is 0 on every held-out seed
+    (win rate 1, no failures). A bar it misses cannot be met by any method on these seeds:
+    a paired Student-t interval widens with the spread of the differences, and against a
+    heavy-tailed reference a controller that removes the reference's worst seeds makes
+    exactly that spread. Per bar, also the upper end of its interval (``*_upper``)."""
+    from agents.compare import BASE, CONSTANT
+    from baselines.statistics import paired_difference
+
+    row: dict[str, Any] = {}
+    for preset in BASE_BAR_PRESETS:
+        if preset in results:
+            base = [s["cost"] for s in results[preset][BASE]["per_seed"]]
+            pc = paired_difference(np.zeros(len(base)), base)
+            row[preset] = bool(pc["mean"] + pc["ci95"] < 0)
+            row[f"{preset}_upper"] = pc["mean"] + pc["ci95"]
+    if "nominal" in results:
+        row["nominal"] = True
+    row["base_bar"] = all(row[p] for p in BASE_BAR_PRESETS if p in row)
+    for preset in CONSTANT_BAR_PRESETS:
+        if preset in results and CONSTANT in results[preset]:
+            const = [s["cost"] for s in results[preset][CONSTANT]["per_seed"]]
+            pc = paired_difference(np.zeros(len(const)), const)
+            row[f"vs_constant_{preset}"] = bool(pc["mean"] + pc["ci95"] < 0)
+            row[f"vs_constant_{preset}_upper"] = pc["mean"] + pc["ci95"]
+    row["constant_bar"] = all(row.get(f"vs_constant_{p}", False) for p in CONSTANT_BAR_PRESETS)
+    return row
+
+
+def unattainable_note(results: dict[str, Any], perfect: dict[str, Any]) -> str:
+    """One sentence per bar that no controller can meet on these seeds, with the numbers."""
+    from agents.compare import BASE, CONSTANT
+
+    lines = []
+    for key, reference, preset in (
+            [(p, BASE, p) for p in BASE_BAR_PRESETS]
+            + [(f"vs_constant_{p}", CONSTANT, p) for p in CONSTANT_BAR_PRESETS]):
+        if key in perfect and not perfect[key]:
+            costs = sorted((s["cost"] for s in results[preset][reference]["per_seed"]),
+                           reverse=True)
+            lines.append(
+                f"- `{preset}` against {reference}: a controller with cost 0 on every seed "
+                f"would have a paired interval reaching {perfect[key + '_upper']:+.3g}; "
+                f"{reference}'s costs on these {len(costs)} seeds are heavy-tailed (largest "
+                f"{', '.join(f'{c:.3g}' for c in costs[:3])}, median "
+                f"{float(np.median(costs)):.3g}).\n")
+    if not lines:
+        return ""
+    return ("\nThe last row is a controller whose cost is 0 on every seed. **A bar it misses "
+            "cannot be met by any method on these held-out seeds** (the paired Student-t "
+            "interval is as wide as the reference's worst seeds make it, and a method that "
+            "removes those seeds' cost widens it most):\n\n" + "".join(lines))
+
+
 def bars_table(table: dict[str, dict[str, Any]]) -> str:
     cols = [*BASE_BAR_PRESETS, "nominal", "base_bar", *(f"vs_constant_{p}" for p in
                                                          CONSTANT_BAR_PRESETS), "constant_bar"]
@@ -158,21 +215,46 @@ def bars_table(table: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def ratio_table(rows: dict[str, Any]) -> str:
+    """Per method of one preset: the paired difference and win rate against the
+    constant-gain correction, and the geometric-mean cost ratios against the base and the
+    constant-gain correction (:func:`baselines.statistics.paired_ratio`), which read the
+    typical seed where the paired differences are dominated by a few blow-ups."""
+    from agents.compare import BASE, CONSTANT
+    from baselines.statistics import paired_ratio
+
+    def costs(label: str) -> list[float]:
+        return [s["cost"] for s in rows[label]["per_seed"]]
+
+    def ratio(label: str, reference: str) -> str:
+        r = paired_ratio(costs(label), costs(reference))
+        return f"{r['ratio']:.3g} [{r['low']:.3g}, {r['high']:.3g}]"
+
+    lines = ["\n| method | paired diff vs constant-gain | win rate vs constant | cost ratio vs "
+             "base [95 % CI] | cost ratio vs constant [95 % CI] |\n|---|---|---|---|---|\n"]
+    for label, entry in rows.items():
+        if label == BASE:
+            continue
+        pc = entry.get("paired_vs_constant")
+        vs_constant = (f"{pc['mean_diff']:+.3g} ± {pc['ci95']:.2g} | {pc['win_rate']:.2f}"
+                       if pc else "- | -")
+        lines.append(f"| {label} | {vs_constant} | {ratio(label, BASE)} | "
+                     f"{ratio(label, CONSTANT) if label != CONSTANT else '-'} |\n")
+    return "".join(lines)
+
+
 def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
     from agents.compare import results_table
 
-    parts = ["\n#### The bars (issue 13): met?\n\n", bars_table(bars(results))]
+    perfect = perfect_controller_bars(results)
+    parts = ["\n#### The bars (issue 13): met?\n\n",
+             bars_table({**bars(results), PERFECT: perfect}),
+             unattainable_note(results, perfect)]
     for preset, rows in results.items():
         n = len(next(iter(rows.values()))["per_seed"])
         parts.append(f"\n#### scenario `{preset}` ({n} held-out seed{'s' * (n > 1)})\n\n")
         parts.append(results_table(rows))
-        extra = [(label, e["paired_vs_constant"]) for label, e in rows.items()
-                 if "paired_vs_constant" in e]
-        if extra:
-            parts.append("\n| method | paired diff vs constant-gain | win rate vs constant |\n"
-                         "|---|---|---|\n")
-            parts += [f"| {label} | {pc['mean_diff']:+.3g} ± {pc['ci95']:.2g} | "
-                      f"{pc['win_rate']:.2f} |\n" for label, pc in extra]
+        parts.append(ratio_table(rows))
         if across.get(preset):
             parts.append("\n| configuration | IQM of mean cost over training seeds | 95 % "
                          "bootstrap CI |\n|---|---|---|\n")
@@ -273,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
                 "total_timesteps": rep.get("total_timesteps"),
                 "agent_steps_per_second": rep.get("agent_steps_per_second")}
     args.json.write_text(json.dumps(jsonable({"meta": meta, "bars": bars(results),
+                                              "perfect_controller_bars":
+                                                  perfect_controller_bars(results),
                                               "across_training_seeds": across,
                                               "results": results}), indent=1) + "\n")
     references = {}

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -123,14 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs += payload_jobs(args.controllers)
     try:
         done = run_jobs(jobs, execution, store=store, desc="robustness study")
-    except ex.SweepError as err:
-        print(f"{err}\nthe other jobs are kept in {store}/: fix the cause and run the same "
-              f"command with --resume", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"interrupted; the finished jobs are kept in {store}/: run the same command "
-              f"with --resume to finish", file=sys.stderr)
-        return 130
+    except (ex.SweepError, KeyboardInterrupt) as err:
+        return ex.report_stopped("robustness_study.py", err, store)
     sections: list[str] = []
     raw: dict[str, Any] = {}
     for preset in args.presets:

@@ -489,6 +489,8 @@ def test_train_writes_run_folder(tmp_path):
         assert (run / name).exists(), name
     report = json.loads((run / "report.json").read_text())
     assert report["total_timesteps"] == 80 and report["paired_cost"]["n"] == 1
+    # the budget in CPU time: training here, validation in its (asynchronous) worker
+    assert report["train_cpu_seconds"] > 0 and report["validation_cpu_seconds"] > 0
     config = json.loads((run / "config.json").read_text())
     assert config["hyperparams"]["algorithm"]["learning_starts"] == 20
     assert json.loads((run / "versions.json").read_text())["stable-baselines3"]

@@ -399,3 +399,17 @@ def test_affenv_eval_on_local_ray_writes_the_serial_per_seed_metrics(tmp_path):
     assert ray_metrics == _without_timing(serial_out / "metrics.json")
     assert [len(e["per_seed"]) for e in ray_metrics.values()] == [6, 6]
     assert sorted(p.name for p in ray_out.iterdir()) == ["metrics.json", "metrics.md"]
+
+
+def test_a_stopped_sweep_says_what_failed_and_how_to_finish(tmp_path, capsys):
+    failed = SweepError([ex.JobFailure("hard_PD_seed3", "ValueError: boom")], {"other": 1})
+    assert ex.report_stopped("affenv-eval", failed, tmp_path / "jobs") == 1
+    err = capsys.readouterr().err
+    assert "hard_PD_seed3: ValueError: boom" in err and "1 of 2 jobs failed" in err
+    assert f"{tmp_path / 'jobs'}/" in err and "--resume" in err
+    assert ex.report_stopped("affenv-train", KeyboardInterrupt(), tmp_path, kept="runs") == 130
+    err = capsys.readouterr().err
+    assert err.startswith("affenv-train: interrupted; the finished runs are kept in")
+    assert ex.report_stopped("affenv-eval-residual", KeyboardInterrupt(), None) == 130
+    err = capsys.readouterr().err
+    assert "nothing was kept" in err and "--resume" not in err

@@ -13,7 +13,7 @@ from affenv.metrics import (
     settling_time,
 )
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
-from baselines.statistics import aggregate, mean_ci, paired_difference
+from baselines.statistics import aggregate, mean_ci, paired_difference, paired_ratio
 
 
 def synthetic(t, **overrides):
@@ -84,6 +84,24 @@ def test_mean_ci_is_student_t():
                                                  rel=1e-4)
     assert mean_ci([5.0]) == (5.0, 0.0)
     assert all(math.isnan(v) for v in mean_ci([]))
+
+
+def test_paired_ratio_is_a_geometric_mean_that_a_blow_up_does_not_dominate():
+    base = np.array([2.0] * 19 + [200.0])  # one blow-up seed in 20
+    half = paired_ratio(base / 2, base)  # half the cost on every seed
+    assert half["ratio"] == pytest.approx(0.5) and half["n"] == 20
+    assert half["low"] == pytest.approx(0.5) and half["high"] == pytest.approx(0.5)
+    fixed = np.ones(20)  # halves the typical seed, removes the blow-up
+    r = paired_ratio(fixed, base)
+    log_ratios = np.log(fixed / base)
+    assert r["ratio"] == pytest.approx(np.exp(log_ratios.mean()))
+    mean, halfwidth = mean_ci(log_ratios)
+    assert (r["low"], r["high"]) == pytest.approx((np.exp(mean - halfwidth),
+                                                   np.exp(mean + halfwidth)))
+    assert r["high"] < 1.0  # below 1 although the paired difference's interval includes 0
+    d = paired_difference(fixed, base)
+    assert d["mean"] + d["ci95"] > 0
+    assert paired_ratio([0.0, np.nan], [1.0, 1.0])["n"] == 0  # no positive finite pair
 
 
 def test_paired_difference_counts_a_tie_half_and_reports_ties():
