@@ -32,6 +32,8 @@ def ship(run: Path, name: str) -> dict:
     evals = np.load(run / "eval" / "evaluations.npz")
     cost = (-evals["results"] / evals["ep_lengths"]).mean(axis=1)
     best = int(np.argmin(cost))
+    # a run stopped before its end has no report: it trained up to its last validation
+    trained = int(report.get("total_timesteps") or evals["timesteps"][-1])
     folder = PRETRAINED / name
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run / "best" / "best_model.zip", folder / "model.zip")
@@ -41,10 +43,15 @@ def ship(run: Path, name: str) -> dict:
         "training_seed": config["seed"],
         "command": (f"affenv-train --algo {config['algo']} --hyperparams "
                     f"agents/hyperparams/{Path(config['hyperparams']['path']).name} "
-                    f"--seed {config['seed']}{' --no-base' if config['no_base'] else ''}"),
+                    f"--seed {config['seed']} --timesteps {trained}"
+                    f"{' --no-base' if config['no_base'] else ''}"),
         "hyperparams": config["hyperparams"],
         "train_seconds": report.get("train_seconds"),
-        "total_timesteps": report.get("total_timesteps"),
+        "train_cpu_seconds": report.get("train_cpu_seconds"),
+        "validation_cpu_seconds": report.get("validation_cpu_seconds"),
+        "total_timesteps": trained,
+        **({} if report else {"stopped": f"stopped after {trained} of "
+                                          f"{config['run']['total_timesteps']} agent steps"}),
         "selected_at_step": int(evals["timesteps"][best]),
         "validation_cost": float(cost[best]),
         "validation_seeds": config.get("validation_seeds"),
