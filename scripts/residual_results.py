@@ -153,30 +153,29 @@ PERFECT = "a perfect controller (cost 0 on every seed)"
 
 def perfect_controller_bars(results: dict[str, Any]) -> dict[str, Any]:
     """The bars of :func:`bars` for a controller whose cost is 0 on every held-out seed
-    (win rate 1, no failures). A bar it misses cannot be met by any method on these seeds:
-    a paired Student-t interval widens with the spread of the differences, and against a
-    heavy-tailed reference a controller that removes the reference's worst seeds makes
-    exactly that spread. Per bar, also the upper end of its interval (``*_upper``)."""
+    (win rate 1, no failures), scored by :func:`bars` itself. A bar it misses cannot be met
+    by any method on these seeds: a paired Student-t interval widens with the spread of the
+    differences, and against a heavy-tailed reference a controller that removes the
+    reference's worst seeds makes exactly that spread. Per bar, also the upper end of its
+    interval (``*_upper``)."""
     from agents.compare import BASE, CONSTANT
-    from baselines.statistics import paired_difference
+    from agents.evaluation import paired_comparison
 
-    row: dict[str, Any] = {}
-    for preset in BASE_BAR_PRESETS:
-        if preset in results:
-            base = [s["cost"] for s in results[preset][BASE]["per_seed"]]
-            pc = paired_difference(np.zeros(len(base)), base)
-            row[preset] = bool(pc["mean"] + pc["ci95"] < 0)
-            row[f"{preset}_upper"] = pc["mean"] + pc["ci95"]
-    if "nominal" in results:
-        row["nominal"] = True
-    row["base_bar"] = all(row[p] for p in BASE_BAR_PRESETS if p in row)
-    for preset in CONSTANT_BAR_PRESETS:
-        if preset in results and CONSTANT in results[preset]:
-            const = [s["cost"] for s in results[preset][CONSTANT]["per_seed"]]
-            pc = paired_difference(np.zeros(len(const)), const)
-            row[f"vs_constant_{preset}"] = bool(pc["mean"] + pc["ci95"] < 0)
-            row[f"vs_constant_{preset}_upper"] = pc["mean"] + pc["ci95"]
-    row["constant_bar"] = all(row.get(f"vs_constant_{p}", False) for p in CONSTANT_BAR_PRESETS)
+    scored: dict[str, dict[str, Any]] = {}
+    for preset, rows in results.items():
+        zero = {"per_seed": [{"seed": s["seed"], "cost": 0.0} for s in rows[BASE]["per_seed"]],
+                "summary": {"cost": 0.0, "failures": 0}}
+        zero["paired"] = paired_comparison(zero["per_seed"], rows[BASE]["per_seed"])
+        if CONSTANT in rows:
+            zero["paired_vs_constant"] = paired_comparison(zero["per_seed"],
+                                                           rows[CONSTANT]["per_seed"])
+        scored[preset] = {BASE: rows[BASE], PERFECT: zero}
+    row = bars(scored)[PERFECT]
+    for preset, rows in scored.items():  # the interval bars only (not the nominal cost)
+        for key, pc in ((preset, rows[PERFECT]["paired"]),
+                        (f"vs_constant_{preset}", rows[PERFECT].get("paired_vs_constant"))):
+            if key in row and key != "nominal" and pc is not None:
+                row[f"{key}_upper"] = pc["mean_diff"] + pc["ci95"]
     return row
 
 
