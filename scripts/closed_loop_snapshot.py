@@ -85,7 +85,8 @@ def controller_loop(env_id: str, name: str, seed: int = 0, **kwargs: Any) -> Sig
 
 def random_loop(env_id: str, steps: int, scale: float, seed: int = 0,
                 **kwargs: Any) -> Signals:
-    """Seeded uniform random actions in ``[-scale, scale]``, resetting at episode ends."""
+    """Seeded uniform random actions in ``[-scale, scale]`` (``scale=0``: the zero action),
+    resetting at episode ends."""
     env = gym.make(env_id, **kwargs)
     rng = np.random.default_rng(seed)
     obs, info = env.reset(seed=seed)
@@ -167,22 +168,6 @@ def batched_loop(cls: Any, num_envs: int = 6, steps: int = 3000) -> Signals:
     return _stack(rows)
 
 
-def zero_action_residual_loop(steps: int = 300) -> Signals:
-    """The residual env (defaults) with the zero action: observations and rewards."""
-    env = gym.make("affenv/ArmWallResidual-v0")
-    obs, _ = env.reset(seed=0)
-    rows: dict[str, list] = {}
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
-    for _ in range(steps):
-        obs, reward, terminated, truncated, _ = env.step(zero)
-        rows.setdefault("obs", []).append(np.asarray(obs, dtype=np.float64))
-        rows.setdefault("reward", []).append(float(reward))
-        if terminated or truncated:
-            break
-    env.close()
-    return _stack(rows)
-
-
 def _internals_loops() -> dict[str, Callable[[], Signals]]:
     rng = np.random.default_rng(5)
     initial = (rng.normal(size=(2, 5, 2)), rng.normal(size=(2, 5, 2)), rng.normal(size=(2, 5)))
@@ -233,7 +218,8 @@ def loops() -> dict[str, Callable[[], Signals]]:
     out["residual/human_hard"] = lambda: random_loop(
         "affenv/ArmHumanResidual-v0", steps=200, scale=1.0, seed=9, duration=2.0,
         scenario="hard", residual="impedance")
-    out["residual/zero_action"] = zero_action_residual_loop
+    out["residual/zero_action"] = lambda: random_loop("affenv/ArmWallResidual-v0",
+                                                      steps=300, scale=0.0)
     out.update(_internals_loops())
     return out
 
