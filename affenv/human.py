@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from affenv.validation import check_number
+
 Vec2 = tuple[float, float]
 
 HUMAN_EVENT_KINDS = ("push", "sustained", "tremor")
@@ -117,8 +119,7 @@ def sample_human_profile(
     if not kinds or unknown:
         raise ValueError(f"human_events must be a non-empty subset of {HUMAN_EVENT_KINDS}, "
                          f"got {kinds!r}")
-    if not (math.isfinite(force_scale) and force_scale >= 0):
-        raise ValueError(f"human_force_scale must be >= 0 and finite, got {force_scale}")
+    check_number("human_force_scale", force_scale, nonnegative=True)
     lo, hi = n_events
     count = int(rng.integers(lo, hi + 1))
     events: list[Push | SustainedForce | Tremor] = []

@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from affenv.validation import check_number
+
 FloatArray = NDArray[np.float64]
 
 STANDARD_GRAVITY = 9.81
@@ -105,10 +107,8 @@ class ArmParameters:
         set_(self, "joint_coulomb_friction",
              _pair("joint_coulomb_friction", self.joint_coulomb_friction, minimum=0.0,
                    strict=False))
-        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0.0):
-            raise ValueError(f"payload_mass must be >= 0 kg and finite, got {self.payload_mass}")
-        if not (math.isfinite(self.gravity) and self.gravity >= 0.0):
-            raise ValueError(f"gravity must be >= 0 m/s^2 and finite, got {self.gravity}")
+        check_number("payload_mass", self.payload_mass, nonnegative=True, unit="kg")
+        check_number("gravity", self.gravity, nonnegative=True, unit="m/s^2")
         set_(self, "payload_mass", float(self.payload_mass))
         set_(self, "gravity", float(self.gravity))
         # Link 2 with the payload folded in: one rigid body with combined mass, centroid

@@ -25,14 +25,13 @@ from typing import Any
 import numpy as np
 
 from affenv.model import ArmParameters
+from affenv.validation import check_range
 
 Range = tuple[float, float]
 
 
 def _check(name: str, value: float, lo: float, hi: float = math.inf) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
-        upper = "inf" if math.isinf(hi) else f"{hi}"
-        raise ValueError(f"scenario parameter {name} must lie in [{lo}, {upper}], got {value!r}")
+    check_range(f"scenario parameter {name}", value, lo, hi)
 
 
 @dataclass(frozen=True)

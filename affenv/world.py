@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import pymunk
 
 from affenv.model import ArmParameters
+from affenv.validation import check_number
 
 EE_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
@@ -69,14 +70,14 @@ class WallParameters:
     def __post_init__(self) -> None:
         if self.model not in WALL_MODELS:
             raise ValueError(f"wall must be one of {WALL_MODELS} or None, got {self.model!r}")
-        if not math.isfinite(self.position):
-            raise ValueError(f"wall_x must be finite, got {self.position}")
-        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
-            raise ValueError(f"wall_stiffness must be > 0 N/m and finite, got {self.stiffness}")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"wall_damping must be >= 0 N s/m and finite, got {self.damping}")
-        if not (math.isfinite(self.friction) and self.friction >= 0):
-            raise ValueError(f"wall_friction must be >= 0 and finite, got {self.friction}")
+        checked = {"position": check_number("wall_x", self.position, unit="m"),
+                   "stiffness": check_number("wall_stiffness", self.stiffness, positive=True,
+                                             unit="N/m"),
+                   "damping": check_number("wall_damping", self.damping, nonnegative=True,
+                                           unit="N s/m"),
+                   "friction": check_number("wall_friction", self.friction, nonnegative=True)}
+        for name, value in checked.items():  # frozen: floats, not the strings float() took
+            object.__setattr__(self, name, value)
 
 
 class _ImpulseSensor:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from affenv.reporting import jsonable, package_versions
+from affenv.validation import check_range
 from baselines import execution as ex
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
@@ -126,9 +127,9 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if not (0 <= seed and seed + n_envs <= TRAIN_SEED_LIMIT):
         raise ValueError(f"training seeds seed..seed+n_envs-1 must lie below "
                          f"{TRAIN_SEED_LIMIT} (held-out scenario seeds start there)")
-    if n_test is not None and not 1 <= n_test <= len(TEST_SEEDS):
-        raise ValueError(f"n_test must lie in [1, {len(TEST_SEEDS)}] (the held-out test "
-                         f"seeds), got {n_test}")
+    if n_test is not None:
+        check_range("n_test", n_test, 1, len(TEST_SEEDS), integer=True,
+                    why=" (the number of held-out test seeds to score)")
     kwargs = {**hp.get("env", {}), **(env_kwargs or {})}
     if no_base:
         kwargs.update(NO_BASE_KWARGS)

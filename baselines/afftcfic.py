@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from affenv.validation import check_range
 from baselines import laws
 from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms, ObservableState
 from baselines.common import (
@@ -95,9 +96,7 @@ class AFFTCFIC(ObservableState, Controller):
         self.s1 = as_gain("s1", cfg.s1)
         self.s2 = as_gain("s2", cfg.s2)
         self.kr = as_gain("kr", cfg.kr)
-        if not 0.0 < cfg.beta <= 1.0:
-            raise ValueError(f"beta must lie in (0, 1], got {cfg.beta!r}")
-        self.beta = float(cfg.beta)
+        self.beta = check_range("beta", cfg.beta, 0.0, 1.0, low_open=True)
         (self.basis_d, self.basis_c, self.basis_g), self.model = cfg.build(self.dt)
         # The blocks check and hold the filter's and the compensation's parameters; their
         # state for this controller is kept in `state` by the compiled law.

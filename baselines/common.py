@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from affenv.observation import OBSERVATION_SIZE, Observation
+from affenv.validation import check_number
 from baselines.laws import sign, signed_power, sqrt  # noqa: F401  (re-exported)
 
 FloatArray = NDArray[np.float64]
@@ -54,11 +55,7 @@ def as_gain(name: str, value: Gain) -> FloatArray:
 
 def as_positive_scalar(name: str, value: float, *, allow_zero: bool = False) -> float:
     """A finite scalar that must be > 0 (or >= 0 with ``allow_zero``)."""
-    v = float(value)
-    if not np.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        op = ">=" if allow_zero else ">"
-        raise ValueError(f"{name} must be finite and {op} 0, got {value!r}")
-    return v
+    return check_number(name, value, positive=not allow_zero, nonnegative=allow_zero)
 
 
 def _is_vector_env(env: Any) -> bool:

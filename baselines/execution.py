@@ -408,6 +408,16 @@ def _pool_round(queue: list[Job], limit: int, context: Any, done: Done,
     return broken
 
 
+def local_ray_options(cpus: int) -> dict[str, Any]:
+    """The ``ray.init`` keywords of the local Ray that the ray backend starts: ``cpus``
+    CPUs, no dashboard, workers at nice 0. Ray starts its workers at nice 15 so that they
+    yield to its own daemons on an oversubscribed node; a local Ray started here has one
+    worker per CPU and the workers are the work (nice 0: episodes 8 % faster, the median of
+    6 interleaved rounds in docs/scale.md)."""
+    return {"num_cpus": cpus, "include_dashboard": False, "logging_level": "WARNING",
+            "_system_config": {"worker_niceness": 0}}
+
+
 def _run_ray(jobs: Sequence[Job], execution: Execution, done: Done, failed: Failed) -> None:
     """Ray tasks (one CPU each, retried :data:`MAX_RETRIES` times if their worker dies).
     Connects to ``execution.ray_address`` or starts a local Ray with ``workers`` CPUs;
@@ -424,8 +434,7 @@ def _run_ray(jobs: Sequence[Job], execution: Execution, done: Done, failed: Fail
         if address is not None:
             ray.init(address=address, logging_level="WARNING")
         else:
-            ray.init(num_cpus=execution.workers or os.cpu_count() or 1,
-                     include_dashboard=False, logging_level="WARNING")
+            ray.init(**local_ray_options(execution.workers or os.cpu_count() or 1))
     limit = execution.workers if address is not None and execution.workers else len(jobs)
     task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False)(call)
     in_flight: dict[Any, Job] = {}

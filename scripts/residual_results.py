@@ -263,7 +263,7 @@ def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from affenv.reporting import write_marked_block
+    from affenv.reporting import parse_seeds, write_marked_block
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -272,6 +272,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--which", choices=["best", "last"], default="best")
     p.add_argument("--presets", nargs="+", default=None)
     p.add_argument("--seeds", type=int, default=20, help="held-out test seeds per preset")
+    p.add_argument("--test-seeds", type=parse_seeds, default=None, metavar="A-B",
+                   help="score these held-out seeds instead of the first --seeds of "
+                        "10000-10019 (each >= 10000 and not a validation seed 20000-20009), "
+                        "e.g. 10000-10099 for a larger test set")
+    p.add_argument("--no-figure", action="store_true", help="do not redraw the learning curve")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--cache", type=Path, default=None,
                    help="keep each finished (preset, method) result here and reuse it")
@@ -282,11 +287,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--figure", type=Path, default=ROOT / "docs" / "residual_learning_curve.png")
     args = p.parse_args(argv)
     from agents.compare import BASE, CONSTANT
-    from agents.evaluation import PRESET_NAMES, TEST_SEEDS
+    from agents.evaluation import PRESET_NAMES, TEST_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
 
     presets = args.presets or list(PRESET_NAMES)
     if not 1 <= args.seeds <= len(TEST_SEEDS):
         p.error(f"--seeds must lie in [1, {len(TEST_SEEDS)}]")
+    test_seeds = list(TEST_SEEDS[:args.seeds])
+    if args.test_seeds is not None:
+        bad = [s for s in args.test_seeds if s < TRAIN_SEED_LIMIT or s in VALIDATION_SEEDS]
+        if bad:
+            p.error(f"--test-seeds must be held out: >= {TRAIN_SEED_LIMIT} (training seeds "
+                    f"lie below) and not the validation seeds {VALIDATION_SEEDS[0]}-"
+                    f"{VALIDATION_SEEDS[-1]}; got {bad[:5]}")
+        test_seeds = list(args.test_seeds)
     runs: list[Path] = []
     for folder in args.runs:
         runs += ([folder] if (folder / "config.json").is_file()
@@ -301,9 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         label = f"{config} seed {seed}"
         methods[label] = {"kind": "run", "path": str(run), "which": args.which}
         configs[config].append(label)
-    jobs = [(preset, label, spec, [0] if preset == "nominal" else
-             list(TEST_SEEDS[:args.seeds])) for preset in presets
-            for label, spec in methods.items()]
+    jobs = [(preset, label, spec, [0] if preset == "nominal" else test_seeds)
+            for preset in presets for label, spec in methods.items()]
     jobs.sort(key=lambda job: job[0] == "nominal")  # jobs[0] has the test seeds
     if args.only is not None and args.cache is None:
         p.error("--only needs --cache")
@@ -316,7 +328,10 @@ def main(argv: list[str] | None = None) -> int:
     def cached(preset: str, label: str) -> Path | None:
         if args.cache is None:
             return None
-        return args.cache / f"{preset}__{label.replace(' ', '_')}__{len(jobs[0][3])}.json"
+        # the first n of TEST_SEEDS keep their short name (the caches of earlier runs)
+        key = (str(len(test_seeds)) if test_seeds == list(TEST_SEEDS[:len(test_seeds)])
+               else f"{test_seeds[0]}-{test_seeds[-1]}_{len(test_seeds)}")
+        return args.cache / f"{preset}__{label.replace(' ', '_')}__{key}.json"
 
     todo = []
     for job in jobs:
@@ -343,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"command": "python scripts/residual_results.py "
                        + " ".join(sys.argv[1:] if argv is None else argv),
             "runs": [str(r) for r in runs], "model": args.which,
-            "test_seeds": list(TEST_SEEDS[:args.seeds]),
+            "test_seeds": test_seeds,
             "eval_seconds": time.perf_counter() - start}
     for run in runs:
         report = run / "report.json"
@@ -359,14 +374,16 @@ def main(argv: list[str] | None = None) -> int:
                                               "across_training_seeds": across,
                                               "results": results}), indent=1) + "\n")
     references = {}
-    if "train" in results:
+    if "train" in results and not args.no_figure:
         val_costs = _validation_references()
         references = {f"{BASE} (validation)": val_costs[0],
                       f"{CONSTANT} (validation)": val_costs[1]}
-    learning_curve_figure(runs, references, args.figure)
+    if not args.no_figure:
+        learning_curve_figure(runs, references, args.figure)
     write_marked_block(args.doc, markdown(results, across))
     print(markdown(results, across))
-    print(f"{meta['eval_seconds']:.0f} s; wrote {args.json}, {args.figure}, {args.doc}")
+    figure = "" if args.no_figure else f"{args.figure}, "
+    print(f"{meta['eval_seconds']:.0f} s; wrote {args.json}, {figure}{args.doc}")
     return 0
 
 

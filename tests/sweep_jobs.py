@@ -65,6 +65,11 @@ def wait_to_be_killed(x: int, marker_dir: str) -> int:
     return 7 * x
 
 
+def niceness() -> int:
+    """The scheduling priority of the process that runs the job."""
+    return os.getpriority(os.PRIO_PROCESS, 0)
+
+
 def episode_jobs() -> list[Any]:
     """Short evaluation episodes of affenv-eval (two controllers, hard preset)."""
     from baselines.evaluate import evaluation_jobs
@@ -104,17 +109,18 @@ def ray_driver(work: str) -> None:
     from its store with two more jobs (``<work>/resumed.pkl``)."""
     import ray
 
-    from baselines.execution import Execution, Job, run_jobs
+    from baselines.execution import Execution, Job, local_ray_options, run_jobs
 
     work_dir = Path(work)
     markers = str(work_dir / "markers")
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    ray.init(**local_ray_options(2))
     try:
         execution = Execution(backend="ray", workers=2, progress=False)
         jobs = [Job("killed", wait_to_be_killed, {"x": 6, "marker_dir": markers}),
                 *episode_jobs(),
                 *[Job(f"square{x}", square, {"x": x, "marker_dir": markers})
-                  for x in range(4)]]
+                  for x in range(4)],
+                Job("niceness", niceness, {})]
         first = run_jobs(jobs, execution, store=work_dir / "store")
         (work_dir / "ray.pkl").write_bytes(pickle.dumps(comparable(first)))
         more = [Job(f"square{x}", square, {"x": x, "marker_dir": markers}) for x in (4, 5)]

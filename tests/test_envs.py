@@ -233,6 +233,27 @@ def test_invalid_kwargs_raise_naming_parameter(kwargs, name):
         gym.make("affenv/ArmWall-v0", **kwargs)
 
 
+def test_one_validation_helper_names_the_parameter_its_range_and_unit():
+    from affenv.validation import check_number, check_range
+    from baselines import AFFTCFIC, AFFTCFICConfig
+
+    with pytest.raises(ValueError, match=r"wall_stiffness must be > 0 N/m and finite, got -5"):
+        gym.make("affenv/ArmWall-v0", wall="compliant", wall_stiffness=-5.0)
+    with pytest.raises(ValueError, match=r"gravity must be >= 0 m/s\^2 and finite"):
+        gym.make("affenv/ArmWall-v0", arm_params={"gravity": -9.81})
+    with pytest.raises(ValueError, match=r"beta must lie in \(0, 1\], got 1.5"):
+        AFFTCFIC(AFFTCFICConfig(beta=1.5), dt=1e-3)
+    assert check_range("beta", 1.0, 0.0, 1.0, low_open=True) == 1.0
+    with pytest.raises(ValueError, match=r"n must be an integer in \[1, 20\], got 2.0"):
+        check_range("n", 2.0, 1, 20, integer=True)
+    for bad in ("0.5", True, None, float("nan")):  # no strings, bools or NaN in a range
+        with pytest.raises(ValueError, match=r"x must lie in \[0, inf\]"):
+            check_range("x", bad, 0.0)
+    assert check_number("m", "2.5", positive=True, unit="kg") == 2.5
+    with pytest.raises(ValueError, match="m must be a number"):
+        check_number("m", "heavy")
+
+
 def test_free_env_rejects_wall_kwargs():
     with pytest.raises(ValueError, match="wall_x"):
         gym.make("affenv/ArmFree-v0", wall_x=0.7)

@@ -372,9 +372,9 @@ def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
                                             Execution(progress=False)))
     squares = {f"square{x}": repr(x ** 2 + 0.1 * x) for x in range(6)}
     on_ray = pickle.loads((tmp_path / "ray.pkl").read_bytes())
-    assert on_ray == {"killed": 42, **serial, **{k: squares[k] for k in
-                                                 ("square0", "square1", "square2",
-                                                  "square3")}}
+    # the local Ray's workers run at nice 0, as local processes do (local_ray_options)
+    assert on_ray == {"killed": 42, **serial, "niceness": 0,
+                      **{k: squares[k] for k in ("square0", "square1", "square2", "square3")}}
     resumed = pickle.loads((tmp_path / "resumed.pkl").read_bytes())
     assert resumed == {**on_ray, "square4": squares["square4"], "square5": squares["square5"]}
     # the resumed sweep ran only the two new jobs
