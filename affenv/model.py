@@ -107,10 +107,10 @@ class ArmParameters:
         set_(self, "joint_coulomb_friction",
              _pair("joint_coulomb_friction", self.joint_coulomb_friction, minimum=0.0,
                    strict=False))
-        check_number("payload_mass", self.payload_mass, nonnegative=True, unit="kg")
-        check_number("gravity", self.gravity, nonnegative=True, unit="m/s^2")
-        set_(self, "payload_mass", float(self.payload_mass))
-        set_(self, "gravity", float(self.gravity))
+        set_(self, "payload_mass",
+             check_number("payload_mass", self.payload_mass, nonnegative=True, unit="kg"))
+        set_(self, "gravity", check_number("gravity", self.gravity, nonnegative=True,
+                                           unit="m/s^2"))
         # Link 2 with the payload folded in: one rigid body with combined mass, centroid
         # and inertia about that centroid (parallel-axis theorem).
         l2 = self.link_lengths[1]

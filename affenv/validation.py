@@ -47,8 +47,7 @@ def check_range(name: str, value: Any, low: float, high: float = math.inf, *,
         upper = "inf" if math.isinf(high) else f"{high:g}"
         interval = f"{'(' if low_open else '['}{low:g}, {upper}{')' if high_open else ']'}"
         unit = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must {kind} {interval}{unit}, got {value!r}"
-                         + (f"{why}" if why else ""))
+        raise ValueError(f"{name} must {kind} {interval}{unit}, got {value!r}{why}")
     return int(value) if integer else number
 
 

@@ -373,12 +373,12 @@ def main(argv: list[str] | None = None) -> int:
                                                   perfect_controller_bars(results),
                                               "across_training_seeds": across,
                                               "results": results}), indent=1) + "\n")
-    references = {}
-    if "train" in results and not args.no_figure:
-        val_costs = _validation_references()
-        references = {f"{BASE} (validation)": val_costs[0],
-                      f"{CONSTANT} (validation)": val_costs[1]}
     if not args.no_figure:
+        references = {}
+        if "train" in results:
+            val_costs = _validation_references()
+            references = {f"{BASE} (validation)": val_costs[0],
+                          f"{CONSTANT} (validation)": val_costs[1]}
         learning_curve_figure(runs, references, args.figure)
     write_marked_block(args.doc, markdown(results, across))
     print(markdown(results, across))
