@@ -79,9 +79,10 @@ class ImpedanceReference:
 
     def reset(self) -> None:
         """Zero offset: the reference starts on the desired trajectory."""
-        self.e = [0.0, 0.0]
-        self.de = [0.0, 0.0]
-        self.dde = [0.0, 0.0]
+        # Tuples, not lists: this runs every physics step and tuples are cheaper to build.
+        self.e = (0.0, 0.0)
+        self.de = (0.0, 0.0)
+        self.dde = (0.0, 0.0)
 
     def step(self, tau_e: tuple[float, float] | list[float], dt: float) -> None:
         """Advance the offset by ``dt`` (s) under the measured force ``tau_e`` (N)."""
@@ -93,9 +94,9 @@ class ImpedanceReference:
         dde1 = a[2] * f0 + a[3] * f1
         de0 = de0 + dt * dde0
         de1 = de1 + dt * dde1
-        self.e = [e0 + dt * de0, e1 + dt * de1]
-        self.de = [de0, de1]
-        self.dde = [dde0, dde1]
+        self.e = (e0 + dt * de0, e1 + dt * de1)
+        self.de = (de0, de1)
+        self.dde = (dde0, dde1)
 
     def reference(self, x_d, xdot_d, xddot_d):
         """``(x_r, xdot_r, xddot_r)`` from the desired state and the current offset."""

@@ -41,6 +41,10 @@ _COLLISION_SLOP = 1e-4
 # The Body.torque property setter itself: assigning ``body.torque`` goes through pymunk's
 # Python-level ``__setattr__`` hook first, which doubles the cost of the call.
 _SET_TORQUE = pymunk.Body.torque.fset
+# The getters of Body.angle and Body.angular_velocity, called directly: 15 % cheaper than
+# the attribute lookup, which finds them through the type's descriptors every time.
+_GET_ANGLE = pymunk.Body.angle.fget
+_GET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fget
 # Signs of divergence: a pivot that opened by more than this (m) or joint speeds above
 # this (rad/s) mean the integration has blown up.
 MAX_PIVOT_GAP = 0.01
@@ -206,9 +210,10 @@ class ArmWorld:
 
     def joint_state(self) -> tuple[float, float, float, float]:
         """``(q1, q2, dq1, dq2)`` in rad and rad/s, as joint encoders would read them."""
-        a1 = self.link1.angle
-        w1 = self.link1.angular_velocity
-        return a1, self.link2.angle - a1, w1, self.link2.angular_velocity - w1
+        link1, link2 = self.link1, self.link2
+        a1 = _GET_ANGLE(link1)
+        w1 = _GET_ANGULAR_VELOCITY(link1)
+        return a1, _GET_ANGLE(link2) - a1, w1, _GET_ANGULAR_VELOCITY(link2) - w1
 
     def tip_state(self) -> tuple[float, float, float, float]:
         """True tip position (m) and velocity (m/s) of link 2's distal end."""

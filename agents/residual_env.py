@@ -51,7 +51,8 @@ from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.impedance import backward_difference
-from affenv.observation import FIELD_SLICES
+from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
+from affenv.record import INFO_SLICES, N_VALUES, pack_values
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
 from affenv.validation import check_choice, check_number, check_pair
 from baselines import CONTROLLERS
@@ -61,6 +62,10 @@ RESIDUAL_MODES = ("force", "impedance")
 _TAU_E = FIELD_SLICES["tau_e"]
 _X, _X_R, _X_D = FIELD_SLICES["x"], FIELD_SLICES["x_r"], FIELD_SLICES["x_d"]
 _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
+# The inner env's true values in its step record (affenv.record), what the cost charges.
+_V_X, _V_XDOT, _V_TAU_E = INFO_SLICES["x"], INFO_SLICES["xdot"], INFO_SLICES["tau_e"]
+_V_X_R, _V_X_D = INFO_SLICES["x_r"], INFO_SLICES["x_d"]
+_V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
 #: centre of the paper's circle (m): positions are observed relative to it
 _WORKSPACE_CENTRE = np.array([0.7, 0.7])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
@@ -538,6 +543,8 @@ class ArmResidualEnv(gym.Env):
         feedback = plan.impedance_mode or plan.corrected_force
         xdot_prev = self._xdot_prev
         o = self._inner_obs
+        inner = self.inner
+        last = self.n_inner - 1
         for _ in range(self.n_inner):
             base = self._base
             if feedback:
@@ -549,27 +556,38 @@ class ArmResidualEnv(gym.Env):
                     residual = residual + plan.learned_force
                 run.residual = residual
             command = np.clip(base + run.residual, -bound, bound)
-            obs, _, run.terminated, run.truncated, run.info = self.inner.step(command)
-            info = run.info
+            # The inner env's public step contract: its info dict is built only where it is
+            # used (recording, and the last physics step, whose info the agent step returns).
+            record = inner.advance(command)
             run.n += 1
+            run.terminated, run.truncated = record.terminated, record.truncated
             if run.terminated:
-                self._failure = info.get("failure") or "terminated"
+                run.info = inner.step_outputs(record)[1]
+                self._failure = record.failure or "terminated"
                 break
-            xddot = backward_difference(info["xdot"], xdot_prev, dt)
-            xdot_prev = info["xdot"]
-            r = impedance.residual(info["xddot_d"], info["xdot_d"], info["x_d"], xddot,
-                                   info["xdot"], info["x"], info["tau_e"])
-            track, force = step_cost(info["x"] - info["x_r"], r, np.array(info["in_contact"]),
-                                     self.error_scale, self.force_scale)
+            values = np.empty(N_VALUES)
+            pack_values(values, 0, *record.values)
+            obs = values[:OBSERVATION_SIZE].astype(np.float32)  # what inner.step returns
+            xdot = values[_V_XDOT]
+            xddot = backward_difference(xdot, xdot_prev, dt)
+            xdot_prev = xdot
+            r = impedance.residual(values[_V_XDDOT_D], values[_V_XDOT_D], values[_V_X_D],
+                                   xddot, xdot, values[_V_X], values[_V_TAU_E])
+            track, force = step_cost(values[_V_X] - values[_V_X_R], r,
+                                     np.array(record.in_contact), self.error_scale,
+                                     self.force_scale)
             run.add_cost(float(track), float(force), self.force_weight, self.cost_clip)
-            self._record(info, base, command - base)
+            if self.record or run.truncated or _ == last:
+                run.info = inner.step_outputs(record)[1]
+                self._record(run.info, base, command - base)
             o = self._inner_obs = obs.astype(np.float64)
-            self._t = float(info["t"])
+            self._t = record.t
             try:
                 self._base = self._base_command(obs, episode_start=False)
             except FloatingPointError as err:
                 self._failure = f"base controller diverged: {err}"
                 run.terminated = True
+                run.info = inner.step_outputs(record)[1]
                 break
             if run.truncated:
                 break

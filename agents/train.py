@@ -257,7 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--no-final-eval", action="store_true",
                    help="skip the held-out test evaluation in report.json")
-    p.add_argument("--n-test", type=int, default=None, help="held-out test seeds (1 to 20)")
+    p.add_argument("--n-test", type=int, default=None,
+                   help="held-out test seeds (1 to 20, agents.evaluation.TEST_SEEDS)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing run folder of the same name")
     p.add_argument("--verbose", type=int, default=0)
@@ -329,8 +330,11 @@ def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.n_test is not None and not 1 <= args.n_test <= 20:
-        parser.error(f"--n-test must lie in [1, 20] (the held-out test seeds), got {args.n_test}")
+    from agents.evaluation import TEST_SEEDS
+
+    if args.n_test is not None and not 1 <= args.n_test <= len(TEST_SEEDS):
+        parser.error(f"--n-test must lie in [1, {len(TEST_SEEDS)}] (the held-out test seeds), "
+                     f"got {args.n_test}")
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     if args.seeds is None:

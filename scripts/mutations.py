@@ -86,7 +86,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the 'after 2 s' RMS error taken over the whole run"),
     Mutation(
         "autoreset_returns_previous_observation", "affenv/envs/vector.py",
-        "_, info = env.reset()\n                values[i] = env.state_values()",
+        "_, info = env.reset()\n                pack_values(values, i * _ROW_BYTES, "
+        "*env.state_values())",
         "_, info = env.reset()\n                values[i] = previous[i]",
         "the vector env's autoreset step returns the last observation of the old episode"),
     Mutation(
@@ -213,7 +214,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- added: residual env
     Mutation(
         "residual_tracking_cost_against_x_d", "agents/residual_env.py",
-        'step_cost(info["x"] - info["x_r"], r,', 'step_cost(info["x"] - info["x_d"], r,',
+        "step_cost(values[_V_X] - values[_V_X_R], r,",
+        "step_cost(values[_V_X] - values[_V_X_D], r,",
         "the residual env's tracking cost against x_d instead of the reference x_r"),
     Mutation(
         "residual_acceleration_not_over_dt", "affenv/impedance.py",

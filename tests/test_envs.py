@@ -200,11 +200,13 @@ def test_non_finite_action_raises_and_leaves_state(env_id, bad):
     env = make(env_id).unwrapped
     env.reset(seed=0)
     env.step(np.array([5.0, 5.0], np.float32))
-    before = env._observation().copy()
+    # the base envs' values, or the residual envs' observation
+    state = env.state_values if hasattr(env, "state_values") else env._observation
+    before = np.array(state())
     t_before = env.time
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([bad, 0.0], np.float32))
-    np.testing.assert_array_equal(env._observation(), before)
+    np.testing.assert_array_equal(np.array(state()), before)
     assert env.time == t_before
 
 

@@ -321,7 +321,7 @@ def test_snapshot_before_any_reset_and_after_a_failure_is_exact():
     while not terminated:
         *_, terminated, _, info = env.step(np.array([1e6, -1e6], np.float32))
     clone = pickle.loads(pickle.dumps(env))
-    assert clone._failure == env._failure and np.array_equal(clone._last_obs, env._last_obs)
+    assert clone._failure == env._failure and clone._last_values == env._last_values
     with pytest.raises(RuntimeError, match="reset"):
         clone.step(np.zeros(2, np.float32))
 

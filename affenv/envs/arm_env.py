@@ -36,7 +36,7 @@ from affenv.human import HumanProfile
 from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_KEYS, N_VALUES, StepRecord
+from affenv.record import INFO_KEYS, N_VALUES, StepRecord, pack_values
 from affenv.scenarios import (
     NOMINAL,
     Scenario,
@@ -360,7 +360,8 @@ class ArmContactEnv(gym.Env):
         self._read_state()
         self._ref = self._task.reference_state(self._desired)
         self._measure()
-        self._last_obs = self._observation()
+        # The last finite values: what a failed step reports as its observation.
+        self._last_values = self.state_values()
 
     def _read_state(self) -> None:
         """The plant's true joint state, end-effector state and Jacobian, and the desired
@@ -416,8 +417,9 @@ class ArmContactEnv(gym.Env):
                 *self._tau, *self._actuators.torque, *self._x, *self._xdot, *self._tau_e,
                 *self._q, *self._dq)
 
-    def _observation(self) -> np.ndarray:
-        return np.array(self.state_values()[:OBSERVATION_SIZE], dtype=np.float32)
+    def _last_observation(self) -> np.ndarray:
+        """The observation (float32) of the last finite values."""
+        return np.array(self._last_values[:OBSERVATION_SIZE], dtype=np.float32)
 
     def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
         """Named float64 quantities: row views of one array (one allocation per step)."""
@@ -480,7 +482,7 @@ class ArmContactEnv(gym.Env):
             self.render()
         info = self._info()
         info["scenario"] = self._scenario.as_dict()
-        return self._last_obs.copy(), info
+        return self._last_observation(), info
 
     def _start_episode(self, options: dict[str, Any]) -> None:
         """The state changes of :meth:`reset` after seeding (consumes ``options``)."""
@@ -529,70 +531,102 @@ class ArmContactEnv(gym.Env):
         return ""
 
     def step(self, action: Any):
-        record = self.advance(action)
-        values = record.values
-        if values is not None:
-            array = np.fromiter(values, float, N_VALUES)  # faster than np.array on a tuple
-            obs = array[:OBSERVATION_SIZE].astype(np.float32)
-            self._last_obs = obs
-            info = self._info(array)
-        else:
-            obs = self._last_obs.copy()  # the last finite observation
-            info = self._failure_info()
-        info["reward_tracking"] = record.reward_tracking
-        info["reward_effort"] = record.reward_effort
+        values, reward, terminated, truncated = self._advance(action)
+        obs, info = self._outputs(values)
         if self.render_mode == "human":
             self.render()
-        # obs is a fresh array each step; _last_obs keeps a reference only for failures.
-        return obs, record.reward, record.terminated, record.truncated, info
+        return obs, reward, terminated, truncated, info
 
     def advance(self, action: Any) -> StepRecord:
         """One environment step, the public step contract: hold the action for
         ``frame_skip`` physics steps, then score it (see :class:`StepRecord`)."""
-        a0, a1 = self._validate_action(action)
+        values, reward, terminated, truncated = self._advance(action)
+        return StepRecord(values, reward, terminated, truncated, *self._reward_terms,
+                          self._step_count * self.dt_physics, self._in_contact,
+                          self._actuators.saturated, self._failure)
+
+    def step_outputs(self, record: StepRecord) -> tuple[np.ndarray, dict[str, Any]]:
+        """The observation and ``info`` that :meth:`step` returns, for the ``record`` of the
+        :meth:`advance` just taken (a wrapper that needs them only at some steps, as the
+        residual env, builds them only there)."""
+        return self._outputs(record.values)
+
+    def _outputs(self, values: tuple[float, ...] | None) -> tuple[np.ndarray, dict[str, Any]]:
+        if values is not None:
+            array = np.empty(N_VALUES)
+            pack_values(array, 0, *values)
+            obs = array[:OBSERVATION_SIZE].astype(np.float32)
+            info = self._info(array)
+        else:
+            obs = self._last_observation()  # the last finite observation
+            info = self._failure_info()
+        info["reward_tracking"], info["reward_effort"] = self._reward_terms
+        return obs, info
+
+    def _advance(self, action: Any) -> tuple[tuple[float, ...] | None, float, bool, bool]:
+        """:meth:`advance` as a plain ``(values, reward, terminated, truncated)``; the rest
+        of the record is in the env's state. ``step`` uses it: building the named record
+        costs 2 % of a step."""
+        if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
+            a0, a1 = action.tolist()
+            try:
+                valid = math.isfinite(a0) and math.isfinite(a1)
+            except TypeError:  # not numbers (an array of strings): the error below
+                valid = False
+            if not valid:
+                a0, a1 = self._validate_action(action)
+        else:
+            a0, a1 = self._validate_action(action)
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
         log = self._action_log  # for exact snapshots (__setstate__ replays it)
         log.append(a0)
         log.append(a1)
-        held = self._actuators.hold(a0, a1)
+        actuators = self._actuators
+        held = actuators.hold(a0, a1)
+        world = self._world
+        joint_torques = actuators.joint_torques
+        sensors = self._sensors
+        follow = self._task.follow
+        dt = self.dt_physics
+        external = None
         for _ in range(self.frame_skip):
-            if not self._physics_step(held):
-                break
-        self._tau = self._actuators.cartesian_force(held)
+            applied = joint_torques(held[0], held[1], self._jac)
+            if self._pushed:
+                external = self._external_force(self._step_count * dt)
+            world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
+            self._step_count += 1
+            cx, cy = world.contact_force
+            # tau_e: force the end-effector exerts on its surroundings (reaction to what
+            # the wall and the human apply to it), the sign of the paper's eq. (1).
+            if external is None:
+                self._tau_e = (-cx, -cy)
+                self._in_contact = world.in_contact
+            else:
+                self._tau_e = (-(cx + external[0]), -(cy + external[1]))
+                self._in_contact = world.in_contact or external != (0.0, 0.0)
+            self._read_state()
+            if sensors.perturbed:
+                self._measure()
+            else:  # the sensors pass the true values through
+                self._obs_q, self._obs_dq = self._q, self._dq
+                self._obs_x, self._obs_xdot = self._x, self._xdot
+                self._tau_e_measured = self._tau_e
+            self._ref = follow(self._tau_e_measured, dt, self._desired)
+            dq1, dq2 = self._dq
+            # Only the joint speeds every step (NaN fails the test too); the rest of the
+            # state is checked for finiteness in _score and the pivots every few steps.
+            pivots = self._step_count % _PIVOT_CHECK_EVERY == 0
+            if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
+                     and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
+                self._failure = world.diverged(*self._q, dq1, dq2, check_pivots=pivots)
+                if self._failure is not None:
+                    break
+        self._tau = actuators.cartesian_force(held)
         return self._score()
 
-    def _physics_step(self, held: tuple[float, float]) -> bool:
-        """One physics step under the held command; False if the plant diverged."""
-        applied = self._actuators.joint_torques(held[0], held[1], self._jac)
-        world = self._world
-        external = self._external_force(self._step_count * self.dt_physics) \
-            if self._pushed else None
-        world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
-        self._step_count += 1
-        cx, cy = world.contact_force
-        # tau_e: force the end-effector exerts on its surroundings (reaction to what
-        # the wall and the human apply to it), the sign of the paper's eq. (1).
-        if external is None:
-            self._tau_e = (-cx, -cy)
-            self._in_contact = world.in_contact
-        else:
-            self._tau_e = (-(cx + external[0]), -(cy + external[1]))
-            self._in_contact = world.in_contact or external != (0.0, 0.0)
-        self._read_state()
-        self._measure()
-        self._ref = self._task.follow(self._tau_e_measured, self.dt_physics, self._desired)
-        dq1, dq2 = self._dq
-        # Only the joint speeds every step (NaN fails the test too); the rest of the state
-        # is checked for finiteness in _score and the pivots every few steps.
-        pivots = self._step_count % _PIVOT_CHECK_EVERY == 0
-        if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
-                 and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
-            self._failure = world.diverged(*self._q, dq1, dq2, check_pivots=pivots)
-        return self._failure is None
-
-    def _score(self) -> StepRecord:
+    def _score(self) -> tuple[tuple[float, ...] | None, float, bool, bool]:
         """The values, reward, termination and truncation after a step."""
         values: tuple[float, ...] | None = self.state_values()
         terminated = self._failure is not None
@@ -602,6 +636,8 @@ class ArmContactEnv(gym.Env):
             terminated = True
         if terminated:
             values = None  # diverged or not finite: the caller reports the last observation
+        else:
+            self._last_values = values
         task = self._task
         tracking, effort = task.reward_terms(self._x, self._ref[0], self._tau)
         reward = tracking + effort
@@ -616,8 +652,7 @@ class ArmContactEnv(gym.Env):
         truncated = (not terminated) and task.truncated(t, self.dt_physics)
         if self.render_mode is not None and self._step_count % self._trace_every == 0:
             self._record_traces()
-        return StepRecord(values, float(reward), terminated, truncated, *self._reward_terms,
-                          t, self._in_contact, self._actuators.saturated, self._failure)
+        return values, float(reward), terminated, truncated
 
     def _failure_info(self) -> dict[str, Any]:
         info = self._info()
@@ -706,10 +741,7 @@ class ArmContactEnv(gym.Env):
         action = np.empty(2)
         for k in range(0, len(actions), 2):
             action[0], action[1] = actions[k], actions[k + 1]
-            values = self.advance(action).values
-            if values is not None:  # as step() keeps the last finite observation
-                self._last_obs = np.fromiter(values, float, N_VALUES)[
-                    :OBSERVATION_SIZE].astype(np.float32)
+            self._advance(action)
 
 
 def _same_floats(a: Any, b: Any) -> bool:
@@ -734,4 +766,4 @@ def _same_episode_state(env: ArmContactEnv, state: dict[str, Any]) -> bool:
             rng is not None and rng.bit_generator.state != pickled_rng.bit_generator.state):
         return False
     return (env._step_count == state["_step_count"] and env._failure == state["_failure"]
-            and np.array_equal(env._last_obs, state["_last_obs"], equal_nan=True))
+            and _same_floats(env._last_values, state["_last_values"]))

@@ -37,10 +37,12 @@ from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES
+from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES, pack_values
 
 _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
                  ("reward_tracking", np.float64), ("reward_effort", np.float64))
+# Bytes per row of a (k, N_VALUES) float64 batch: where pack_values writes row i.
+_ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize
 
 
 @dataclass
@@ -97,7 +99,7 @@ class _Group:
         for i, env in enumerate(self.envs):
             if autoreset[i]:  # next-step autoreset, as gymnasium's vector envs
                 _, info = env.reset()
-                values[i] = env.state_values()
+                pack_values(values, i * _ROW_BYTES, *env.state_values())
                 reset_infos.append((i, info))
                 stepped[i] = False
                 continue
@@ -109,7 +111,7 @@ class _Group:
                     np.array(env.state_values()[INFO_RANGE]), nan=0.0, posinf=0.0,
                     neginf=0.0)
             else:
-                values[i] = record.values
+                pack_values(values, i * _ROW_BYTES, *record.values)
             if env.render_mode == "human":
                 env.render()
             failures[i] = record.failure
