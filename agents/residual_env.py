@@ -545,7 +545,7 @@ class ArmResidualEnv(gym.Env):
         o = self._inner_obs
         inner = self.inner
         last = self.n_inner - 1
-        for _ in range(self.n_inner):
+        for k in range(self.n_inner):
             base = self._base
             if feedback:
                 residual = (plan.kp * (o[_X_R] - o[_X]) + plan.kd * (o[_XDOT_R] - o[_XDOT])
@@ -577,7 +577,7 @@ class ArmResidualEnv(gym.Env):
                                      np.array(record.in_contact), self.error_scale,
                                      self.force_scale)
             run.add_cost(float(track), float(force), self.force_weight, self.cost_clip)
-            if self.record or run.truncated or _ == last:
+            if self.record or run.truncated or k == last:
                 run.info = inner.step_outputs(record)[1]
                 self._record(run.info, base, command - base)
             o = self._inner_obs = obs.astype(np.float64)

@@ -332,9 +332,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from agents.evaluation import TEST_SEEDS
 
-    if args.n_test is not None and not 1 <= args.n_test <= len(TEST_SEEDS):
-        parser.error(f"--n-test must lie in [1, {len(TEST_SEEDS)}] (the held-out test seeds), "
-                     f"got {args.n_test}")
+    if args.n_test is not None:  # train() checks it too; here before any folder or worker
+        try:
+            check_range("--n-test", args.n_test, 1, len(TEST_SEEDS), integer=True,
+                        why=" (the held-out test seeds)")
+        except ValueError as err:
+            parser.error(str(err))
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     if args.seeds is None:

@@ -424,7 +424,8 @@ class ArmContactEnv(gym.Env):
     def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
-            values = np.fromiter(self.state_values(), float, N_VALUES)
+            values = np.empty(N_VALUES)
+            pack_values(values, 0, *self.state_values())
         # strict=False: the lengths match by construction, and zip's strict check on an
         # array iterator costs 0.7 us per step.
         info: dict[str, Any] = dict(zip(INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
@@ -541,6 +542,7 @@ class ArmContactEnv(gym.Env):
         """One environment step, the public step contract: hold the action for
         ``frame_skip`` physics steps, then score it (see :class:`StepRecord`)."""
         values, reward, terminated, truncated = self._advance(action)
+        # self.time inline: the property call costs 0.5 % of a vector env step
         return StepRecord(values, reward, terminated, truncated, *self._reward_terms,
                           self._step_count * self.dt_physics, self._in_contact,
                           self._actuators.saturated, self._failure)
