@@ -20,14 +20,17 @@ standard Lagrangian model with inertias about the centroids is used here.
 
 Every array function broadcasts over leading batch dimensions: ``q`` of shape ``(..., 2)``
 gives matrices of shape ``(..., 2, 2)``. :func:`kinematics_scalar` is a plain-float twin of
-:func:`forward_kinematics` and :func:`jacobian` for the simulator's hot path (small numpy
-arrays cost several microseconds per call); a test keeps the two in agreement.
+:func:`forward_kinematics` and :func:`jacobian` for the simulator's hot path, and
+:func:`cartesian_inverse_dynamics` one of :func:`cartesian_dynamics` for the model-based
+controller (small numpy arrays cost several microseconds per call); tests keep each twin in
+agreement with the array form.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -373,3 +376,60 @@ def cartesian_dynamics(
                           @ jacobian_dot(q, dq, params)) @ jac_inv
     g_cart = np.einsum("...ij,...j->...i", jac_inv_t, joint_gravity(q, params))
     return d_cart, c_cart, g_cart
+
+
+def _cos_sin(angle: Any) -> tuple[Any, Any]:
+    """``(cos, sin)`` of a float (``math``) or of an array (numpy)."""
+    if type(angle) is float:
+        return math.cos(angle), math.sin(angle)
+    return np.cos(angle), np.sin(angle)
+
+
+def cartesian_inverse_dynamics(
+    q: tuple[Any, Any], qdot: tuple[Any, Any], xdot: tuple[Any, Any],
+    xddot: tuple[Any, Any], params: ArmParameters, *, viscous_friction: bool = True,
+) -> tuple[Any, Any]:
+    """The Cartesian force (N, base frame) ``D xddot + C xdot + G`` of the paper's eq. (1)
+    that gives the end-effector the acceleration ``xddot`` (m/s^2), plus ``J^-T b qdot``
+    (the viscous joint friction) with ``viscous_friction``.
+
+    The per-axis twin of :func:`cartesian_dynamics`: each argument is a pair (axis or joint 1,
+    axis or joint 2) of floats (one arm, plain-float arithmetic) or of columns ``(n,)`` (a
+    batch, the same arithmetic elementwise). ``q``, ``qdot`` in rad and rad/s; ``xdot`` in
+    m/s is used as measured (it need not equal ``J qdot``). It is evaluated in joint space,
+    ``tau = J^-T (D* (J^-1 xddot - J^-1 Jdot J^-1 xdot) + C* J^-1 xdot + G* + b qdot)``,
+    which equals ``D xddot + C xdot + G + J^-T b qdot`` with the matrices of
+    :func:`cartesian_dynamics` (a test checks both forms). Singular where ``J`` is.
+    """
+    l1, l2 = params.link_lengths
+    m1, lc1, inertia1 = params.link_masses[0], params.link_centroids[0], params.link_inertias[0]
+    m2, lc2, inertia2 = params.link2_effective
+    q1, q2 = q
+    dq1, dq2 = qdot
+    c1, s1 = _cos_sin(q1)
+    c12, s12 = _cos_sin(q1 + q2)
+    c2, s2 = _cos_sin(q2)
+    j11, j12 = -l1 * s1 - l2 * s12, -l2 * s12
+    j21, j22 = l1 * c1 + l2 * c12, l2 * c12
+    det = j11 * j22 - j12 * j21
+    # joint rates implied by xdot, and J^-1 xddot
+    w1, w2 = (j22 * xdot[0] - j12 * xdot[1]) / det, (j11 * xdot[1] - j21 * xdot[0]) / det
+    u1, u2 = (j22 * xddot[0] - j12 * xddot[1]) / det, (j11 * xddot[1] - j21 * xddot[0]) / det
+    # Jdot (at the measured joint rates) times w, mapped back through J^-1
+    r1, r12 = dq1, dq1 + dq2
+    jd1 = (-l1 * c1 * r1 - l2 * c12 * r12) * w1 - l2 * c12 * r12 * w2
+    jd2 = (-l1 * s1 * r1 - l2 * s12 * r12) * w1 - l2 * s12 * r12 * w2
+    a1 = u1 - (j22 * jd1 - j12 * jd2) / det
+    a2 = u2 - (j11 * jd2 - j21 * jd1) / det
+    d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + inertia1 + inertia2
+    d12 = m2 * (lc2**2 + l1 * lc2 * c2) + inertia2
+    d22 = m2 * lc2**2 + inertia2
+    h = m2 * l1 * lc2 * s2  # the Christoffel C* of joint_coriolis
+    g2 = m2 * lc2 * params.gravity * c12
+    g1 = (m1 * lc1 + m2 * l1) * params.gravity * c1 + g2
+    t1 = d11 * a1 + d12 * a2 - h * dq2 * w1 - h * (dq1 + dq2) * w2 + g1
+    t2 = d12 * a1 + d22 * a2 + h * dq1 * w1 + g2
+    if viscous_friction:
+        b1, b2 = params.joint_viscous_friction
+        t1, t2 = t1 + b1 * dq1, t2 + b2 * dq2
+    return (j22 * t1 - j21 * t2) / det, (j11 * t2 - j12 * t1) / det

@@ -70,6 +70,30 @@ def resolve_env_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
+def run_env_kwargs(hyperparams: dict[str, Any], env_kwargs: dict[str, Any] | None,
+                   no_base: bool) -> dict[str, Any]:
+    """The residual-env kwargs of a run: the file's ``env`` section, then ``env_kwargs``,
+    then the no-base settings, resolved by :func:`resolve_env_kwargs`."""
+    kwargs = {**hyperparams.get("env", {}), **(env_kwargs or {})}
+    if no_base:
+        kwargs.update(NO_BASE_KWARGS)
+    return resolve_env_kwargs(kwargs)
+
+
+def check_env_kwargs(kwargs: dict[str, Any]) -> None:
+    """Build the training environment once, so that a bad configuration is a ``ValueError``
+    naming it before any run folder, worker or model exists."""
+    import gymnasium as gym
+
+    import affenv  # noqa: F401  (registers the IDs)
+
+    try:
+        gym.make(ENV_ID, **kwargs).close()
+    except (TypeError, ValueError) as err:  # unknown names (TypeError) and bad values
+        raise ValueError(f"--env-kwargs: {ENV_ID} with {json.dumps(jsonable(kwargs))}: "
+                         f"{err}") from None
+
+
 def versions() -> dict[str, str]:
     return package_versions(("affenv", "stable-baselines3", "torch", "gymnasium", "numpy",
                              "pymunk"), with_platform=True)
@@ -122,7 +146,9 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
     run_cfg = dict(hp.get("run", {}))
     if total_timesteps is not None:
-        run_cfg["total_timesteps"] = int(total_timesteps)
+        run_cfg["total_timesteps"] = total_timesteps
+    run_cfg["total_timesteps"] = check_range("total_timesteps", run_cfg.get("total_timesteps"),
+                                             1, integer=True, why=" (agent steps to train)")
     n_envs = int(run_cfg.get("n_envs", 1))
     if not (0 <= seed and seed + n_envs <= TRAIN_SEED_LIMIT):
         raise ValueError(f"training seeds seed..seed+n_envs-1 must lie below "
@@ -130,10 +156,8 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if n_test is not None:
         check_range("n_test", n_test, 1, len(TEST_SEEDS), integer=True,
                     why=" (the number of held-out test seeds to score)")
-    kwargs = {**hp.get("env", {}), **(env_kwargs or {})}
-    if no_base:
-        kwargs.update(NO_BASE_KWARGS)
-    kwargs = resolve_env_kwargs(kwargs)
+    kwargs = run_env_kwargs(hp, env_kwargs, no_base)
+    check_env_kwargs(kwargs)
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
     run_dir = prepare_run_dir(Path(out) / name, overwrite)
 
@@ -338,6 +362,12 @@ def main(argv: list[str] | None = None) -> int:
                         why=" (the held-out test seeds)")
         except ValueError as err:
             parser.error(str(err))
+    if args.timesteps is not None:
+        try:
+            check_range("--timesteps", args.timesteps, 1, integer=True,
+                        why=" (agent steps to train)")
+        except ValueError as err:
+            parser.error(str(err))
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     if args.seeds is None:
@@ -348,6 +378,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--resume finishes an interrupted --seeds run: give --seeds")
     try:
         hp = load_hyperparams(args.algo, args.hyperparams)
+        # here too, not only in train(): a --seeds run would fail in its workers
+        check_env_kwargs(run_env_kwargs(hp, args.env_kwargs, args.no_base))
         if args.seeds is not None:
             return main_seeds(parser, args, hp)
         report = train(args.algo, seed=args.seed, out=args.out, name=args.name, hyperparams=hp,

@@ -656,8 +656,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--env {args.env} is a residual-RL environment (its action is a "
                          f"residual in [-1, 1], not the force the baselines compute); evaluate "
                          f"agents on it with affenv-eval-residual. valid: {EVAL_ENV_IDS}")
-        parser.error(f"--env must be one of {EVAL_ENV_IDS}, got {args.env!r}. valid: "
-                     f"{EVAL_ENV_IDS}")
+        parser.error(f"--env must be one of {EVAL_ENV_IDS}, got {args.env!r}")
     env_kwargs = dict(args.env_kwargs)
     if args.dt is not None:
         env_kwargs["dt"] = args.dt

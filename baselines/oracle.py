@@ -14,19 +14,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from affenv.model import ArmParameters, cartesian_dynamics, jacobian
+from affenv.model import ArmParameters, cartesian_inverse_dynamics
 from affenv.observation import Observation
 from baselines.common import (
     AxisValue,
     Controller,
     action_bound_from_env,
-    axes_of,
     dt_from_env,
     env_attribute,
-    rows_of,
 )
 
 
@@ -54,9 +51,8 @@ class Oracle(Controller):
         self.params = params if params is not None else ArmParameters()
         self.kp = self.config.wn**2
         self.kv = 2.0 * self.config.zeta * self.config.wn
-        self._friction = np.asarray(self.params.joint_viscous_friction, dtype=float)
         self._compensate_friction = bool(self.config.compensate_friction
-                                         and np.any(self._friction))
+                                         and any(self.params.joint_viscous_friction))
 
     @classmethod
     def from_env(cls, env: Any, config: OracleConfig | None = None) -> Oracle:
@@ -65,15 +61,12 @@ class Oracle(Controller):
                    params=env_attribute(env, "arm_params"))
 
     def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
+        # per axis, plain floats for one env and columns for a batch: the same arithmetic
         kp, kv = self.kp, self.kv
-        q, qdot = rows_of([a.q for a in axes]), rows_of([a.qdot for a in axes])
-        d, c, g = cartesian_dynamics(q, qdot, self.params)
-        acc = rows_of([a.xddot_r - kv * (a.xdot - a.xdot_r) - kp * (a.x - a.x_r) for a in axes])
-        xdot = rows_of([a.xdot for a in axes])
-        tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + g
-        tau += rows_of([a.tau_e for a in axes])
-        if self._compensate_friction:
-            joint_torque = self._friction * qdot
-            jac_t = np.swapaxes(jacobian(q, self.params), -1, -2)
-            tau = tau + np.linalg.solve(jac_t, joint_torque[..., None])[..., 0]
-        return axes_of(tau, self._n == 1)
+        ax, ay = axes
+        acc = (ax.xddot_r - kv * (ax.xdot - ax.xdot_r) - kp * (ax.x - ax.x_r),
+               ay.xddot_r - kv * (ay.xdot - ay.xdot_r) - kp * (ay.x - ay.x_r))
+        fx, fy = cartesian_inverse_dynamics((ax.q, ay.q), (ax.qdot, ay.qdot),
+                                            (ax.xdot, ay.xdot), acc, self.params,
+                                            viscous_friction=self._compensate_friction)
+        return [fx + ax.tau_e, fy + ay.tau_e]

@@ -207,10 +207,22 @@ MUTATIONS: tuple[Mutation, ...] = (
         "tau = [-k2 * w + ff * a.tau_e + e - z", "tau = [-k2 * w + ff * a.tau_e + e",
         "AFIC's backstepping coupling -z1 dropped"),
     Mutation(
-        "oracle_without_gravity", "baselines/oracle.py",
-        "tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + g",
-        "tau = (d @ acc[:, :, None] + c @ xdot[:, :, None])[:, :, 0] + 0.0 * g",
+        "oracle_without_gravity", "affenv/model.py",
+        "    g2 = m2 * lc2 * params.gravity * c12\n"
+        "    g1 = (m1 * lc1 + m2 * l1) * params.gravity * c1 + g2",
+        "    g2 = 0.0 * c12\n"
+        "    g1 = 0.0 * c1",
         "the Oracle without its gravity term"),
+    Mutation(
+        "scenario_stiffness_drawn_uniformly", "affenv/scenarios.py",
+        "values[\"wall_stiffness\"] = float(np.exp(rng.uniform(lo, hi)))",
+        "values[\"wall_stiffness\"] = float(rng.uniform(*self.wall_stiffness))",
+        "a preset's wall stiffness drawn uniformly instead of log-uniformly (same range)"),
+    Mutation(
+        "scenario_bias_axes_drawn_as_one", "affenv/scenarios.py",
+        "\"force_bias\": (u(self.force_bias), u(self.force_bias)),",
+        "\"force_bias\": (u(self.force_bias),) * 2,",
+        "a preset's force bias drawn once for both axes (same range)"),
     # ---------------------------------------------------------------- added: residual env
     Mutation(
         "residual_tracking_cost_against_x_d", "agents/residual_env.py",

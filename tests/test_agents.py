@@ -523,7 +523,12 @@ def test_cli_misuse_is_refused_with_the_parameter_named(tmp_path, capsys):
 
     for argv, match in [(["--n-test", "50"], "--n-test"),
                         (["--hyperparams", str(tmp_path / "missing.yaml")], "missing.yaml"),
-                        (["--env-kwargs", "[1]"], "--env-kwargs")]:
+                        (["--env-kwargs", "[1]"], "--env-kwargs"),
+                        (["--env-kwargs", '{"nope": 1}', "--timesteps", "10"], "'nope'"),
+                        (["--env-kwargs", '{"residual_scale": -1}'], "residual_scale"),
+                        (["--env-kwargs", '{"nope": 1}', "--seeds", "0-1"], "'nope'"),
+                        (["--timesteps", "0"], "--timesteps must be an integer in [1, inf]"),
+                        (["--timesteps", "-5", "--seeds", "0-1"], "--timesteps")]:
         with pytest.raises(SystemExit):
             main(argv + ["--out", str(tmp_path), "--no-progress"])
         assert match in capsys.readouterr().err

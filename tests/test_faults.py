@@ -145,7 +145,8 @@ def test_eval_lists_only_the_envs_it_runs(tmp_path, capsys):
     with pytest.raises(SystemExit):
         _eval(["--env", "affenv/Nope-v0", "--out", str(tmp_path / "res")], tmp_path)
     err = capsys.readouterr().err
-    assert "affenv/ArmWall-v0" in err and "Residual-v0'" not in err.split("valid:")[-1]
+    assert "'affenv/Nope-v0'" in err and "Residual-v0'" not in err
+    assert err.count("affenv/ArmWall-v0") == 1  # the valid IDs are listed once
 
 
 def test_eval_rejects_a_reference_that_is_not_run(tmp_path, capsys):

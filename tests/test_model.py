@@ -6,6 +6,7 @@ import pytest
 from affenv.model import (
     ArmParameters,
     cartesian_dynamics,
+    cartesian_inverse_dynamics,
     forward_dynamics,
     forward_kinematics,
     inverse_kinematics,
@@ -46,6 +47,31 @@ def test_scalar_kinematics_agree_with_array_kinematics():
         np.testing.assert_allclose((x, y), forward_kinematics(q, params), atol=1e-14)
         np.testing.assert_allclose(((j11, j12), (j21, j22)), jacobian(q, params), atol=1e-14)
         np.testing.assert_allclose((vx, vy), jacobian(q, params) @ dq, atol=1e-14)
+
+
+@pytest.mark.parametrize("viscous", [False, True])
+def test_cartesian_inverse_dynamics_agrees_with_the_matrices(viscous):
+    """The per-axis twin against D xdd + C xd + G (+ J^-T b qd) of cartesian_dynamics, for
+    one arm in floats and for a batch in columns (the same values)."""
+    params = ArmParameters(link_lengths=(0.8, 0.6), link_masses=(2.0, 0.7),
+                           link_inertias=(0.1, 0.05), link_centroids=(0.3, 0.2),
+                           payload_mass=0.5, joint_viscous_friction=(0.4, 0.3))
+    q = np.column_stack([rng.uniform(-3, 3, 6), rng.uniform(0.3, 2.8, 6)])  # off singularity
+    dq, xdot, xdd = (rng.uniform(-2, 2, (6, 2)) for _ in range(3))
+    d, c, g = cartesian_dynamics(q, dq, params)
+    expected = np.einsum("nij,nj->ni", d, xdd) + np.einsum("nij,nj->ni", c, xdot) + g
+    if viscous:
+        friction = np.asarray(params.joint_viscous_friction) * dq
+        expected += np.linalg.solve(np.swapaxes(jacobian(q, params), -1, -2),
+                                    friction[..., None])[..., 0]
+    batch = cartesian_inverse_dynamics(tuple(q.T), tuple(dq.T), tuple(xdot.T), tuple(xdd.T),
+                                       params, viscous_friction=viscous)
+    np.testing.assert_allclose(np.column_stack(batch), expected, rtol=1e-10, atol=1e-10)
+    for i in range(6):
+        single = cartesian_inverse_dynamics(*(tuple(a[i].tolist()) for a in (q, dq, xdot, xdd)),
+                                            params, viscous_friction=viscous)
+        assert all(type(v) is float for v in single)
+        assert single == (batch[0][i], batch[1][i])
 
 
 @pytest.mark.parametrize("elbow_sign", [-1, 1])

@@ -240,3 +240,31 @@ def test_checkers_pass_under_the_hard_preset(env_id):
         warnings.simplefilter("ignore", UserWarning)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped, warn=False)
+
+
+def test_drawn_scenarios_are_pinned():
+    """Every field of the scenario that each preset and ``train`` draws for a few seeds, on
+    both tasks, exactly as in tests/data/pinned_scenarios.json (scripts/pin_scenarios.py):
+    a change to how a preset draws (the order, the shape of a draw, the mixture's pick)
+    moves every robustness, residual and protocol number and must fail here."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("pin_scenarios",
+                                                  root / "scripts" / "pin_scenarios.py")
+    pin = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pin)
+    stored = json.loads(pin.PATH.read_text())
+    drawn = pin.drawn_scenarios()
+    assert pin.differences(stored, drawn) == []
+    assert drawn == stored  # nothing missing either way
+    # the file pins what the draws depend on: every distribution, both tasks, all fields
+    from affenv.scenarios import DISTRIBUTIONS, Scenario
+
+    for task in pin.TASKS:
+        assert set(stored[task]) == set(DISTRIBUTIONS)
+        for by_seed in stored[task].values():
+            assert all(set(s) == {f.name for f in dataclasses.fields(Scenario)}
+                       for s in by_seed.values())
