@@ -68,7 +68,13 @@ def _diagnostics(policy: Any) -> dict[str, np.ndarray] | None:
     last = getattr(policy, "last", None)
     if not isinstance(last, dict):
         return None
-    return {k: np.array(v, dtype=float)[0] for k, v in last.items() if np.ndim(v) == 2}
+    rows = {}
+    for key, value in last.items():  # per step: conversions only where needed
+        if not (type(value) is np.ndarray and value.dtype == np.float64):
+            value = np.array(value, dtype=float)
+        if value.ndim == 2:
+            rows[key] = value[0]
+    return rows
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,

@@ -186,6 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-figures", action="store_true", help="write metrics only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     ex.add_arguments(parser)
+    parser.epilog = ("Without --backend and --workers, the episodes run in one local process "
+                     "per core (at most one per episode); --workers 1 runs them here, one "
+                     "after the other. Every backend gives the same results.")
     return parser
 
 
@@ -577,24 +580,67 @@ def figure_alpha(rollouts: dict[str, Rollout]):
     return fig
 
 
-def write_figures(rollouts: dict[str, Rollout], out: Path,
-                  wall_x: float | None = None) -> list[Path]:
-    """Figs. 4 to 8 of the first seed's rollouts, as PNG files in ``out``."""
-    plt = _pyplot()
-    paths = []
-    figures = [("fig4_tracking.png", figure_tracking(rollouts, wall_x)),
-               ("fig5_errors.png", figure_errors(rollouts)),
-               ("fig6_force.png", figure_force(rollouts)),
-               ("fig7_control.png", figure_control(rollouts)),
-               ("fig8_alpha.png", figure_alpha(rollouts))]
-    for name, fig in figures:
-        if fig is None:
-            continue
-        path = out / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+#: Figs. 4 to 8: file name, figure function, whether it takes the wall position; the
+#: costliest first (Figs. 7, 8 and 5 have four panels), so that parallel drawing balances
+FIGURES = (("fig7_control.png", "figure_control", False),
+           ("fig8_alpha.png", "figure_alpha", False),
+           ("fig5_errors.png", "figure_errors", False),
+           ("fig4_tracking.png", "figure_tracking", True),
+           ("fig6_force.png", "figure_force", False))
+
+
+def draw_figure(rollouts: dict[str, Rollout], out: Path, name: str,
+                wall_x: float | None = None) -> Path | None:
+    """Draw and save the figure ``name`` of :data:`FIGURES` (None if it has nothing to show,
+    as Fig. 8 without a command-filtered controller)."""
+    _, function, takes_wall = next(f for f in FIGURES if f[0] == name)
+    args = (rollouts, wall_x) if takes_wall else (rollouts,)
+    fig = globals()[function](*args)
+    if fig is None:
+        return None
+    path = out / name
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+_held_figure_input: tuple[dict[str, Rollout], Path, float | None] | None = None
+
+
+def _hold_figure_input(rollouts: dict[str, Rollout], out: Path, wall_x: float | None) -> None:
+    global _held_figure_input
+    _held_figure_input = (rollouts, out, wall_x)
+
+
+def _draw_held_figure(name: str) -> Path | None:
+    rollouts, out, wall_x = _held_figure_input
+    return draw_figure(rollouts, out, name, wall_x)
+
+
+def write_figures(rollouts: dict[str, Rollout], out: Path, wall_x: float | None = None,
+                  workers: int | None = None) -> list[Path]:
+    """Figs. 4 to 8 of the first seed's rollouts, as PNG files in ``out``, in Fig. order.
+
+    Drawing takes most of a short run's time and is matplotlib's Python (text and axes
+    layout, not the lines: decimating the 10,000-sample series saved nothing), so the
+    figures are drawn by ``workers`` forked processes (default: one per core, at most one
+    per figure); serially where ``fork`` is not available or ``workers`` is 1."""
+    names = [name for name, _, _ in FIGURES]
+    import multiprocessing
+    import os
+
+    workers = min(len(names), workers or os.cpu_count() or 1)
+    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        from concurrent.futures import ProcessPoolExecutor
+
+        # forked, the workers get the rollouts by inheritance (initargs are not pickled)
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_hold_figure_input,
+                                 initargs=(rollouts, out, wall_x)) as pool:
+            paths = list(pool.map(_draw_held_figure, names))
+    else:
+        paths = [draw_figure(rollouts, out, name, wall_x) for name in names]
+    return sorted(p for p in paths if p is not None)
 
 
 def _check_environment(parser: argparse.ArgumentParser, env_id: str,
@@ -665,6 +711,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.scenario is not None:
         env_kwargs["scenario"] = args.scenario
     execution = ex.from_args(parser, args, progress=not args.no_progress)
+    if args.backend is None and args.workers is None:  # the episodes use every core
+        execution = Execution.per_core(len(controllers) * len(args.seeds),
+                                       progress=not args.no_progress)
     wall_x = _check_environment(parser, args.env, env_kwargs)
     created = _prepare_output(parser, args.out)
     store = args.out / JOBS_FOLDER

@@ -100,6 +100,15 @@ class Execution:
         if self.address is not None and self.backend != "ray":
             raise ValueError(f"address {self.address!r} needs the ray backend")
 
+    @classmethod
+    def per_core(cls, jobs: int, progress: bool = True) -> Execution:
+        """One local worker process per core, at most one per job; serial on one core or
+        for one job (a worker costs about a second of start-up: imports, compiled laws)."""
+        workers = min(os.cpu_count() or 1, jobs)
+        if workers < 2:
+            return cls(progress=progress)
+        return cls(backend="processes", workers=workers, progress=progress)
+
     @property
     def ray_address(self) -> str | None:
         """The cluster to connect to: ``address``, else ``RAY_ADDRESS``, else ``None``."""

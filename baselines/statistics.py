@@ -27,7 +27,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 #: two-sided confidence level of every interval
 CONFIDENCE = 0.95
@@ -37,6 +36,8 @@ _UPPER = 0.975  # the upper quantile of a two-sided 95 % interval, (1 + CONFIDEN
 def t_quantile(n: int) -> float:
     """The two-sided :data:`CONFIDENCE` Student-t quantile for ``n`` values (``n - 1``
     degrees of freedom, ``n >= 2``)."""
+    from scipy import stats  # here: importing scipy.stats costs 0.6 s, one seed needs none
+
     return float(stats.t.ppf(_UPPER, n - 1))
 
 
@@ -114,6 +115,8 @@ def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0) -> dict[s
     """Interquartile mean (the mean of the middle 50 %, ``scipy.stats.trim_mean(v, 0.25)``)
     and a 95 % percentile-bootstrap interval over runs (rliable's convention for results
     across training seeds)."""
+    from scipy import stats
+
     v = np.asarray(values, dtype=float)
     iqm = float(stats.trim_mean(v, 0.25))
     rng = np.random.default_rng(seed)

@@ -201,8 +201,9 @@ def test_affenv_eval_interrupted_then_resumed_equals_an_uninterrupted_run(tmp_pa
                                                                         monkeypatch):
     from baselines.evaluate import JOBS_FOLDER, main
 
+    # serial (--workers 1), so that the interruption below happens in this process
     argv = ["--controllers", "PD", "AFFTCFIC", "--scenario", "hard", "--seeds", "0-2",
-            "--duration", "0.5", "--no-progress", "--no-figures"]
+            "--duration", "0.5", "--no-progress", "--no-figures", "--workers", "1"]
     assert main([*argv, "--out", str(tmp_path / "whole")]) == 0
     assert not (tmp_path / "whole" / JOBS_FOLDER).exists()  # the folder as before
     calls = []

@@ -471,3 +471,44 @@ def test_readme_shows_a_figure_and_an_episode_gif():
         assert image.n_frames >= 50
         # real-time-ish: frame durations (ms) times the frames span the episode shown
         assert 20 <= image.info["duration"] <= 100
+
+
+def test_figures_drawn_in_parallel_equal_the_serial_ones(short_rollouts, tmp_path):
+    """The main job draws Figs. 4-8 in forked processes: the same files, byte for byte."""
+    from baselines.evaluate import write_figures
+
+    serial, parallel = tmp_path / "serial", tmp_path / "parallel"
+    serial.mkdir()
+    parallel.mkdir()
+    names = [p.name for p in write_figures(short_rollouts, serial, 0.8, workers=1)]
+    assert names == [p.name for p in write_figures(short_rollouts, parallel, 0.8, workers=2)]
+    assert names == [f"fig{i}_{n}.png" for i, n in
+                     [(4, "tracking"), (5, "errors"), (6, "force"), (7, "control"), (8, "alpha")]]
+    for name in names:
+        assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
+
+
+def test_the_main_job_runs_its_episodes_on_every_core(monkeypatch, tmp_path):
+    """Without --backend/--workers affenv-eval runs one process per core (at most one per
+    episode), serially for one episode or on one core; --workers 1 is serial."""
+    from baselines import evaluate
+    from baselines.execution import Execution
+
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    assert Execution.per_core(5) == Execution(backend="processes", workers=2)
+    assert Execution.per_core(1) == Execution()
+    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    assert Execution.per_core(5) == Execution()
+    monkeypatch.setattr("os.cpu_count", lambda: 4)
+    seen = []
+    real = evaluate.evaluate
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["execution"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(evaluate, "evaluate", spy)
+    for extra in ([], ["--workers", "1"]):
+        evaluate.main(["--controllers", "PD", "Oracle", "--duration", "0.05", "--no-progress",
+                       "--no-figures", "--out", str(tmp_path / str(len(extra))), *extra])
+    assert [(e.backend, e.workers) for e in seen] == [("processes", 2), ("serial", 1)]
