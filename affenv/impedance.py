@@ -108,6 +108,18 @@ class ImpedanceReference:
         )
 
 
+def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.ndarray,
+              error_scale: float, force_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The per-physics-step cost of tracking and impedance (the residual env's evaluation
+    cost and the benchmark protocol's): ``(|x - x_r| / error_scale)^2`` (tracking) and
+    ``in_contact * (|r| / force_scale)^2`` (force error, ``r`` the impedance residual
+    ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` with ``xdd`` the
+    backward difference of the measured velocity). Arrays of shape ``(n, 2)`` / ``(n,)``."""
+    track = np.sum(np.square(err), axis=-1) / error_scale**2
+    force = np.where(in_contact, np.sum(np.square(impedance_residual), axis=-1), 0.0)
+    return track, force / force_scale**2
+
+
 def backward_difference(value: ArrayLike, previous: ArrayLike, dt: float) -> NDArray[np.float64]:
     """``(value - previous) / dt``: the one differentiation rule of the impedance residual.
 

@@ -1,7 +1,7 @@
 """Metrics of one episode: the one place that scores controllers and agents alike.
 
 Statistics over seeds (means, intervals, paired differences, win rates) are in
-:mod:`baselines.statistics`.
+:mod:`affenv.statistics`.
 
 All errors are between the end-effector ``x`` and the impedance reference ``x_r`` (the
 target of the task), in the base frame. Forces are the sensor's ``tau_e`` (N); the control
@@ -22,6 +22,9 @@ SETTLE_TOLERANCE = 5e-3  # m
 TRANSIENT = 2.0  # s, the "after 2 s" window
 ONSET_WINDOW = 0.3  # s after first contact in which the onset peak is taken
 SETTLED_WINDOW = 0.7  # s after the onset window over which the settled force is averaged
+#: a contact that begins after at least this long (s) off the wall counts as an impact (a
+#: tip that flickers on the surface for a step or two as it leaves does not)
+IMPACT_GAP = 0.01
 
 
 def _rms(a: np.ndarray) -> float:
@@ -45,6 +48,16 @@ def first_within(t: np.ndarray, error_norm: np.ndarray, tolerance: float) -> flo
     """First time (s) at which ``error_norm`` drops below ``tolerance``; inf if never."""
     idx = np.nonzero(error_norm < tolerance)[0]
     return float(t[idx[0]]) if idx.size else math.inf
+
+
+def count_impacts(in_contact: np.ndarray, dt: float) -> int:
+    """Number of times contact begins after at least :data:`IMPACT_GAP` s without contact
+    (``in_contact`` sampled every ``dt`` s; a run that starts in contact counts one)."""
+    contact = np.flatnonzero(np.asarray(in_contact, dtype=bool))
+    if contact.size == 0:
+        return 0
+    gaps = np.diff(contact) - 1  # samples without contact between two contact samples
+    return 1 + int(np.count_nonzero(gaps * dt >= IMPACT_GAP))
 
 
 def contact_onset(t: np.ndarray, in_contact: np.ndarray) -> float | None:

@@ -24,6 +24,9 @@ RECORDED_FLAGS = ("in_contact", "saturated")
 
 
 class Policy(Protocol):
+    """What the episode runner and the benchmark drive: stable-baselines3's ``predict``;
+    ``episode_start`` is True on an episode's first step (SB3's ``evaluate_policy``)."""
+
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from affenv import execution as ex
 from affenv.reporting import format_number, jsonable
 from agents.evaluation import (
     PRESET_NAMES,
@@ -33,7 +34,6 @@ from agents.evaluation import (
     base_kwargs_of,
     paired_comparison,
 )
-from baselines import execution as ex
 
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
 BASE = "AFFTCFIC alone"
@@ -163,7 +163,7 @@ def load_policy(policy: Any) -> Any:
 
 def episode_job(env_kwargs: dict[str, Any], policy: Any, scenario: str, seed: int
                 ) -> dict[str, Any]:
-    """One scored episode (a job of :mod:`baselines.execution`): ``policy`` (a
+    """One scored episode (a job of :mod:`affenv.execution`): ``policy`` (a
     :class:`ModelRef` or a picklable policy) in a fresh residual env of ``env_kwargs`` on
     ``scenario`` and ``seed``; the per-seed entry of
     :func:`agents.evaluation.evaluate_on_seeds`."""
@@ -188,12 +188,12 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
     """Score the base, the constant-gain correction and ``agents`` (label -> ``(model or
     ModelRef, env kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one
     deterministic episode, seed 0), one job per episode on ``execution``
-    (:class:`baselines.execution.Execution`; default: serially here; ``store``: folder of
+    (:class:`affenv.execution.Execution`; default: serially here; ``store``: folder of
     the finished jobs, for resume). The base runs in the env of the first agent. Returns
     ``{preset: {method: {"per_seed", "summary", "paired", ...}}}``."""
+    from affenv.execution import Execution, Job, run_jobs
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
     from agents.evaluation import summarize
-    from baselines.execution import Execution, Job, run_jobs
 
     constant_kwargs = constant_gain_env_kwargs() if constant_gain else None
     base_kwargs, zero = base_reference(next(iter(agents.values()), (None, {}))[1])

@@ -14,11 +14,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from affenv.impedance import recorded_acceleration
+from affenv.impedance import recorded_acceleration, step_cost
 from affenv.metrics import episode_metrics
 from affenv.rollout import Rollout, run_episode
-from agents.residual_env import ArmResidualEnv, step_cost
-from baselines.statistics import mean_ci, paired_difference
+from affenv.statistics import mean_ci, paired_difference
+from agents.residual_env import ArmResidualEnv
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
 #: below TRAIN_SEED_LIMIT); each preset of PRESET_NAMES is scored on them.
@@ -80,7 +80,7 @@ def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
 def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "cost"
                       ) -> dict[str, float]:
     """Paired difference ``candidate - reference`` of ``key`` over the same seeds
-    (:func:`baselines.statistics.paired_difference`): mean, 95 % Student-t half-width, the
+    (:func:`affenv.statistics.paired_difference`): mean, 95 % Student-t half-width, the
     win rate (share of seeds where the candidate is lower, ties counting half), the ties
     and n."""
     by_seed = {r["seed"]: r[key] for r in reference}

@@ -50,7 +50,7 @@ from gymnasium import spaces
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.impedance import backward_difference
+from affenv.impedance import backward_difference, step_cost
 from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, N_VALUES, pack_values
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
@@ -70,17 +70,6 @@ _V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
 _WORKSPACE_CENTRE = np.array([0.7, 0.7])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
 OBSERVATION_CLIP = 10.0
-
-
-def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.ndarray,
-              error_scale: float, force_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The per-physics-step evaluation cost: ``(|x - x_r| / error_scale)^2`` (tracking) and
-    ``in_contact * (|r| / force_scale)^2`` (force error, ``r`` the impedance residual
-    ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` with ``xdd`` the
-    backward difference of the measured velocity). Arrays of shape ``(n, 2)`` / ``(n,)``."""
-    track = np.sum(np.square(err), axis=-1) / error_scale**2
-    force = np.where(in_contact, np.sum(np.square(impedance_residual), axis=-1), 0.0)
-    return track, force / force_scale**2
 
 
 @dataclass(frozen=True)
@@ -459,10 +448,19 @@ class ArmResidualEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset; ``options`` go to the base environment's reset (``scenario``, ``q``,
-        ``qdot``, ``start_position``, ...) and are validated there."""
+        ``qdot``, ``start_position``, ...) and are validated there, except ``task_seed``:
+        the seed of the inner task environment's reset (default: drawn from this env's
+        generator), so that an episode is the task env's ``reset(seed=task_seed)`` episode,
+        as the benchmark protocol defines its episodes."""
         super().reset(seed=seed)
-        inner_seed = int(self.np_random.integers(2**31 - 1))
-        inner_obs, info = self.inner.reset(seed=inner_seed, options=options)
+        options = dict(options or {})
+        task_seed = options.pop("task_seed", None)
+        if task_seed is None:
+            task_seed = int(self.np_random.integers(2**31 - 1))
+        elif isinstance(task_seed, bool) or not isinstance(task_seed, (int, np.integer)):
+            raise ValueError(f"reset option task_seed must be an integer seed, got "
+                             f"{task_seed!r}")
+        inner_obs, info = self.inner.reset(seed=int(task_seed), options=options or None)
         self._reset_episode_state(inner_obs.astype(np.float64), float(info["t"]))
         self._xdot_prev = np.array(info["xdot"])
         try:

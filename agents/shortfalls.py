@@ -16,9 +16,9 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
+from affenv.impedance import step_cost
 from agents.algorithms import ZeroPolicy
 from agents.evaluation import run_scored_episode
-from agents.residual_env import step_cost
 
 FACTORS: tuple[tuple[str, dict], ...] = (
     ("nominal (paper)", {}),

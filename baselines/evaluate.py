@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -28,7 +29,9 @@ import gymnasium as gym
 import numpy as np
 
 import affenv
-from affenv.metrics import episode_metrics
+from affenv import execution as ex
+from affenv.execution import Execution, Job, SweepError, run_jobs
+from affenv.metrics import IMPACT_GAP, count_impacts, episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
     format_number,
     jsonable,
@@ -37,10 +40,8 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
     write_marked_block,
 )
 from affenv.rollout import Rollout, run_episode
+from affenv.statistics import aggregate, cvar, paired_difference
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
-from baselines import execution as ex
-from baselines.execution import Execution, Job, SweepError, run_jobs
-from baselines.statistics import aggregate, cvar, paired_difference
 
 
 @dataclass(frozen=True)
@@ -72,9 +73,6 @@ VARIANTS: dict[str, Variant] = {
         "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
         "alpha through the contact transients and the arm bounces off the wall."),
 }
-#: a contact that begins after at least this long (s) off the wall counts as an impact (a
-#: tip that flickers on the surface for a step or two as it leaves does not)
-IMPACT_GAP = 0.01
 DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle")
 #: the environments affenv-eval runs: those whose action is the Cartesian force (N) the
 #: baselines compute (a residual environment's action is the residual in [-1, 1])
@@ -133,16 +131,6 @@ def build_controller(name: str, env: Any) -> Controller:
     return CONTROLLERS[variant.base].from_env(env, variant.config)
 
 
-def count_impacts(in_contact: np.ndarray, dt: float) -> int:
-    """Number of times contact begins after at least :data:`IMPACT_GAP` s without contact
-    (``in_contact`` sampled every ``dt`` s; a run that starts in contact counts one)."""
-    contact = np.flatnonzero(np.asarray(in_contact, dtype=bool))
-    if contact.size == 0:
-        return 0
-    gaps = np.diff(contact) - 1  # samples without contact between two contact samples
-    return 1 + int(np.count_nonzero(gaps * dt >= IMPACT_GAP))
-
-
 def variant_notes(results: dict[str, Any]) -> list[str]:
     """metrics.md's sentence for each variant in ``results``."""
     notes = []
@@ -188,13 +176,15 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_arguments(parser)
     parser.epilog = ("Without --backend and --workers, the episodes run in one local process "
                      "per core (at most one per episode); --workers 1 runs them here, one "
-                     "after the other. Every backend gives the same results.")
+                     "after the other. Every backend gives the same results. "
+                     "affenv-eval --protocol v1 --methods ... scores methods under the "
+                     "benchmark protocol instead (affenv-eval --protocol v1 --help).")
     return parser
 
 
 def episode_job(controller: str, env_id: str, env_kwargs: dict[str, Any], seed: int,
                 keep_rollout: bool = False) -> dict[str, Any]:
-    """One evaluation episode, a job of :mod:`baselines.execution`: ``controller`` (a name
+    """One evaluation episode, a job of :mod:`affenv.execution`: ``controller`` (a name
     of :func:`controller_names`) in a fresh ``env_id(**env_kwargs)`` from ``reset(seed)``.
     Returns ``{"metrics": ..., "rollout": ...}`` (the rollout only with ``keep_rollout``
     and if the controller did not diverge)."""
@@ -284,7 +274,7 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
              rollouts: bool = True) -> tuple[dict[str, Any], dict[str, Rollout]]:
     """Run every controller on every seed, one job per episode on ``execution`` (default:
     serially here; ``store``: folder for the finished jobs, see
-    :func:`baselines.execution.run_jobs`). Returns (metrics by controller, the first
+    :func:`affenv.execution.run_jobs`). Returns (metrics by controller, the first
     seed's rollout by controller; empty without ``rollouts``)."""
     if execution is None:
         execution = Execution(progress=progress)
@@ -682,6 +672,11 @@ def _remove_empty(folders: list[Path]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a == "--protocol" or a.startswith("--protocol=") for a in argv):
+        from affenv.benchmark.cli import main as protocol_main  # the benchmark protocol
+
+        return protocol_main(argv)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -713,7 +708,7 @@ def main(argv: list[str] | None = None) -> int:
     execution = ex.from_args(parser, args, progress=not args.no_progress)
     if args.backend is None and args.workers is None:  # the episodes use every core
         execution = Execution.per_core(len(controllers) * len(args.seeds),
-                                       progress=not args.no_progress)
+                                       resume=args.resume, progress=not args.no_progress)
     wall_x = _check_environment(parser, args.env, env_kwargs)
     created = _prepare_output(parser, args.out)
     store = args.out / JOBS_FOLDER

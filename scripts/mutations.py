@@ -103,7 +103,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "change = effective - self._prev_effective", "change = effective",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
-        "residual_force_cost_over_scale_once", "agents/residual_env.py",
+        "residual_force_cost_over_scale_once", "affenv/impedance.py",
         "return track, force / force_scale**2", "return track, force / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(

@@ -66,8 +66,8 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from affenv.statistics import mean_ci
     from agents.compare import validation_curves
-    from baselines.statistics import mean_ci
 
     groups: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
     for run, (t, cost) in validation_curves(runs).items():
@@ -99,8 +99,8 @@ def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
               ) -> dict[str, Any]:
     """Paired statistics against the base and the constant-gain correction, and the
     interquartile mean across the training seeds of each configuration."""
+    from affenv.statistics import interquartile_mean
     from agents.compare import add_paired
-    from baselines.statistics import interquartile_mean
 
     across: dict[str, Any] = {}
     for preset, rows in results.items():
@@ -217,10 +217,10 @@ def bars_table(table: dict[str, dict[str, Any]]) -> str:
 def ratio_table(rows: dict[str, Any]) -> str:
     """Per method of one preset: the paired difference and win rate against the
     constant-gain correction, and the geometric-mean cost ratios against the base and the
-    constant-gain correction (:func:`baselines.statistics.paired_ratio`), which read the
+    constant-gain correction (:func:`affenv.statistics.paired_ratio`), which read the
     typical seed where the paired differences are dominated by a few blow-ups."""
+    from affenv.statistics import paired_ratio
     from agents.compare import BASE, CONSTANT
-    from baselines.statistics import paired_ratio
 
     def costs(label: str) -> list[float]:
         return [s["cost"] for s in rows[label]["per_seed"]]

@@ -22,13 +22,13 @@ import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401
+from affenv import execution as ex
+from affenv.execution import Job, run_jobs
 from affenv.metrics import episode_metrics
 from affenv.reporting import jsonable, parse_seeds, write_marked_block
 from affenv.rollout import run_episode
 from baselines import CONTROLLERS
-from baselines import execution as ex
 from baselines.evaluate import collect_evaluation, evaluation_jobs, write_table
-from baselines.execution import Job, run_jobs
 
 PRESET_ORDER = ("nominal", "easy", "medium", "hard")
 PAYLOADS = tuple(np.round(np.linspace(0.0, 2.0, 9), 3))
@@ -36,7 +36,7 @@ _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue", "Oracl
 
 
 def payload_job(controller: str, payload: float) -> dict[str, Any]:
-    """One episode of the payload sweep (a job of :mod:`baselines.execution`): seed 0 of
+    """One episode of the payload sweep (a job of :mod:`affenv.execution`): seed 0 of
     ``affenv/ArmWall-v0`` with the unknown ``payload`` (kg) pinned, the controller built
     for the nominal model."""
     env = gym.make("affenv/ArmWall-v0")

@@ -491,8 +491,8 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(short_rollouts, tmp_pat
 def test_the_main_job_runs_its_episodes_on_every_core(monkeypatch, tmp_path):
     """Without --backend/--workers affenv-eval runs one process per core (at most one per
     episode), serially for one episode or on one core; --workers 1 is serial."""
+    from affenv.execution import Execution
     from baselines import evaluate
-    from baselines.execution import Execution
 
     monkeypatch.setattr("os.cpu_count", lambda: 2)
     assert Execution.per_core(5) == Execution(backend="processes", workers=2)
@@ -508,7 +508,8 @@ def test_the_main_job_runs_its_episodes_on_every_core(monkeypatch, tmp_path):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(evaluate, "evaluate", spy)
-    for extra in ([], ["--workers", "1"]):
+    for extra in ([], ["--workers", "1"], ["--resume"]):
         evaluate.main(["--controllers", "PD", "Oracle", "--duration", "0.05", "--no-progress",
                        "--no-figures", "--out", str(tmp_path / str(len(extra))), *extra])
-    assert [(e.backend, e.workers) for e in seen] == [("processes", 2), ("serial", 1)]
+    assert [(e.backend, e.workers, e.resume) for e in seen] == [
+        ("processes", 2, False), ("serial", 1, False), ("processes", 2, True)]

@@ -13,7 +13,7 @@ from affenv.metrics import (
     settling_time,
 )
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
-from baselines.statistics import aggregate, mean_ci, paired_difference, paired_ratio
+from affenv.statistics import aggregate, mean_ci, paired_difference, paired_ratio
 
 
 def synthetic(t, **overrides):

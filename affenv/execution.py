@@ -101,13 +101,14 @@ class Execution:
             raise ValueError(f"address {self.address!r} needs the ray backend")
 
     @classmethod
-    def per_core(cls, jobs: int, progress: bool = True) -> Execution:
+    def per_core(cls, jobs: int, *, resume: bool = False, progress: bool = True
+                 ) -> Execution:
         """One local worker process per core, at most one per job; serial on one core or
         for one job (a worker costs about a second of start-up: imports, compiled laws)."""
         workers = min(os.cpu_count() or 1, jobs)
         if workers < 2:
-            return cls(progress=progress)
-        return cls(backend="processes", workers=workers, progress=progress)
+            return cls(resume=resume, progress=progress)
+        return cls(backend="processes", workers=workers, resume=resume, progress=progress)
 
     @property
     def ray_address(self) -> str | None:

@@ -1,0 +1,118 @@
+"""``affenv-eval --protocol v1``: score any method under a frozen protocol.
+
+    affenv-eval --protocol v1 --methods PD AFFTCFIC my_ctrl.py:MyController \\
+        td3-scratch-60k-seed1 --out scores/
+    affenv-eval --protocol v1 --methods PD --tasks affenv/ArmWall-v0 --presets hard \\
+        --seeds 10000-10019 --out quick/          # a quick look, marked as not the protocol
+
+writes ``scores/scores.json`` (one record per method, task, preset and seed),
+``scores/scorecard.md`` and two figures (``performance_profile.png``, ``ratios.png``).
+AFFTCFIC and the Oracle are always scored too: every method is compared with AFFTCFIC,
+and the headline score runs from AFFTCFIC (0) to the Oracle (100). Finished episodes are
+kept in ``scores/.jobs`` until the run ends, so ``--resume`` finishes an interrupted run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from affenv import execution as ex
+from affenv.benchmark.methods import check, registered, resolve
+from affenv.benchmark.protocol import PROTOCOLS, get_protocol
+from affenv.benchmark.scorecard import BASE, TOP, write_figures, write_scorecard
+from affenv.benchmark.scoring import make_env, score, write_scores
+from affenv.reporting import parse_seeds
+
+JOBS_FOLDER = ".jobs"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="affenv-eval --protocol",
+                                     description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--protocol", required=True, help=f"one of {sorted(PROTOCOLS)}")
+    parser.add_argument("--methods", nargs="+", required=True,
+                        help="registered names, module:attr, path/to/file.py:attr, or an "
+                             "affenv-train run folder or model.zip")
+    parser.add_argument("--tasks", nargs="+", default=None, help="a subset of the tasks")
+    parser.add_argument("--presets", nargs="+", default=None, help="a subset of the presets")
+    parser.add_argument("--seeds", type=parse_seeds, default=None,
+                        help='a subset of the held-out seeds, e.g. "10000-10019"')
+    parser.add_argument("--reference", nargs="+", default=[],
+                        help=f"methods to compare with besides {BASE} (among --methods)")
+    parser.add_argument("--out", type=Path, default=Path("scores"), help="output folder")
+    parser.add_argument("--no-figures", action="store_true", help="scores and scorecard only")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    ex.add_arguments(parser)
+    return parser
+
+
+def _subset(parser: argparse.ArgumentParser, flag: str, chosen: list | None,
+            valid: tuple) -> tuple:
+    if chosen is None:
+        return valid
+    unknown = [c for c in chosen if c not in valid]
+    if unknown:
+        parser.error(f"{flag}: unknown {unknown}; valid: {list(valid)}")
+    return tuple(dict.fromkeys(chosen))
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        protocol = get_protocol(args.protocol)
+    except ValueError as err:
+        parser.error(f"--protocol: {err}")
+    tasks = _subset(parser, "--tasks", args.tasks, protocol.tasks)
+    presets = _subset(parser, "--presets", args.presets, protocol.presets)
+    seeds = _subset(parser, "--seeds", args.seeds, protocol.seeds)
+    complete = (tasks, presets, seeds) == (protocol.tasks, protocol.presets, protocol.seeds)
+    specs = list(dict.fromkeys(args.methods))
+    try:
+        methods = {spec: resolve(spec) for spec in specs}
+        for name in (BASE, TOP):  # the comparisons and the headline need both
+            if all(m.name != name for m in methods.values()):
+                methods[name] = resolve(name)
+        for method in methods.values():
+            check(method, tasks[0], make_env)
+    except ValueError as err:
+        parser.error(f"--methods: {err}")
+    names = [m.name for m in methods.values()]
+    references = [BASE] + [r for r in args.reference if r != BASE]
+    for ref in references[1:]:
+        if ref not in names:
+            parser.error(f"--reference {ref} is not among the methods {names}; registered: "
+                         f"{sorted(registered())}")
+    execution = ex.from_args(parser, args, progress=not args.no_progress)
+    episodes = protocol.episodes(tasks, presets, seeds)
+    if args.backend is None and args.workers is None:
+        execution = ex.Execution.per_core(len(methods) * len(episodes), resume=args.resume,
+                                          progress=not args.no_progress)
+    args.out.mkdir(parents=True, exist_ok=True)
+    store = args.out / JOBS_FOLDER
+    start = time.perf_counter()
+    try:
+        records = score(list(methods), protocol, episodes, execution, store)
+    except (ex.SweepError, KeyboardInterrupt) as err:
+        return ex.report_stopped("affenv-eval --protocol", err, store)
+    write_scores(args.out / "scores.json", protocol, records, complete)
+    command = "affenv-eval " + " ".join(shlex.quote(a) for a in argv)
+    write_scorecard(args.out / "scorecard.md", records, protocol.version, complete,
+                    references, command)
+    if not args.no_figures:
+        write_figures(args.out, records)
+    ex.clear_store(store)
+    print(f"{len(records)} episodes of {len(methods)} methods under protocol "
+          f"{protocol.version}{'' if complete else ' (a subset: not the full protocol)'}; "
+          f"wrote {args.out}/ in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,209 @@
+"""The benchmark protocol: tasks, presets, seeds, the episode cost and the per-episode record.
+
+A :class:`Protocol` is frozen: every number it produces for a given method, task, preset and
+seed is pinned by ``tests/test_protocol.py``; a change that must move one is a new version.
+
+**v1** (:data:`V1`):
+
+- tasks ``affenv/ArmWall-v0`` (the default compliant wall at 0.8 m) and
+  ``affenv/ArmHuman-v0``, 10 s episodes at ``dt = 1 ms``;
+- presets ``nominal`` (deterministic: one episode, seed 10000), ``easy``, ``medium``,
+  ``hard`` and ``train`` (the residual agents' training mixture), each on the held-out reset
+  seeds 10000-10099 (training uses seeds below 10000): 802 episodes per method;
+- **the cost of an episode** (:func:`episode_cost`), computed from its physics-rate trace,
+  whatever the method's action or rate::
+
+      J = ( sum_k c_k + P * (N - n) ) / N,
+      c_k = |x_k - x_r,k|^2 / (0.02 m)^2 + in_contact_k * |r_k|^2 / (40 N)^2,
+
+  over the physics steps ``k = 1 .. n`` that the episode completed (``N = 10,000`` for a
+  full 10 s episode); ``r`` is the impedance residual ``M_d (xdd_d - xdd) + B_d (xd_d - xd) +
+  K_d (x_d - x) - tau_e`` (N) with the backward-difference acceleration
+  (:func:`affenv.metrics.impedance_residual`), charged in contact only; ``P = 100`` per
+  physics step a failed episode did not complete (the step that failed included). A
+  tracking error of 2 cm, or an impedance residual of 40 N in contact, each cost 1 per step.
+  These are the tracking and force terms of the residual environment's evaluation cost
+  (``info["cost"]``, the same scales and weight), without its correction-effort term: with a
+  zero correction and no failure, the two agree (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from affenv.impedance import TargetImpedance, step_cost
+from affenv.metrics import count_impacts, episode_metrics, impedance_residual
+from affenv.rollout import Rollout
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A frozen benchmark definition (see the module docstring for v1's values).
+
+    Attributes:
+        version: the name every output carries (``"v1"``).
+        tasks: environment IDs the methods are scored on.
+        presets: scenario presets (``affenv.scenarios.DISTRIBUTIONS``).
+        seeds: held-out reset seeds of every preset but the deterministic ones.
+        deterministic_presets: presets scored on their first seed only.
+        duration: episode length in s; ``dt``: physics step in s.
+        error_scale: m, ``force_scale``: N, ``force_weight``: the cost's scales and weight.
+        failure_cost: cost per physics step that a failed episode did not complete.
+    """
+
+    version: str
+    tasks: tuple[str, ...]
+    presets: tuple[str, ...]
+    seeds: tuple[int, ...]
+    deterministic_presets: tuple[str, ...]
+    duration: float
+    dt: float
+    error_scale: float
+    force_scale: float
+    force_weight: float
+    failure_cost: float
+
+    @property
+    def physics_steps(self) -> int:
+        """``N``: the physics steps of a full episode."""
+        return round(self.duration / self.dt)
+
+    def seeds_of(self, preset: str) -> tuple[int, ...]:
+        """The reset seeds a preset is scored on."""
+        return self.seeds[:1] if preset in self.deterministic_presets else self.seeds
+
+    def episodes(self, tasks: tuple[str, ...] | None = None,
+                 presets: tuple[str, ...] | None = None,
+                 seeds: tuple[int, ...] | None = None) -> list[tuple[str, str, int]]:
+        """``(task, preset, seed)`` of every episode, or of a subset (``seeds``: a subset of
+        :attr:`seeds`; a deterministic preset keeps its one seed)."""
+        out = []
+        for task in tasks or self.tasks:
+            for preset in presets or self.presets:
+                chosen = self.seeds_of(preset)
+                if seeds is not None and preset not in self.deterministic_presets:
+                    chosen = tuple(s for s in chosen if s in set(seeds))
+                out += [(task, preset, seed) for seed in chosen]
+        return out
+
+    def env_kwargs(self, preset: str) -> dict[str, Any]:
+        """The task environment's kwargs for ``preset`` (every other kwarg at its default)."""
+        return {"scenario": preset, "duration": self.duration, "dt": self.dt}
+
+
+V1 = Protocol(
+    version="v1",
+    tasks=("affenv/ArmWall-v0", "affenv/ArmHuman-v0"),
+    presets=("nominal", "easy", "medium", "hard", "train"),
+    seeds=tuple(range(10_000, 10_100)),
+    deterministic_presets=("nominal",),
+    duration=10.0,
+    dt=1e-3,
+    error_scale=0.02,
+    force_scale=40.0,
+    force_weight=1.0,
+    failure_cost=100.0,
+)
+#: every protocol by version
+PROTOCOLS: dict[str, Protocol] = {V1.version: V1}
+
+
+def get_protocol(version: str) -> Protocol:
+    """The protocol ``version``, or a ``ValueError`` listing the known ones."""
+    try:
+        return PROTOCOLS[version]
+    except KeyError:
+        raise ValueError(f"unknown protocol {version!r}; known: {sorted(PROTOCOLS)}") from None
+
+
+@dataclass(frozen=True)
+class EpisodeCost:
+    """The cost of one episode and its terms (means over the ``N`` steps of a full one)."""
+
+    cost: float
+    tracking: float
+    force: float
+    completed_steps: int
+
+
+def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protocol = V1
+                 ) -> EpisodeCost:
+    """The protocol's cost of one episode from its physics-rate ``rollout`` (the reset sample
+    first, then one sample per physics step; see the module docstring)."""
+    if not math.isclose(rollout.dt, protocol.dt, rel_tol=1e-9):
+        raise ValueError(f"the protocol's cost needs a physics-rate trace (dt = {protocol.dt} "
+                         f"s), got samples every {rollout.dt} s")
+    track, force = step_cost(rollout["x"][1:] - rollout["x_r"][1:],
+                             impedance_residual(rollout, impedance),
+                             rollout["in_contact"][1:], protocol.error_scale,
+                             protocol.force_scale)
+    if rollout.failure is not None:  # the failing step's values are not charged
+        track, force = track[:-1], force[:-1]
+    completed = int(track.size)
+    steps = protocol.physics_steps
+    tracking, force_sum = float(np.sum(track)), float(np.sum(force))
+    missing = max(steps - completed, 0) if rollout.failure is not None else 0
+    total = tracking + protocol.force_weight * force_sum + protocol.failure_cost * missing
+    return EpisodeCost(cost=total / steps, tracking=tracking / steps, force=force_sum / steps,
+                       completed_steps=completed)
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One scored episode: who, where, the protocol's cost and the familiar metrics.
+
+    Errors are ``x - x_r`` in m after the first 2 s, forces ``|tau_e|`` in N, ``contact_time``
+    in s; a failed episode has ``failure`` True, its reason in ``failure_reason`` and NaN for
+    the metrics it did not reach.
+    """
+
+    protocol: str
+    method: str
+    task: str
+    preset: str
+    seed: int
+    cost: float
+    cost_tracking: float
+    cost_force: float
+    failure: bool
+    failure_reason: str | None
+    completed_steps: int
+    rms_error_x_after_2s: float
+    rms_error_y_after_2s: float
+    peak_contact_force: float
+    impacts: int
+    contact_time: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> EpisodeRecord:
+        """A record from :meth:`as_dict`'s output (unknown keys are an error)."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(values) - names
+        if unknown:
+            raise ValueError(f"unknown record fields {sorted(unknown)}; valid: {sorted(names)}")
+        return cls(**values)
+
+
+def score_rollout(rollout: Rollout, impedance: TargetImpedance, *, method: str, task: str,
+                  preset: str, seed: int, protocol: Protocol = V1) -> EpisodeRecord:
+    """The :class:`EpisodeRecord` of a physics-rate ``rollout``."""
+    cost = episode_cost(rollout, impedance, protocol)
+    metrics = episode_metrics(rollout, impedance)
+    contact = rollout["in_contact"]
+    return EpisodeRecord(
+        protocol=protocol.version, method=method, task=task, preset=preset, seed=int(seed),
+        cost=cost.cost, cost_tracking=cost.tracking, cost_force=cost.force,
+        failure=rollout.failure is not None, failure_reason=rollout.failure,
+        completed_steps=cost.completed_steps,
+        rms_error_x_after_2s=metrics["rms_error_x_after_2s"],
+        rms_error_y_after_2s=metrics["rms_error_y_after_2s"],
+        peak_contact_force=metrics["peak_contact_force"],
+        impacts=count_impacts(contact, rollout.dt),
+        contact_time=float(np.count_nonzero(contact[1:]) * rollout.dt))

@@ -1,0 +1,250 @@
+"""Statistics that decide on heavy-tailed costs, the scorecard and its figures.
+
+Per task and preset, every method against a reference on the same seeds
+(:func:`compare`): the **geometric-mean cost ratio** (the mean of the paired log ratios
+mapped back, with its 95 % Student-t interval; below 1 favours the method), the win rate
+(ties count half), the failures and rliable's **probability of improvement** (the share of
+(method seed, reference seed) pairs where the method costs less, ties counting half).
+
+**The headline** (:func:`headline`): per episode, the normalised score
+``100 * log(c_AFFTCFIC / c_method) / mean_seeds log(c_AFFTCFIC / c_Oracle)`` (0 = AFFTCFIC's
+cost on that seed, 100 = an improvement as large as the Oracle's typical one in that task
+and preset); the method's headline is the interquartile mean of these scores over every
+task, preset and seed, with rliable's stratified bootstrap interval (strata: task x preset,
+each weighted equally; the deterministic ``nominal`` episode stands for its stratum).
+Why it is robust to the heavy tail: a seed where a cost blows up by 50x moves its log ratio
+by log 50 = 3.9, not by 50x, and the interquartile mean ignores the best and worst quarter
+of the episodes, where such seeds land.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from affenv.benchmark.protocol import EpisodeRecord
+from affenv.statistics import mean_ci, paired_difference, paired_ratio
+
+#: the reference every method is compared with, and the top of the headline's scale
+BASE, TOP = "AFFTCFIC", "Oracle"
+#: the headline's bootstrap repetitions
+BOOTSTRAP_REPS = 2000
+
+
+def by_stratum(records: list[EpisodeRecord]) -> dict[tuple[str, str], dict[str, dict[int, float]]]:
+    """``{(task, preset): {method: {seed: cost}}}``."""
+    out: dict[tuple[str, str], dict[str, dict[int, float]]] = defaultdict(
+        lambda: defaultdict(dict))
+    for r in records:
+        out[(r.task, r.preset)][r.method][r.seed] = r.cost
+    return out
+
+
+def _paired(costs: dict[str, dict[int, float]], a: str, b: str
+            ) -> tuple[np.ndarray, np.ndarray]:
+    seeds = sorted(set(costs[a]) & set(costs[b]))
+    return (np.array([costs[a][s] for s in seeds]), np.array([costs[b][s] for s in seeds]))
+
+
+def probability_of_improvement(a: np.ndarray, b: np.ndarray) -> float:
+    """rliable's probability of improvement of cost ``a`` over cost ``b``: ``P(A < B)``
+    (ties count half), over all pairs of their seeds."""
+    from rliable import metrics
+
+    # rliable scores are better when higher: negate the costs; (runs, tasks) = (n, 1)
+    return float(metrics.probability_of_improvement(-a[:, None], -b[:, None]))
+
+
+def compare(records: list[EpisodeRecord], reference: str) -> dict[tuple[str, str], Any]:
+    """``{(task, preset): {method: statistics against reference}}`` (see the module)."""
+    out: dict[tuple[str, str], Any] = {}
+    failures = defaultdict(int)
+    for r in records:
+        failures[(r.task, r.preset, r.method)] += int(r.failure)
+    for stratum, costs in by_stratum(records).items():
+        rows: dict[str, Any] = {}
+        for method, seeds in costs.items():
+            mean, half = mean_ci(list(seeds.values()))
+            row: dict[str, Any] = {"n": len(seeds), "mean_cost": mean, "mean_cost_ci95": half,
+                                   "failures": failures[(*stratum, method)]}
+            if method != reference and reference in costs:
+                a, b = _paired(costs, method, reference)
+                row.update(ratio=paired_ratio(a, b),
+                           win_rate=paired_difference(a, b)["win_rate"],
+                           probability_of_improvement=probability_of_improvement(a, b))
+            rows[method] = row
+        out[stratum] = rows
+    return out
+
+
+def normalised_scores(records: list[EpisodeRecord]) -> tuple[dict[str, np.ndarray],
+                                                             list[tuple[str, str]]]:
+    """Per method, the normalised scores as a matrix ``(seeds, strata)`` (see the module),
+    and the strata; a stratum without both :data:`BASE` and :data:`TOP` is left out."""
+    strata = by_stratum(records)
+    kept = [s for s, costs in strata.items() if BASE in costs and TOP in costs]
+    if not kept:
+        raise ValueError(f"the headline needs {BASE} and {TOP} on the same episodes")
+    rows = max(len(strata[s][BASE]) for s in kept)
+    methods = sorted({m for s in kept for m in strata[s]})
+    scores = {m: np.full((rows, len(kept)), math.nan) for m in methods}
+    for j, stratum in enumerate(kept):
+        costs = strata[stratum]
+        base, top = _paired(costs, TOP, BASE)[::-1]
+        scale = float(np.mean(np.log(base / top)))
+        if not scale > 0:
+            raise ValueError(f"{TOP} does not improve on {BASE} in {stratum}: the headline's "
+                             f"scale is undefined there")
+        for method in methods:
+            if method not in costs:
+                continue
+            c, ref = _paired(costs, method, BASE)
+            column = 100.0 * np.log(ref / c) / scale
+            # a deterministic stratum's one episode stands for the stratum
+            scores[method][:, j] = np.resize(column, rows)
+    return scores, kept
+
+
+def headline(records: list[EpisodeRecord], reps: int = BOOTSTRAP_REPS, seed: int = 0
+             ) -> dict[str, dict[str, float]]:
+    """Per method: the IQM of the normalised scores and its 95 % stratified-bootstrap
+    interval (rliable), ``{"iqm", "low", "high"}``; methods missing an episode of a kept
+    stratum get NaN."""
+    from rliable import library, metrics
+
+    scores, _ = normalised_scores(records)
+    complete = {m: s for m, s in scores.items() if np.all(np.isfinite(s))}
+    out = {m: {"iqm": math.nan, "low": math.nan, "high": math.nan} for m in scores}
+    if complete:
+        with warnings.catch_warnings():  # arch deprecates the random_state rliable passes
+            warnings.simplefilter("ignore", FutureWarning)
+            point, interval = library.get_interval_estimates(
+                complete, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps,
+                random_state=np.random.RandomState(seed))
+        for m in complete:
+            out[m] = {"iqm": float(point[m][0]), "low": float(interval[m][0, 0]),
+                      "high": float(interval[m][1, 0])}
+    return out
+
+
+def performance_profile(records: list[EpisodeRecord], taus: np.ndarray
+                        ) -> dict[str, np.ndarray]:
+    """Per method, the share of its episodes with cost below each ``tau``."""
+    costs = defaultdict(list)
+    for r in records:
+        costs[r.method].append(r.cost)
+    return {m: np.array([np.mean(np.asarray(c) < t) for t in taus]) for m, c in costs.items()}
+
+
+def _fmt(value: float, spec: str = ".3g") -> str:
+    return "-" if value is None or not math.isfinite(value) else format(value, spec)
+
+
+def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, complete: bool,
+                    references: list[str], command: str) -> str:
+    """``scorecard.md``: the headline ranking, then per task and preset each method's mean
+    cost and its statistics against every reference."""
+    lines = [f"# Scorecard, protocol {protocol}", ""]
+    if not complete:
+        lines += ["**Not the full protocol**: a subset of its tasks, presets or seeds "
+                  "(`--tasks`, `--presets`, `--seeds`); no number here is a v1 result.", ""]
+    lines += [f"Command: `{command}`", ""]
+    try:
+        top = headline(records)
+        lines += ["## Headline", "", "Interquartile mean of the per-episode normalised score "
+                  f"(0 = {BASE}, 100 = {TOP}'s typical improvement; stratified bootstrap 95 % "
+                  "interval over task x preset strata).", "",
+                  "| rank | method | headline score | 95 % interval |", "|---|---|---|---|"]
+        ranked = sorted(top.items(), key=lambda kv: -kv[1]["iqm"]
+                        if math.isfinite(kv[1]["iqm"]) else math.inf)
+        for i, (m, h) in enumerate(ranked, 1):
+            lines.append(f"| {i} | {m} | {_fmt(h['iqm'], '.1f')} | "
+                         f"[{_fmt(h['low'], '.1f')}, {_fmt(h['high'], '.1f')}] |")
+        lines.append("")
+    except ValueError as err:
+        lines += [f"No headline: {err}.", ""]
+    for reference in references:
+        stats = compare(records, reference)
+        lines += [f"## Against {reference}", "",
+                  "| task | preset | method | n | mean cost | geo-mean cost ratio [95 %] | "
+                  "win rate | P(improvement) | failures |", "|---|---|---|---|---|---|---|---|---|"]
+        for (task, preset), rows in stats.items():
+            for method, row in rows.items():
+                ratio = row.get("ratio")
+                ratio_text = ("(reference)" if method == reference else "-" if ratio is None
+                              else f"{_fmt(ratio['ratio'])} [{_fmt(ratio['low'])}, "
+                                   f"{_fmt(ratio['high'])}]")
+                lines.append(
+                    f"| {task.split('/')[-1]} | {preset} | {method} | {row['n']} | "
+                    f"{_fmt(row['mean_cost'])} ± {_fmt(row['mean_cost_ci95'], '.2g')} | "
+                    f"{ratio_text} | {_fmt(row.get('win_rate', math.nan), '.0%')} | "
+                    f"{_fmt(row.get('probability_of_improvement', math.nan), '.2f')} | "
+                    f"{row['failures']} |")
+        lines.append("")
+    lines += ["Cost: the protocol's episode cost (affenv.benchmark.protocol: tracking against "
+              "x_r over 2 cm and the impedance residual in contact over 40 N, squared, per "
+              "physics step, plus 100 per step a failed episode did not complete). Ratios "
+              "are geometric means of the paired per-seed ratios with a Student-t interval; "
+              "win rate: the share of seeds where the method costs less (ties half); "
+              "P(improvement): rliable's probability of improvement over all seed pairs.", ""]
+    text = "\n".join(lines) + "\n"
+    path.write_text(text)
+    return text
+
+
+def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
+                  ) -> list[Path]:
+    """``performance_profile.png`` (share of episodes below each cost) and
+    ``ratios.png`` (per task and preset, each method's geometric-mean ratio to
+    ``reference`` with its interval)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    costs = np.array([r.cost for r in records])
+    positive = costs[costs > 0]
+    taus = np.geomspace(max(positive.min(), 1e-3), costs.max() * 1.01, 200)
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained")
+    for method, share in performance_profile(records, taus).items():
+        ax.step(taus, share, where="post", label=method)
+    ax.set_xscale("log")
+    ax.set_xlabel("episode cost tau")
+    ax.set_ylabel("share of episodes with cost < tau")
+    ax.set_title("Performance profile (all tasks, presets, seeds)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    paths = [out / "performance_profile.png"]
+    fig.savefig(paths[0], dpi=110)
+    plt.close(fig)
+
+    stats = compare(records, reference)
+    strata = list(stats)
+    methods = sorted({m for rows in stats.values() for m in rows if m != reference})
+    fig, ax = plt.subplots(figsize=(7.5, 0.45 * len(strata) * max(len(methods), 1) + 1.5),
+                           layout="constrained")
+    labels, y = [], 0
+    for stratum in strata:
+        for method in methods:
+            row = stats[stratum].get(method)
+            if row is None or "ratio" not in row:
+                continue
+            r = row["ratio"]
+            ax.errorbar(r["ratio"], y, xerr=[[r["ratio"] - r["low"]], [r["high"] - r["ratio"]]],
+                        fmt="o", color=f"C{methods.index(method)}")
+            labels.append(f"{stratum[0].split('/')[-1]} {stratum[1]}: {method}")
+            y += 1
+    ax.axvline(1.0, color="0.4", lw=1)
+    ax.set_yticks(range(len(labels)), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel(f"geometric-mean cost ratio to {reference} (95 % interval; < 1 is better)")
+    paths.append(out / "ratios.png")
+    fig.savefig(paths[1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,190 @@
+"""The benchmark protocol v1: pinned costs, one cost for every method, methods from
+anywhere through one interface, the command and its errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import textwrap
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from affenv.benchmark import V1
+from affenv.benchmark.methods import resolve
+from affenv.benchmark.protocol import episode_cost
+from affenv.benchmark.scoring import read_scores, score_episode
+
+ROOT = Path(__file__).resolve().parents[1]
+WALL, HUMAN = "affenv/ArmWall-v0", "affenv/ArmHuman-v0"
+
+#: v1's costs of a few episodes (recorded with score_episode when v1 was frozen, commit
+#: "protocol v1"). A change that moves one is protocol v2, never an edit here.
+PINNED = {
+    ("PD", WALL, "nominal", 10000): 3.2233417422255117,
+    ("Oracle", WALL, "hard", 10042): 3.2583677166974816,
+    ("AFFTCFIC", HUMAN, "medium", 10042): 3.1342947281427795,
+}
+
+
+@pytest.mark.parametrize("key", list(PINNED), ids=lambda k: "-".join(map(str, k)))
+def test_pinned_v1_costs(key):
+    method, task, preset, seed = key
+    record = score_episode(method, task, preset, seed)
+    assert record["protocol"] == "v1" and not record["failure"]
+    assert record["cost"] == pytest.approx(PINNED[key], rel=1e-9)
+
+
+def test_protocol_v1_is_the_documented_one():
+    assert V1.tasks == (WALL, HUMAN)
+    assert V1.presets == ("nominal", "easy", "medium", "hard", "train")
+    assert V1.seeds == tuple(range(10_000, 10_100)) and V1.physics_steps == 10_000
+    assert len(V1.episodes()) == 2 * (1 + 4 * 100)
+    assert (V1.error_scale, V1.force_scale, V1.force_weight, V1.failure_cost) == (
+        0.02, 40.0, 1.0, 100.0)
+
+
+@pytest.mark.parametrize("task", [WALL, HUMAN])
+def test_residual_env_cost_with_zero_correction_is_the_protocol_cost(task):
+    """The residual env's info["cost"] (mean per agent step) with the base alone (a zero
+    correction) equals the protocol's cost of its physics-rate trace, and AFFTCFIC's cost
+    in the task env itself."""
+    residual_id = {WALL: "affenv/ArmWallResidual-v0", HUMAN: "affenv/ArmHumanResidual-v0"}
+    env = gym.make(residual_id[task], base_only=True, record=True, scenario="medium")
+    obs, _ = env.reset(seed=10001, options={"task_seed": 10001})
+    total, steps, done = 0.0, 0, False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        total += info["cost"]
+        steps += 1
+        done = terminated or truncated
+    assert not terminated
+    unwrapped = env.unwrapped
+    cost = episode_cost(unwrapped.physics_rollout(), unwrapped.target_impedance)
+    assert total / unwrapped.episode_steps == pytest.approx(cost.cost, rel=1e-12)
+    assert score_episode("AFFTCFIC", task, "medium", 10001)["cost"] == pytest.approx(
+        cost.cost, rel=1e-12)
+
+
+USER_PD = """
+import numpy as np
+
+class MyPD:
+    def __init__(self, bound):
+        self.bound = bound
+
+    @classmethod
+    def from_env(cls, env):
+        return cls(env.action_space.high)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs, dtype=np.float64)
+        force = [-800.0 * (obs[i] - obs[4 + i]) - 200.0 * (obs[2 + i] - obs[6 + i])
+                 for i in range(2)]
+        return np.clip(np.array(force), -self.bound, self.bound).astype(np.float32), state
+
+def zero_force(env):
+    class Zero:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(2, np.float32), state
+    return Zero()
+
+not_a_policy = 3
+
+def no_predict(env):
+    return object()
+"""
+
+
+@pytest.fixture
+def user_module(tmp_path):
+    path = tmp_path / "user_methods.py"
+    path.write_text(textwrap.dedent(USER_PD))
+    return path
+
+
+def _cli(argv, tmp_path):
+    from baselines.evaluate import main
+
+    return main(["--protocol", "v1", *argv, "--no-progress", "--workers", "1"])
+
+
+@pytest.mark.slow  # whole 10 s episodes through the command
+def test_user_methods_and_builtins_in_one_command(user_module, tmp_path):
+    """A user PD written from scratch gets PD's costs exactly; a zero force costs more than
+    PD on every seed; one scores.json with every method, one scorecard."""
+    out = tmp_path / "scores"
+    assert _cli(["--methods", "PD", f"{user_module}:MyPD", f"{user_module}:zero_force",
+                 "--tasks", WALL, "--presets", "nominal", "hard", "--seeds", "10000-10001",
+                 "--out", str(out), "--no-figures"], tmp_path) == 0
+    protocol, complete, records = read_scores(out / "scores.json")
+    assert protocol == "v1" and complete is False
+    cost = {(r.method, r.preset, r.seed): r.cost for r in records}
+    user, zero = f"{user_module}:MyPD", f"{user_module}:zero_force"
+    assert {r.method for r in records} == {"PD", user, zero, "AFFTCFIC", "Oracle"}
+    episodes = [(p, s) for (m, p, s) in cost if m == "PD"]
+    assert len(episodes) == 3
+    for preset, seed in episodes:
+        assert cost[(user, preset, seed)] == cost[("PD", preset, seed)]
+        assert cost[(zero, preset, seed)] > cost[("PD", preset, seed)]
+    data = json.loads((out / "scores.json").read_text())
+    assert set(data) == {"protocol", "seeds_complete", "records"}
+    assert {"method", "task", "preset", "seed", "cost", "failure", "rms_error_x_after_2s",
+            "peak_contact_force", "impacts"} <= set(data["records"][0])
+    card = (out / "scorecard.md").read_text()
+    assert "Not the full protocol" in card and "geo-mean cost ratio" in card
+    assert user in card and "Headline" in card
+    assert not (out / ".jobs").exists()
+
+
+@pytest.mark.slow  # whole 10 s episodes through the command
+def test_the_example_controller_runs_through_the_command(tmp_path):
+    out = tmp_path / "example"
+    example = ROOT / "examples" / "my_impedance_controller.py"
+    assert _cli(["--methods", f"{example}:GravityCompensatedPD", "--tasks", WALL,
+                 "--presets", "nominal", "--out", str(out)], tmp_path) == 0
+    _, _, records = read_scores(out / "scores.json")
+    mine = [r for r in records if r.method.endswith(":GravityCompensatedPD")]
+    assert len(mine) == 1 and not mine[0].failure and math.isfinite(mine[0].cost)
+    assert (out / "performance_profile.png").is_file() and (out / "ratios.png").is_file()
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--methods", "NoSuchMethod"], "unknown method 'NoSuchMethod'"),
+    (["--methods", "no_such_module_xyz:Thing"], "does not import"),
+    (["--methods", "{user}:not_a_policy"], "must be a class with from_env"),
+    (["--methods", "{user}:no_predict"], "without predict"),
+    (["--methods", "{user}:missing"], "has no attribute 'missing'"),
+    (["--methods", "{runs}"], "config.json"),
+    (["--methods", "PD", "--tasks", "affenv/Nope-v0"], "--tasks: unknown"),
+    (["--methods", "PD", "--presets", "brutal"], "--presets: unknown"),
+    (["--methods", "PD", "--seeds", "5"], "--seeds: unknown"),
+    (["--methods", "PD", "--protocol", "v9"], "unknown protocol 'v9'"),
+])
+def test_bad_input_is_refused_before_any_episode(argv, match, user_module, tmp_path, capsys,
+                                                 monkeypatch):
+    runs = tmp_path / "run"
+    runs.mkdir()
+    (runs / "model.zip").write_bytes(b"")
+    argv = [a.format(user=user_module, runs=runs) for a in argv]
+    import affenv.benchmark.scoring as scoring
+
+    monkeypatch.setattr(scoring, "score_episode", None)  # an episode would fail loudly
+    with pytest.raises(SystemExit):
+        _cli([*argv, "--out", str(tmp_path / "out")], tmp_path)
+    assert match in capsys.readouterr().err
+
+
+@pytest.mark.slow  # whole 10 s episodes through the command
+def test_shipped_agents_and_the_constant_gains_are_methods():
+    from agents import pretrained
+
+    for name in ["ConstantGains", *pretrained.names()]:
+        method = resolve(name)
+        env_id, kwargs = method.environment(WALL)
+        assert env_id == "affenv/ArmWallResidual-v0" and "scenario" not in kwargs
+        assert method.environment(HUMAN)[0] == "affenv/ArmHumanResidual-v0"
+    record = score_episode("td3-scratch-60k-seed1", WALL, "nominal", 10000)
+    assert record["method"] == "td3-scratch-60k-seed1" and not record["failure"]
