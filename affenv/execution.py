@@ -47,6 +47,9 @@ BACKENDS = ("serial", "processes", "ray")
 MAX_RETRIES = 3
 #: format of the files in a store (a job's file holds this, its key and its result)
 STORE_VERSION = 1
+#: the store's folder inside a command's output folder (removed when the run ends; what an
+#: interrupted run leaves for ``--resume``)
+JOBS_FOLDER = ".jobs"
 
 
 @dataclass(frozen=True)

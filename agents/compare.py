@@ -38,8 +38,6 @@ from agents.evaluation import (
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
 BASE = "AFFTCFIC alone"
 CONSTANT = "constant-gain correction"
-#: the folder of ``--out`` that holds the finished jobs while a run goes on
-JOBS_FOLDER = ".jobs"
 
 
 def load_run(run_dir: str | Path, which: str = "last") -> tuple[Any, dict[str, Any]]:
@@ -288,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     if not agents and args.no_constant_gain:
         p.error("nothing to compare: give run folders or --pretrained, or keep the "
                 "constant-gain correction")
-    store = (args.out / JOBS_FOLDER if args.out is not None
+    store = (args.out / ex.JOBS_FOLDER if args.out is not None
              else args.json.with_name(args.json.stem + ".jobs") if args.json is not None
              else None)
     if args.resume and store is None:

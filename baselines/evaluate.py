@@ -30,7 +30,7 @@ import numpy as np
 
 import affenv
 from affenv import execution as ex
-from affenv.execution import Execution, Job, SweepError, run_jobs
+from affenv.execution import JOBS_FOLDER, Execution, Job, SweepError, run_jobs
 from affenv.metrics import IMPACT_GAP, count_impacts, episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
     format_number,
@@ -98,9 +98,6 @@ TABLE_COLUMNS = (
     ("failures", "failures", 1.0),
     ("wall_seconds_per_sim_second", "wall s / sim s", 1.0),
 )
-#: the folder of ``--out`` that holds the finished jobs while a run goes on (removed at the
-#: end; what an interrupted run leaves for ``--resume``)
-JOBS_FOLDER = ".jobs"
 _COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
            "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
 

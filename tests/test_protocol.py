@@ -132,7 +132,7 @@ def test_user_methods_and_builtins_in_one_command(user_module, tmp_path):
     data = json.loads((out / "scores.json").read_text())
     assert set(data) == {"protocol", "seeds_complete", "records"}
     assert {"method", "task", "preset", "seed", "cost", "failure", "rms_error_x_after_2s",
-            "peak_contact_force", "impacts"} <= set(data["records"][0])
+            "peak_contact_force", "impacts", "wall_seconds"} <= set(data["records"][0])
     card = (out / "scorecard.md").read_text()
     assert "Not the full protocol" in card and "geo-mean cost ratio" in card
     assert user in card and "Headline" in card
@@ -188,3 +188,61 @@ def test_shipped_agents_and_the_constant_gains_are_methods():
         assert method.environment(HUMAN)[0] == "affenv/ArmHumanResidual-v0"
     record = score_episode("td3-scratch-60k-seed1", WALL, "nominal", 10000)
     assert record["method"] == "td3-scratch-60k-seed1" and not record["failure"]
+
+
+def _records(method, costs, task=WALL, preset="hard"):
+    from affenv.benchmark.protocol import EpisodeRecord
+
+    return [EpisodeRecord(protocol="v1", method=method, task=task, preset=preset, seed=10_000 + i,
+                          cost=c, cost_tracking=c, cost_force=0.0, failure=False,
+                          failure_reason=None, completed_steps=10_000,
+                          rms_error_x_after_2s=0.0, rms_error_y_after_2s=0.0,
+                          peak_contact_force=0.0, impacts=0, contact_time=0.0)
+            for i, c in enumerate(costs)]
+
+
+def test_headline_is_zero_for_afftcfic_and_hundred_for_the_oracle_and_robust_to_a_tail():
+    from affenv.benchmark.scorecard import compare, headline
+
+    rng = np.random.default_rng(0)
+    base = np.exp(rng.normal(1.0, 0.5, 40))
+    records = (_records("AFFTCFIC", base) + _records("Oracle", base / 4)
+               + _records("Half", base / 2))
+    tailed = base / 2
+    tailed[0] *= 1e4  # one seed blows up ten thousand fold
+    records += _records("HalfWithTail", tailed)
+    scores = headline(records, reps=200)
+    assert scores["AFFTCFIC"]["iqm"] == pytest.approx(0.0, abs=1e-9)
+    assert scores["Oracle"]["iqm"] == pytest.approx(100.0)
+    assert scores["Half"]["iqm"] == pytest.approx(50.0)
+    assert scores["HalfWithTail"]["iqm"] == pytest.approx(50.0)  # the tail is trimmed
+    stats = compare(records, "AFFTCFIC")[(WALL, "hard")]
+    assert stats["Half"]["ratio"]["ratio"] == pytest.approx(0.5)
+    assert stats["Half"]["win_rate"] == 1.0 and stats["Half"]["probability_of_improvement"] > 0.5
+    assert stats["HalfWithTail"]["win_rate"] == pytest.approx(39 / 40)
+    assert stats["HalfWithTail"]["mean_cost"] > 100 * stats["Half"]["mean_cost"]
+
+
+def test_leaderboard_ranks_a_users_scores_among_the_shipped_ones(tmp_path, monkeypatch, capsys):
+    from affenv.benchmark import leaderboard
+    from affenv.benchmark.protocol import V1
+    from affenv.benchmark.scoring import write_scores
+
+    base = np.linspace(2.0, 6.0, 10)
+    ours = _records("AFFTCFIC", base) + _records("Oracle", base / 4) + _records("PD", base * 2)
+    shipped = tmp_path / "leaderboard_v1.json"
+    write_scores(shipped, V1, ours, complete=True)
+    monkeypatch.setitem(leaderboard.LEADERBOARD_FILES, "v1", shipped)
+    theirs = tmp_path / "mine.json"
+    # the user's file holds their method and their own copies of the references
+    write_scores(theirs, V1, _records("Mine", base / 3) + _records("AFFTCFIC", base)
+                 + _records("Oracle", base / 4), complete=False)
+    assert _cli(["--leaderboard", str(theirs)], tmp_path) == 0
+    text = capsys.readouterr().out
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "rank" not in line]
+    assert [row.split("|")[2].strip() for row in rows] == ["Oracle", "**Mine**", "AFFTCFIC",
+                                                           "PD"]
+    assert "not the full protocol" in text
+    with pytest.raises(SystemExit):
+        _cli(["--leaderboard", str(tmp_path / "nope.json")], tmp_path)
+    assert "--leaderboard" in capsys.readouterr().err

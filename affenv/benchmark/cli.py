@@ -21,13 +21,12 @@ import time
 from pathlib import Path
 
 from affenv import execution as ex
+from affenv.benchmark.leaderboard import rank_user_scores
 from affenv.benchmark.methods import check, registered, resolve
 from affenv.benchmark.protocol import PROTOCOLS, get_protocol
 from affenv.benchmark.scorecard import BASE, TOP, write_figures, write_scorecard
 from affenv.benchmark.scoring import make_env, score, write_scores
 from affenv.reporting import parse_seeds
-
-JOBS_FOLDER = ".jobs"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      description=__doc__.split("\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--protocol", required=True, help=f"one of {sorted(PROTOCOLS)}")
-    parser.add_argument("--methods", nargs="+", required=True,
+    parser.add_argument("--methods", nargs="+", default=None,
                         help="registered names, module:attr, path/to/file.py:attr, or an "
                              "affenv-train run folder or model.zip")
     parser.add_argument("--tasks", nargs="+", default=None, help="a subset of the tasks")
@@ -45,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--reference", nargs="+", default=[],
                         help=f"methods to compare with besides {BASE} (among --methods)")
     parser.add_argument("--out", type=Path, default=Path("scores"), help="output folder")
+    parser.add_argument("--leaderboard", type=Path, default=None, metavar="SCORES_JSON",
+                        help="print the shipped leaderboard with the methods of this "
+                             "scores.json ranked in (runs no episode)")
     parser.add_argument("--no-figures", action="store_true", help="scores and scorecard only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     ex.add_arguments(parser)
@@ -69,6 +71,16 @@ def main(argv: list[str] | None = None) -> int:
         protocol = get_protocol(args.protocol)
     except ValueError as err:
         parser.error(f"--protocol: {err}")
+    if args.leaderboard is not None:
+        if args.methods:
+            parser.error("--leaderboard ranks a finished scores.json: give it without --methods")
+        try:
+            print(rank_user_scores(args.leaderboard, protocol.version))
+        except (OSError, ValueError) as err:
+            parser.error(f"--leaderboard {args.leaderboard}: {err}")
+        return 0
+    if not args.methods:
+        parser.error("--methods: give at least one method (or --leaderboard SCORES_JSON)")
     tasks = _subset(parser, "--tasks", args.tasks, protocol.tasks)
     presets = _subset(parser, "--presets", args.presets, protocol.presets)
     seeds = _subset(parser, "--seeds", args.seeds, protocol.seeds)
@@ -95,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         execution = ex.Execution.per_core(len(methods) * len(episodes), resume=args.resume,
                                           progress=not args.no_progress)
     args.out.mkdir(parents=True, exist_ok=True)
-    store = args.out / JOBS_FOLDER
+    store = args.out / ex.JOBS_FOLDER
     start = time.perf_counter()
     try:
         records = score(list(methods), protocol, episodes, execution, store)

@@ -177,6 +177,9 @@ class EpisodeRecord:
     peak_contact_force: float
     impacts: int
     contact_time: float
+    #: wall-clock s of the episode's predict and step calls (the only field that is not a
+    #: function of the method and the episode: it measures what the protocol costs)
+    wall_seconds: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -192,7 +195,8 @@ class EpisodeRecord:
 
 
 def score_rollout(rollout: Rollout, impedance: TargetImpedance, *, method: str, task: str,
-                  preset: str, seed: int, protocol: Protocol = V1) -> EpisodeRecord:
+                  preset: str, seed: int, protocol: Protocol = V1,
+                  wall_seconds: float = math.nan) -> EpisodeRecord:
     """The :class:`EpisodeRecord` of a physics-rate ``rollout``."""
     cost = episode_cost(rollout, impedance, protocol)
     metrics = episode_metrics(rollout, impedance)
@@ -206,4 +210,5 @@ def score_rollout(rollout: Rollout, impedance: TargetImpedance, *, method: str, 
         rms_error_y_after_2s=metrics["rms_error_y_after_2s"],
         peak_contact_force=metrics["peak_contact_force"],
         impacts=count_impacts(contact, rollout.dt),
-        contact_time=float(np.count_nonzero(contact[1:]) * rollout.dt))
+        contact_time=float(np.count_nonzero(contact[1:]) * rollout.dt),
+        wall_seconds=float(wall_seconds))

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from affenv.benchmark.protocol import EpisodeRecord
+from affenv.reporting import format_number as num
 from affenv.statistics import mean_ci, paired_difference, paired_ratio
 
 #: the reference every method is compared with, and the top of the headline's scale
@@ -141,10 +142,6 @@ def performance_profile(records: list[EpisodeRecord], taus: np.ndarray
     return {m: np.array([np.mean(np.asarray(c) < t) for t in taus]) for m, c in costs.items()}
 
 
-def _fmt(value: float, spec: str = ".3g") -> str:
-    return "-" if value is None or not math.isfinite(value) else format(value, spec)
-
-
 def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, complete: bool,
                     references: list[str], command: str) -> str:
     """``scorecard.md``: the headline ranking, then per task and preset each method's mean
@@ -163,8 +160,8 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
         ranked = sorted(top.items(), key=lambda kv: -kv[1]["iqm"]
                         if math.isfinite(kv[1]["iqm"]) else math.inf)
         for i, (m, h) in enumerate(ranked, 1):
-            lines.append(f"| {i} | {m} | {_fmt(h['iqm'], '.1f')} | "
-                         f"[{_fmt(h['low'], '.1f')}, {_fmt(h['high'], '.1f')}] |")
+            lines.append(f"| {i} | {m} | {num(h['iqm'], spec='.1f')} | "
+                         f"[{num(h['low'], spec='.1f')}, {num(h['high'], spec='.1f')}] |")
         lines.append("")
     except ValueError as err:
         lines += [f"No headline: {err}.", ""]
@@ -177,13 +174,13 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
             for method, row in rows.items():
                 ratio = row.get("ratio")
                 ratio_text = ("(reference)" if method == reference else "-" if ratio is None
-                              else f"{_fmt(ratio['ratio'])} [{_fmt(ratio['low'])}, "
-                                   f"{_fmt(ratio['high'])}]")
+                              else f"{num(ratio['ratio'])} [{num(ratio['low'])}, "
+                                   f"{num(ratio['high'])}]")
                 lines.append(
                     f"| {task.split('/')[-1]} | {preset} | {method} | {row['n']} | "
-                    f"{_fmt(row['mean_cost'])} ± {_fmt(row['mean_cost_ci95'], '.2g')} | "
-                    f"{ratio_text} | {_fmt(row.get('win_rate', math.nan), '.0%')} | "
-                    f"{_fmt(row.get('probability_of_improvement', math.nan), '.2f')} | "
+                    f"{num(row['mean_cost'])} ± {num(row['mean_cost_ci95'], spec='.2g')} | "
+                    f"{ratio_text} | {num(row.get('win_rate', math.nan), spec='.0%')} | "
+                    f"{num(row.get('probability_of_improvement', math.nan), spec='.2f')} | "
                     f"{row['failures']} |")
         lines.append("")
     lines += ["Cost: the protocol's episode cost (affenv.benchmark.protocol: tracking against "

@@ -71,7 +71,8 @@ def score_episode(method: str, task: str, preset: str, seed: int, protocol: str 
         physics = getattr(env.unwrapped, "physics_rollout", None)
         rollout = physics() if env_id != task else _completed(episode)
         record = score_rollout(rollout, env.unwrapped.target_impedance, method=resolved.name,
-                               task=task, preset=preset, seed=seed, protocol=spec)
+                               task=task, preset=preset, seed=seed, protocol=spec,
+                               wall_seconds=episode.wall_time)
     finally:
         env.close()
     return record.as_dict()
