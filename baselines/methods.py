@@ -2,7 +2,8 @@
 
 ``register()`` is this package's ``affenv.methods`` entry point: PD, AFIC, AFFTCFIC,
 AFFTCFIC-tuned and the Oracle, each built by ``from_env`` in the task's own environment
-(the Cartesian force at 1 kHz, the protocol's physics rate).
+(the Cartesian force at 1 kHz, the protocol's physics rate), or in its native vector env:
+every controller acts on batches, so a preset's seeds run as one batch.
 """
 
 from __future__ import annotations
@@ -33,4 +34,5 @@ def register() -> None:
     from baselines.evaluate import controller_names
 
     for name in controller_names():
-        register_method(Method(name, partial(_build, name), None, DESCRIPTIONS.get(name, "")))
+        register_method(Method(name, partial(_build, name), None, DESCRIPTIONS.get(name, ""),
+                               batched=True))

@@ -246,3 +246,22 @@ def test_leaderboard_ranks_a_users_scores_among_the_shipped_ones(tmp_path, monke
     with pytest.raises(SystemExit):
         _cli(["--leaderboard", str(tmp_path / "nope.json")], tmp_path)
     assert "--leaderboard" in capsys.readouterr().err
+
+
+@pytest.mark.slow  # 16 whole episodes
+def test_batched_and_one_episode_jobs_give_the_same_records():
+    """A preset's seeds run side by side in the task's vector env (the baselines act on
+    batches) give exactly the records of one episode per job, whatever the batch size."""
+    from affenv.benchmark.scoring import protocol_jobs, score
+
+    episodes = V1.episodes((WALL,), ("nominal", "hard"), (10000, 10001, 10002))
+    methods = ["PD", "AFFTCFIC"]
+    assert [j.fn.__name__ for j in protocol_jobs(methods, V1, episodes, 2)] == \
+        ["score_batch"] * 6  # nominal, hard 10000-10001, hard 10002, for each method
+    batched, single = (score(methods, V1, episodes, batch_size=b) for b in (2, 1))
+
+    def without_timing(records):
+        return [{k: v for k, v in r.as_dict().items() if k != "wall_seconds"} for r in records]
+
+    assert len(batched) == len(single) == 8
+    assert without_timing(batched) == without_timing(single)

@@ -25,7 +25,7 @@ from affenv.benchmark.leaderboard import rank_user_scores
 from affenv.benchmark.methods import check, registered, resolve
 from affenv.benchmark.protocol import PROTOCOLS, get_protocol
 from affenv.benchmark.scorecard import BASE, TOP, write_figures, write_scorecard
-from affenv.benchmark.scoring import make_env, score, write_scores
+from affenv.benchmark.scoring import BATCH_SIZE, make_env, score, write_scores
 from affenv.reporting import parse_seeds
 
 
@@ -47,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--leaderboard", type=Path, default=None, metavar="SCORES_JSON",
                         help="print the shipped leaderboard with the methods of this "
                              "scores.json ranked in (runs no episode)")
+    parser.add_argument("--batch-size", type=int, default=BATCH_SIZE,
+                        help="seeds per job of a method that acts on batches (run side by "
+                             "side in the task's vector env; 1: one episode per job)")
     parser.add_argument("--no-figures", action="store_true", help="scores and scorecard only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     ex.add_arguments(parser)
@@ -81,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not args.methods:
         parser.error("--methods: give at least one method (or --leaderboard SCORES_JSON)")
+    if args.batch_size < 1:
+        parser.error(f"--batch-size must be an integer >= 1, got {args.batch_size}")
     tasks = _subset(parser, "--tasks", args.tasks, protocol.tasks)
     presets = _subset(parser, "--presets", args.presets, protocol.presets)
     seeds = _subset(parser, "--seeds", args.seeds, protocol.seeds)
@@ -110,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     store = args.out / ex.JOBS_FOLDER
     start = time.perf_counter()
     try:
-        records = score(list(methods), protocol, episodes, execution, store)
+        records = score(list(methods), protocol, episodes, execution, store, args.batch_size)
     except (ex.SweepError, KeyboardInterrupt) as err:
         return ex.report_stopped("affenv-eval --protocol", err, store)
     write_scores(args.out / "scores.json", protocol, records, complete)

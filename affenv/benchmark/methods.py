@@ -52,12 +52,16 @@ class Method:
         env_for: ``env_for(task) -> (env_id, kwargs)``: the environment the method needs on
             ``task`` (the protocol adds the preset, duration and ``dt``); ``None``: the task's.
         description: one line for the scorecard.
+        batched: ``make`` also takes a vector env of the task (``gym.make_vec``), and the
+            policy acts on a batch of observations with per-row ``episode_start``, as the
+            baselines do: the scorer then runs a preset's seeds as one batch.
     """
 
     name: str
     make: Callable[[Any], Policy]
     env_for: Callable[[str], tuple[str, dict[str, Any]]] | None = None
     description: str = ""
+    batched: bool = False
 
     def environment(self, task: str) -> tuple[str, dict[str, Any]]:
         """``(env_id, kwargs)`` of the environment this method acts in on ``task``."""
@@ -144,7 +148,7 @@ def _from_attribute(spec: str) -> Method:
     if target is None:
         raise ValueError(f"method {spec!r}: {where} has no attribute {attr!r}")
     if isinstance(target, Method):
-        return Method(spec, target.make, target.env_for, target.description)
+        return Method(spec, target.make, target.env_for, target.description, target.batched)
     make = getattr(target, "from_env", None) if isinstance(target, type) else None
     if make is None:
         if isinstance(target, type) or not callable(target):

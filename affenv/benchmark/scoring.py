@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +79,60 @@ def score_episode(method: str, task: str, preset: str, seed: int, protocol: str 
     return record.as_dict()
 
 
+def score_batch(method: str, task: str, preset: str, seeds: list[int],
+                protocol: str = "v1") -> list[dict[str, Any]]:
+    """The episodes of ``seeds`` run side by side in the task's native vector env (a job):
+    the same records as :func:`score_episode` for each seed (tested), for a method that
+    acts on batches (``Method.batched``) in the task env. Each row's trace ends at its
+    first termination or truncation (the vector env's autoreset after it is not used)."""
+    from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS
+
+    spec = get_protocol(protocol)
+    resolved = resolve(method)
+    if not resolved.batched or resolved.env_for is not None:
+        raise ValueError(f"method {resolved.name!r} does not act on batches in the task env")
+    n = len(seeds)
+    venv = gym.make_vec(task, num_envs=n, vectorization_mode="vector_entry_point",
+                        **spec.env_kwargs(preset))
+    keys = ("t", *RECORDED_KEYS, *RECORDED_FLAGS)
+    try:
+        policy = resolved.make(venv)
+        obs, info = venv.reset(seed=[int(s) for s in seeds])
+        trace = {k: [np.array(info[k])] for k in keys}
+        length = np.full(n, -1)  # samples recorded per row once it has ended
+        failures: list[str | None] = [None] * n
+        start, steps = np.ones(n, dtype=bool), 0
+        t0 = time.perf_counter()
+        try:
+            while (length < 0).any():
+                action, _ = policy.predict(obs, episode_start=start, deterministic=True)
+                obs, _, terminated, truncated, info = venv.step(action)
+                start[:] = False
+                steps += 1
+                for k in keys:
+                    trace[k].append(np.array(info[k]))
+                for i in np.flatnonzero((terminated | truncated) & (length < 0)):
+                    length[i] = steps + 1
+                    failures[i] = info["failure"][i] if terminated[i] else None
+        except FloatingPointError:  # a batch's state diverged: one episode at a time
+            return [score_episode(method, task, preset, int(s), protocol) for s in seeds]
+        wall = (time.perf_counter() - t0) / n
+        impedance = venv.unwrapped.get_attr("target_impedance")[0]
+    finally:
+        venv.close()
+    stacked = {k: np.stack(v, axis=1) for k, v in trace.items()}  # (n, steps + 1, ...)
+    records = []
+    for i, seed in enumerate(seeds):
+        rows = slice(0, int(length[i]))
+        rollout = Rollout(t=stacked["t"][i, rows],
+                          signals={k: stacked[k][i, rows] for k in keys if k != "t"},
+                          failure=failures[i], dt=spec.dt)
+        records.append(score_rollout(_completed(rollout), impedance, method=resolved.name,
+                                     task=task, preset=preset, seed=int(seed), protocol=spec,
+                                     wall_seconds=wall).as_dict())
+    return records
+
+
 def _diverged(method: str, task: str, preset: str, seed: int, protocol: Protocol,
               err: Exception) -> dict[str, Any]:
     """The record of an episode whose policy raised ``FloatingPointError``: a failure at
@@ -96,24 +151,53 @@ def job_name(method: str, task: str, preset: str, seed: int) -> str:
     return f"{safe}__{task.split('/')[-1]}__{preset}__{seed}"
 
 
+#: seeds per job of a method that acts on batches: a preset's 100 seeds in 4 jobs
+BATCH_SIZE = 25
+
+
 def protocol_jobs(methods: list[str], protocol: Protocol,
-                  episodes: list[tuple[str, str, int]]) -> list[Job]:
-    """One job per (method, task, preset, seed)."""
-    return [Job(job_name(m, task, preset, seed), score_episode,
-                {"method": m, "task": task, "preset": preset, "seed": seed,
-                 "protocol": protocol.version})
-            for m in methods for task, preset, seed in episodes]
+                  episodes: list[tuple[str, str, int]], batch_size: int = BATCH_SIZE
+                  ) -> list[Job]:
+    """The jobs of ``methods`` on ``episodes``: per (method, task, preset) runs of up to
+    ``batch_size`` seeds (:func:`score_batch`) for a method that acts on batches, one job
+    per episode (:func:`score_episode`) otherwise."""
+    jobs = []
+    for spec in methods:
+        method = resolve(spec)
+        if not (method.batched and method.env_for is None) or batch_size < 2:
+            jobs += [Job(job_name(spec, task, preset, seed), score_episode,
+                         {"method": spec, "task": task, "preset": preset, "seed": seed,
+                          "protocol": protocol.version})
+                     for task, preset, seed in episodes]
+            continue
+        strata: dict[tuple[str, str], list[int]] = {}
+        for task, preset, seed in episodes:
+            strata.setdefault((task, preset), []).append(seed)
+        for (task, preset), seeds in strata.items():
+            for k in range(0, len(seeds), batch_size):
+                chunk = seeds[k:k + batch_size]
+                jobs.append(Job(job_name(spec, task, preset, chunk[0]) + f"-{chunk[-1]}",
+                                score_batch, {"method": spec, "task": task, "preset": preset,
+                                              "seeds": chunk, "protocol": protocol.version}))
+    return jobs
 
 
 def score(methods: list[str], protocol: Protocol, episodes: list[tuple[str, str, int]],
-          execution: Execution | None = None, store: Path | None = None
-          ) -> list[EpisodeRecord]:
+          execution: Execution | None = None, store: Path | None = None,
+          batch_size: int = BATCH_SIZE) -> list[EpisodeRecord]:
     """Every method (specs of :func:`resolve`) on every episode: the records, in the order
-    of ``methods`` then ``episodes``."""
-    jobs = protocol_jobs(methods, protocol, episodes)
+    of ``methods`` then ``episodes`` (the same whatever ``batch_size``)."""
+    jobs = protocol_jobs(methods, protocol, episodes, batch_size)
     done = run_jobs(jobs, execution or Execution(progress=False), store=store,
                     desc=f"protocol {protocol.version}")
-    return [EpisodeRecord.from_dict(done[job.name]) for job in jobs]
+    found: dict[tuple[str, str, str, int], dict[str, Any]] = {}
+    for job in jobs:
+        result = done[job.name]
+        for values in result if isinstance(result, list) else [result]:
+            found[(job.kwargs["method"], values["task"], values["preset"], values["seed"])] = \
+                values
+    return [EpisodeRecord.from_dict(found[(m, *episode)]) for m in methods
+            for episode in episodes]
 
 
 def write_scores(path: Path, protocol: Protocol, records: list[EpisodeRecord],
