@@ -141,16 +141,20 @@ class SweepError(RuntimeError):
 
 
 # ------------------------------------------------------------------ command line
-def add_arguments(parser: argparse.ArgumentParser, *, store_flag: bool = False) -> None:
+def add_arguments(parser: argparse.ArgumentParser, *, store_flag: bool = False,
+                  per_core: bool = False) -> None:
     """Add ``--backend``, ``--workers``, ``--address`` and ``--resume`` to ``parser``
-    (and ``--jobs-dir`` with ``store_flag``, for tools without an output folder)."""
+    (and ``--jobs-dir`` with ``store_flag``, for tools without an output folder); with
+    ``per_core`` the help says that the tool's default is :meth:`Execution.per_core`."""
     group = parser.add_argument_group("execution (docs/scale.md)")
+    default = ("one local process per core" if per_core
+               else "serial, or processes with --workers above 1")
     group.add_argument("--backend", default=None, choices=None, metavar="{serial,processes,ray}",
-                       help="where the jobs run (default: serial, or processes with "
-                            "--workers above 1)")
+                       help=f"where the jobs run (default: {default})")
     group.add_argument("--workers", type=int, default=None,
-                       help="worker processes, or the CPUs of a local Ray (default: 1; with "
-                            "a Ray cluster: the most jobs in flight, default all)")
+                       help=f"worker processes, or the CPUs of a local Ray (default: "
+                            f"{'one per core' if per_core else '1'}; with a Ray cluster: the "
+                            f"most jobs in flight, default all; 1: serial)")
     group.add_argument("--address", default=None,
                        help="Ray cluster to run on (with --backend ray; default: "
                             "RAY_ADDRESS, else a local Ray)")

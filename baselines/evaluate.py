@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="write metrics only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    ex.add_arguments(parser)
+    ex.add_arguments(parser, per_core=True)
     parser.epilog = ("Without --backend and --workers, the episodes run in one local process "
                      "per core (at most one per episode); --workers 1 runs them here, one "
                      "after the other. Every backend gives the same results. "

@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "side in the task's vector env; 1: one episode per job)")
     parser.add_argument("--no-figures", action="store_true", help="scores and scorecard only")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    ex.add_arguments(parser)
+    ex.add_arguments(parser, per_core=True)
     return parser
 
 
