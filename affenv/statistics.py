@@ -81,13 +81,17 @@ def paired_ratio(a: Any, b: Any) -> dict[str, float]:
             "high": math.exp(mean + half), "n": int(ok.sum())}
 
 
-def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
-    """Summary over seeds of per-episode metrics: the mean of every numeric metric (over its
+def aggregate(per_seed: list[dict[str, Any]], keys: tuple[str, ...] | None = None
+              ) -> dict[str, Any]:
+    """Summary over seeds of per-episode metrics: the mean of each numeric metric (over its
     finite values; ``inf`` when none is finite but some are infinite, e.g. a settling time
-    never reached), its 95 % half-width (``{key}_ci95``, with more than one seed), the
-    failure count and the seed count."""
+    never reached), its 95 % half-width (``{key}_ci95``; 0 for one seed), the failure count
+    (entries whose ``failure`` is set) and the seed count ``n_seeds``. ``keys``: the metrics
+    to summarise (default: every numeric entry of the first seed's but ``failure``)."""
     out: dict[str, Any] = {"n_seeds": len(per_seed)}
-    keys = [k for k, v in per_seed[0].items() if isinstance(v, (int, float)) and k != "failure"]
+    if keys is None:
+        keys = tuple(k for k, v in per_seed[0].items()
+                     if isinstance(v, (int, float)) and k != "failure")
     for key in keys:
         values = np.array([s[key] for s in per_seed], dtype=float)
         mean, half = mean_ci(values)
@@ -95,9 +99,8 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
             mean = math.inf if np.any(np.isinf(values)) else math.nan
             half = 0.0
         out[key] = mean
-        if len(per_seed) > 1:
-            out[f"{key}_ci95"] = half
-    out["failures"] = sum(1 for s in per_seed if s["failure"])
+        out[f"{key}_ci95"] = half
+    out["failures"] = sum(1 for s in per_seed if s.get("failure"))
     return out
 
 

@@ -81,7 +81,7 @@ def results_table(results: dict[str, Any]) -> str:
             f"{_fmt(s['rms_error_x_after_2s'], s['rms_error_x_after_2s_ci95'], 1e3)} | "
             f"{_fmt(s['rms_error_y_after_2s'], s['rms_error_y_after_2s_ci95'], 1e3)} | "
             f"{_fmt(s['peak_contact_force'], s['peak_contact_force_ci95'])} | "
-            f"{s['failures']}/{s['n']} |")
+            f"{s['failures']}/{s['n_seeds']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -190,8 +190,9 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
     the finished jobs, for resume). The base runs in the env of the first agent. Returns
     ``{preset: {method: {"per_seed", "summary", "paired", ...}}}``."""
     from affenv.execution import Execution, Job, run_jobs
+    from affenv.statistics import aggregate
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
-    from agents.evaluation import summarize
+    from agents.evaluation import SUMMARY_KEYS
 
     constant_kwargs = constant_gain_env_kwargs() if constant_gain else None
     base_kwargs, zero = base_reference(next(iter(agents.values()), (None, {}))[1])
@@ -211,7 +212,7 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
         rows: dict[str, Any] = {}
         for label in methods:
             per_seed = [done[f"{preset}|{label}|seed{seed}"] for seed in preset_seeds]
-            rows[label] = {"per_seed": per_seed, "summary": summarize(per_seed)}
+            rows[label] = {"per_seed": per_seed, "summary": aggregate(per_seed, SUMMARY_KEYS)}
         add_paired(rows)
         out[preset] = rows
     return out

@@ -17,7 +17,7 @@ import numpy as np
 from affenv.impedance import recorded_acceleration, step_cost
 from affenv.metrics import episode_metrics
 from affenv.rollout import Rollout, run_episode
-from affenv.statistics import mean_ci, paired_difference
+from affenv.statistics import aggregate, paired_difference
 from agents.residual_env import ArmResidualEnv
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
@@ -90,20 +90,10 @@ def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "
             "ties": d["ties"], "n": d["n"]}
 
 
+#: the metrics a residual comparison summarises over seeds (affenv.statistics.aggregate)
 SUMMARY_KEYS = ("cost", "cost_tracking", "cost_force", "rms_error_x", "rms_error_y",
                 "rms_error_x_after_2s", "rms_error_y_after_2s", "peak_contact_force",
                 "rms_impedance_residual", "rms_control", "residual_share")
-
-
-def summarize(per_seed: list[dict]) -> dict[str, Any]:
-    """Means and 95 % half-widths of :data:`SUMMARY_KEYS`, the failure count and n."""
-    out: dict[str, Any] = {"n": len(per_seed)}
-    for key in SUMMARY_KEYS:
-        mean, half = mean_ci([r[key] for r in per_seed])
-        out[key] = mean
-        out[f"{key}_ci95"] = half
-    out["failures"] = sum(1 for r in per_seed if r.get("failure"))
-    return out
 
 
 def evaluate_on_seeds(env_kwargs: dict[str, Any], policy: Any, seeds: Any,
@@ -118,7 +108,7 @@ def evaluate_on_seeds(env_kwargs: dict[str, Any], policy: Any, seeds: Any,
     per_seed = [run_scored_episode(env, policy, int(s))
                 for s in tqdm(list(seeds), desc=desc, disable=not progress)]
     env.close()
-    return {"per_seed": per_seed, "summary": summarize(per_seed)}
+    return {"per_seed": per_seed, "summary": aggregate(per_seed, SUMMARY_KEYS)}
 
 
 def base_kwargs_of(env_kwargs: dict[str, Any]) -> dict[str, Any]:
