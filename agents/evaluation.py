@@ -14,9 +14,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from affenv.benchmark.scoring import run_policy_episode
 from affenv.impedance import recorded_acceleration, step_cost
 from affenv.metrics import episode_metrics
-from affenv.rollout import Rollout, run_episode
+from affenv.rollout import Rollout
 from affenv.statistics import aggregate, paired_difference
 from agents.residual_env import ArmResidualEnv
 
@@ -55,18 +56,19 @@ def residual_share(rollout: Rollout) -> float:
 
 def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
                        options: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One deterministic episode of ``policy`` (:func:`affenv.rollout.run_episode`) in a
-    residual env made with ``record=True``: the episode metrics, the cost (the mean of
+    """One deterministic episode of ``policy`` (the benchmark's episode runner,
+    :func:`affenv.benchmark.scoring.run_policy_episode`) in a residual env made with
+    ``record=True``: the episode metrics, the cost (the mean of
     ``info["cost"]`` per agent step, failures included), the return, the residual share and
     the scenario."""
     unwrapped: ArmResidualEnv = env.unwrapped
     if not unwrapped.record:
         raise ValueError("run_scored_episode needs a residual env made with record=True")
-    episode = run_episode(env, policy, seed=seed, options=options, sum_info=("cost",))
+    run = run_policy_episode(env, policy, seed, options, sum_info=("cost",))
+    episode, rollout = run.episode, run.physics
     ret = 0.0
     for reward in episode.reward:  # in step order
         ret += float(reward)
-    rollout = unwrapped.physics_rollout()
     m = episode_metrics(rollout, unwrapped.target_impedance)
     m.update(rollout_cost(rollout, unwrapped))
     m["return"] = ret

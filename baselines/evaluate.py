@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,8 @@ import numpy as np
 
 import affenv
 from affenv import execution as ex
+from affenv.benchmark.methods import Method
+from affenv.benchmark.scoring import run_method_episode
 from affenv.execution import JOBS_FOLDER, Execution, Job, SweepError, run_jobs
 from affenv.metrics import IMPACT_GAP, count_impacts, episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
@@ -39,7 +42,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
     parse_seeds,
     write_marked_block,
 )
-from affenv.rollout import Rollout, run_episode
+from affenv.rollout import Rollout
 from affenv.statistics import aggregate, cvar, paired_difference
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
 
@@ -182,27 +185,19 @@ def build_parser() -> argparse.ArgumentParser:
 def episode_job(controller: str, env_id: str, env_kwargs: dict[str, Any], seed: int,
                 keep_rollout: bool = False) -> dict[str, Any]:
     """One evaluation episode, a job of :mod:`affenv.execution`: ``controller`` (a name
-    of :func:`controller_names`) in a fresh ``env_id(**env_kwargs)`` from ``reset(seed)``.
-    Returns ``{"metrics": ..., "rollout": ...}`` (the rollout only with ``keep_rollout``
-    and if the controller did not diverge)."""
-    env = gym.make(env_id, **env_kwargs)
-    impedance = env.unwrapped.target_impedance
-    built = build_controller(controller, env)
-    built.reset()
+    of :func:`controller_names`) in a fresh ``env_id(**env_kwargs)`` from ``reset(seed)``,
+    run by the benchmark's episode runner. Returns ``{"metrics": ..., "rollout": ...}``
+    (the rollout only with ``keep_rollout`` and if the controller did not diverge)."""
+    method = Method(controller, partial(build_controller, controller))
     try:
-        rollout = run_episode(env, built, seed=seed)
+        run = run_method_episode(method, env_id, env_kwargs, seed)
     except FloatingPointError as err:  # the controller's own state diverged
-        rollout = None
-        failure = f"controller diverged: {err}"
-    finally:
-        env.close()
-    if rollout is not None:
-        metrics = episode_metrics(rollout, impedance)
-        metrics["impacts"] = count_impacts(rollout["in_contact"], rollout.dt)
-        metrics["contact_time"] = float(np.count_nonzero(rollout["in_contact"][1:])
-                                        * rollout.dt)
-    else:
-        metrics = {"failure": failure}
+        return {"metrics": {"failure": f"controller diverged: {err}", "seed": seed},
+                "rollout": None}
+    rollout = run.episode
+    metrics = episode_metrics(rollout, run.impedance)
+    metrics["impacts"] = count_impacts(rollout["in_contact"], rollout.dt)
+    metrics["contact_time"] = float(np.count_nonzero(rollout["in_contact"][1:]) * rollout.dt)
     metrics["seed"] = seed
     return {"metrics": metrics, "rollout": rollout if keep_rollout else None}
 

@@ -50,6 +50,45 @@ def episode_environment(method: Method, task: str, preset: str, protocol: Protoc
     return env_id, kwargs
 
 
+@dataclasses.dataclass(frozen=True)
+class MethodEpisode:
+    """One episode of a method: ``episode`` as :func:`affenv.rollout.run_episode` records
+    it (one sample per env step, the policy's diagnostics, rewards, ``info_sums``),
+    ``physics`` the physics-rate trace of the completed steps (the residual env's recording,
+    or the task env's episode without a failing step), and the target impedance."""
+
+    episode: Rollout
+    physics: Rollout
+    impedance: Any
+
+
+def run_policy_episode(env: gym.Env, policy: Any, seed: int | None,
+                       options: dict[str, Any] | None = None,
+                       sum_info: tuple[str, ...] = ()) -> MethodEpisode:
+    """The one episode runner of every scoring command: ``policy`` in ``env`` from
+    ``reset(seed, options)`` (the policy's own ``reset()`` first, if it has one). Raises
+    ``FloatingPointError`` if the policy's own state diverged."""
+    reset = getattr(policy, "reset", None)
+    if callable(reset):
+        reset()
+    episode = run_episode(env, policy, seed=seed, options=options, sum_info=sum_info)
+    unwrapped = env.unwrapped
+    recorded = getattr(unwrapped, "record", False)
+    physics = unwrapped.physics_rollout() if recorded else _completed(episode)
+    return MethodEpisode(episode, physics, unwrapped.target_impedance)
+
+
+def run_method_episode(method: Method, env_id: str, kwargs: dict[str, Any], seed: int,
+                       options: dict[str, Any] | None = None,
+                       sum_info: tuple[str, ...] = ()) -> MethodEpisode:
+    """:func:`run_policy_episode` of ``method``'s policy in a fresh ``env_id(**kwargs)``."""
+    env = make_env(env_id, kwargs)
+    try:
+        return run_policy_episode(env, method.make(env), seed, options, sum_info)
+    finally:
+        env.close()
+
+
 def score_episode(method: str, task: str, preset: str, seed: int, protocol: str = "v1"
                   ) -> dict[str, Any]:
     """One episode of the method ``method`` (a spec of :func:`resolve`) on ``task`` under
@@ -57,26 +96,15 @@ def score_episode(method: str, task: str, preset: str, seed: int, protocol: str 
     spec = get_protocol(protocol)
     resolved = resolve(method)
     env_id, kwargs = episode_environment(resolved, task, preset, spec)
-    env = make_env(env_id, kwargs)
+    # an env around the task env replays the task env's episode of this seed
+    options = None if env_id == task else {"task_seed": seed}
     try:
-        policy = resolved.make(env)
-        reset = getattr(policy, "reset", None)
-        if callable(reset):
-            reset()
-        # an env around the task env replays the task env's episode of this seed
-        options = None if env_id == task else {"task_seed": seed}
-        try:
-            episode = run_episode(env, policy, seed=seed, options=options)
-        except FloatingPointError as err:  # the policy's own state diverged
-            return _diverged(resolved.name, task, preset, seed, spec, err)
-        physics = getattr(env.unwrapped, "physics_rollout", None)
-        rollout = physics() if env_id != task else _completed(episode)
-        record = score_rollout(rollout, env.unwrapped.target_impedance, method=resolved.name,
-                               task=task, preset=preset, seed=seed, protocol=spec,
-                               wall_seconds=episode.wall_time)
-    finally:
-        env.close()
-    return record.as_dict()
+        run = run_method_episode(resolved, env_id, kwargs, seed, options)
+    except FloatingPointError as err:  # the policy's own state diverged
+        return _diverged(resolved.name, task, preset, seed, spec, err)
+    return score_rollout(run.physics, run.impedance, method=resolved.name, task=task,
+                         preset=preset, seed=seed, protocol=spec,
+                         wall_seconds=run.episode.wall_time).as_dict()
 
 
 def score_batch(method: str, task: str, preset: str, seeds: list[int],
