@@ -114,16 +114,19 @@ def _cli(argv, tmp_path):
 @pytest.mark.slow  # whole 10 s episodes through the command
 def test_user_methods_and_builtins_in_one_command(user_module, tmp_path):
     """A user PD written from scratch gets PD's costs exactly; a zero force costs more than
-    PD on every seed; one scores.json with every method, one scorecard."""
+    PD on every seed; with a shipped agent, one scores.json with every method, one
+    scorecard."""
     out = tmp_path / "scores"
-    assert _cli(["--methods", "PD", f"{user_module}:MyPD", f"{user_module}:zero_force",
+    agent = "td3-scratch-60k-seed1"
+    assert _cli(["--methods", "PD", f"{user_module}:MyPD", f"{user_module}:zero_force", agent,
                  "--tasks", WALL, "--presets", "nominal", "hard", "--seeds", "10000-10001",
                  "--out", str(out), "--no-figures"], tmp_path) == 0
     protocol, complete, records = read_scores(out / "scores.json")
     assert protocol == "v1" and complete is False
     cost = {(r.method, r.preset, r.seed): r.cost for r in records}
     user, zero = f"{user_module}:MyPD", f"{user_module}:zero_force"
-    assert {r.method for r in records} == {"PD", user, zero, "AFFTCFIC", "Oracle"}
+    assert {r.method for r in records} == {"PD", user, zero, agent, "AFFTCFIC", "Oracle"}
+    assert len(records) == 6 * 3 and all(math.isfinite(r.cost) for r in records)
     episodes = [(p, s) for (m, p, s) in cost if m == "PD"]
     assert len(episodes) == 3
     for preset, seed in episodes:
@@ -135,7 +138,7 @@ def test_user_methods_and_builtins_in_one_command(user_module, tmp_path):
             "peak_contact_force", "impacts", "wall_seconds"} <= set(data["records"][0])
     card = (out / "scorecard.md").read_text()
     assert "Not the full protocol" in card and "geo-mean cost ratio" in card
-    assert user in card and "Headline" in card
+    assert user in card and agent in card and "Headline" in card
     assert not (out / ".jobs").exists()
 
 
