@@ -268,3 +268,21 @@ def test_batched_and_one_episode_jobs_give_the_same_records():
 
     assert len(batched) == len(single) == 8
     assert without_timing(batched) == without_timing(single)
+
+
+def test_the_shipped_leaderboard_is_a_complete_v1_run_of_the_pinned_protocol():
+    """The package's leaderboard records: every episode of v1 for every method on it, the
+    pinned costs among them, and docs/leaderboard.md made from them."""
+    from affenv.benchmark.leaderboard import shipped, table
+
+    records = shipped("v1")
+    methods = {r.method for r in records}
+    assert {"PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle", "ConstantGains"} <= methods
+    episodes = set(V1.episodes())
+    for method in methods:
+        assert {(r.task, r.preset, r.seed) for r in records if r.method == method} == episodes
+    cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in records}
+    for key, pinned in PINNED.items():
+        assert cost[key] == pytest.approx(pinned, rel=1e-9)
+    page = (ROOT / "docs" / "leaderboard.md").read_text()
+    assert table(records).splitlines()[2] in page  # the top row, as the script wrote it

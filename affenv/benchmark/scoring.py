@@ -1,9 +1,12 @@
 """The one scoring path: run a method's episodes under a protocol and collect the records.
 
 Each episode is a job of :mod:`affenv.execution` (``score_episode``: picklable arguments
-only, the method resolved by its spec in the worker), so a run goes serial, on local
+only, the method resolved by its spec in the worker), or, for a method that acts on
+batches, each run of up to :data:`BATCH_SIZE` seeds of a preset (``score_batch``: side by
+side in the task's native vector env, the same records). So a run goes serial, on local
 processes or on Ray, and with a store folder an interrupted run resumes and a method scored
-before costs nothing again.
+before costs nothing again. :func:`run_policy_episode` is the one episode runner of every
+scoring command (the protocol, ``affenv-eval``'s tables, the residual comparison).
 """
 
 from __future__ import annotations
