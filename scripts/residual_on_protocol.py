@@ -48,9 +48,11 @@ def main() -> int:
                                            else _cell(against_constant[stratum].get(method)))
             bars = [name for name, met in (("base", base_met), ("constant", constant_met))
                     if met]
+            verdict = ("one episode: no interval" if rows[method]["n"] < 2
+                       else ", ".join(bars) or "none")
             lines.append(f"| {stratum[0].split('/')[-1]} | {stratum[1]} | {method} | "
                          f"{base_text} | {constant_text} | {rows[method]['failures']} | "
-                         f"{', '.join(bars) or 'none'} |")
+                         f"{verdict} |")
     block = "\n".join([
         "Restated on protocol v1 (docs/protocol.md): the shipped leaderboard's records, 100 "
         "held-out seeds per preset (10000-10099; `nominal` one), both tasks, the protocol's "
