@@ -203,13 +203,16 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     costs = np.array([r.cost for r in records])
     positive = costs[costs > 0]
     taus = np.geomspace(max(positive.min(), 1e-3), costs.max() * 1.01, 200)
+    profile = performance_profile(records, taus)
+    colors = {m: f"C{i}" for i, m in enumerate(profile)}  # one colour per method, both figures
     fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained")
-    for method, share in performance_profile(records, taus).items():
-        ax.step(taus, share, where="post", label=method)
+    for method, share in profile.items():
+        ax.step(taus, share, where="post", label=method, color=colors[method])
     ax.set_xscale("log")
     ax.set_xlabel("episode cost tau")
     ax.set_ylabel("share of episodes with cost < tau")
@@ -221,26 +224,38 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
     plt.close(fig)
 
     stats = compare(records, reference)
-    strata = list(stats)
-    methods = sorted({m for rows in stats.values() for m in rows if m != reference})
-    fig, ax = plt.subplots(figsize=(7.5, 0.45 * len(strata) * max(len(methods), 1) + 1.5),
-                           layout="constrained")
-    labels, y = [], 0
-    for stratum in strata:
-        for method in methods:
-            row = stats[stratum].get(method)
-            if row is None or "ratio" not in row:
-                continue
-            r = row["ratio"]
-            ax.errorbar(r["ratio"], y, xerr=[[r["ratio"] - r["low"]], [r["high"] - r["ratio"]]],
-                        fmt="o", color=f"C{methods.index(method)}")
-            labels.append(f"{stratum[0].split('/')[-1]} {stratum[1]}: {method}")
-            y += 1
-    ax.axvline(1.0, color="0.4", lw=1)
-    ax.set_yticks(range(len(labels)), labels, fontsize=7)
-    ax.invert_yaxis()
-    ax.set_xscale("log")
-    ax.set_xlabel(f"geometric-mean cost ratio to {reference} (95 % interval; < 1 is better)")
+    tasks = list(dict.fromkeys(task for task, _ in stats))
+    presets = list(dict.fromkeys(preset for _, preset in stats))
+    methods = [m for m in colors if m != reference]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks) + 2.2, 4.5),
+                             sharey=True, squeeze=False, layout="constrained")
+    for ax, task in zip(axes[0], tasks, strict=True):
+        for j, method in enumerate(methods):
+            offset = 0.6 * (j - (len(methods) - 1) / 2) / max(len(methods), 1)
+            for i, preset in enumerate(presets):
+                row = stats.get((task, preset), {}).get(method)
+                if row is None or "ratio" not in row:
+                    continue
+                r = row["ratio"]
+                ax.errorbar(r["ratio"], i + offset,
+                            xerr=[[r["ratio"] - r["low"]], [r["high"] - r["ratio"]]],
+                            fmt="o", ms=4, color=colors[method],
+                            label=method if i == 0 else None)
+        ax.axvline(1.0, color="0.4", lw=1)
+        ax.set_xscale("log")
+        low, high = ax.get_xlim()
+        ticks = [v for v in (0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20) if low <= v <= high]
+        ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_title(task.split("/")[-1], fontsize=10)
+        ax.set_xlabel(f"cost ratio to {reference}")
+        ax.grid(alpha=0.3, axis="x")
+    axes[0, 0].set_yticks(range(len(presets)), presets)
+    axes[0, 0].invert_yaxis()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, frameon=False)
+    fig.suptitle(f"Geometric-mean cost ratio to {reference} per preset (95 % interval; "
+                 f"< 1 is better)", fontsize=10)
     paths.append(out / "ratios.png")
     fig.savefig(paths[1], dpi=110)
     plt.close(fig)
