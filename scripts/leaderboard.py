@@ -5,13 +5,14 @@ the records that ship with the package (``affenv/benchmark/data/leaderboard_v1.j
     python scripts/leaderboard.py --methods PD AFFTCFIC Oracle --workers 2
 
 runs ``affenv-eval --protocol v1 --methods ... --out results/leaderboard_v1`` (resumable:
-``--resume``), then writes the three outputs from its ``scores.json``. The running time and
-the machine are written into the page.
+``--resume``), records the command, its running time and the machine in ``run.json`` there,
+then writes the outputs from its ``scores.json`` (``--no-run``: only that last part).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import shutil
@@ -21,6 +22,7 @@ from pathlib import Path
 from affenv.benchmark import cli
 from affenv.benchmark.leaderboard import LEADERBOARD_FILES, table
 from affenv.benchmark.methods import registered
+from affenv.benchmark.scorecard import write_figures
 from affenv.benchmark.scoring import read_scores
 from affenv.reporting import write_marked_block
 
@@ -36,35 +38,42 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "leaderboard_v1")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--no-run", action="store_true",
+                        help="rewrite the outputs from --out's scores.json and run.json")
     args = parser.parse_args()
     methods = args.methods or sorted(registered())
     argv = ["--protocol", args.protocol, "--methods", *methods, "--out", str(args.out)]
     argv += ["--workers", str(args.workers)] if args.workers else []
     argv += ["--resume"] if args.resume else []
-    start = time.perf_counter()
-    if cli.main(argv) != 0:
-        return 1
-    seconds = time.perf_counter() - start
+    command = " ".join(["python scripts/leaderboard.py",
+                        *(["--methods", *args.methods] if args.methods else []),
+                        *([f"--workers {args.workers}"] if args.workers else [])])
+    run_file = args.out / "run.json"
+    if not args.no_run:
+        start = time.perf_counter()
+        if cli.main(argv) != 0:
+            return 1
+        run_file.write_text(json.dumps({
+            "command": command, "seconds": time.perf_counter() - start,
+            "workers": args.workers or os.cpu_count(),
+            "machine": f"{platform.processor() or platform.machine()}, "
+                       f"{os.cpu_count()} cores"}) + "\n")
+    run = json.loads(run_file.read_text())
     protocol, complete, records = read_scores(args.out / "scores.json")
     if not complete:
         raise SystemExit("the leaderboard needs the full protocol")
     shutil.copyfile(args.out / "scores.json", LEADERBOARD_FILES[protocol])
-    for name in ("performance_profile.png", "ratios.png"):
-        shutil.copyfile(args.out / name, ROOT / "docs" / f"leaderboard_{name}")
-    workers = args.workers or os.cpu_count()
-    command = " ".join(["python scripts/leaderboard.py",
-                        *(["--methods", *args.methods] if args.methods else []),
-                        *([f"--workers {args.workers}"] if args.workers else [])])
+    for path in write_figures(args.out, records):  # drawn anew: --no-run redraws them
+        shutil.copyfile(path, ROOT / "docs" / f"leaderboard_{path.name}")
     block = "\n".join([
         table(records), "",
-        f"Made by `{command}`: {len(records)} episodes of "
-        f"{len({r.method for r in records})} methods in {seconds / 60:.0f} min on "
-        f"{workers} local processes ({platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores).", "",
+        f"Made by `{run['command']}`: {len(records)} episodes of "
+        f"{len({r.method for r in records})} methods in {run['seconds'] / 60:.0f} min on "
+        f"{run['workers']} local processes ({run['machine']}).", "",
         "![performance profile](leaderboard_performance_profile.png)", "",
         "![ratios to AFFTCFIC](leaderboard_ratios.png)"])
     write_marked_block(PAGE, block, "leaderboard")
-    print(f"wrote {PAGE}, {LEADERBOARD_FILES[protocol]} ({seconds:.0f} s)")
+    print(f"wrote {PAGE}, {LEADERBOARD_FILES[protocol]}")
     return 0
 
 

@@ -233,7 +233,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.jobs < 1:
         parser.error("--jobs must be >= 1")
-    extra = shlex.split(args.pytest_args)
+    # the suite runs on every core by default (pytest-xdist); N mutations side by side run
+    # their suites in one process each
+    extra = (["-n", "0"] if args.jobs > 1 else []) + shlex.split(args.pytest_args)
 
     started = time.perf_counter()
     print(f"mutation check: {len(selected)} mutations, source "

@@ -20,7 +20,6 @@ of the episodes, where such seeds land.
 from __future__ import annotations
 
 import math
-import warnings
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -122,14 +121,19 @@ def headline(records: list[EpisodeRecord], reps: int = BOOTSTRAP_REPS, seed: int
     complete = {m: s for m, s in scores.items() if np.all(np.isfinite(s))}
     out = {m: {"iqm": math.nan, "low": math.nan, "high": math.nan} for m in scores}
     if complete:
-        with warnings.catch_warnings():  # arch deprecates the random_state rliable passes
-            warnings.simplefilter("ignore", FutureWarning)
-            point, interval = library.get_interval_estimates(
-                complete, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps,
-                random_state=np.random.RandomState(seed))
-        for m in complete:
-            out[m] = {"iqm": float(point[m][0]), "low": float(interval[m][0, 0]),
-                      "high": float(interval[m][1, 0])}
+        # rliable's stratified bootstrap draws its indices from numpy's global generator
+        # (its random_state reaches arch only): seed it per method, so that a method's
+        # interval depends on its own scores alone, and restore it afterwards
+        saved = np.random.get_state()  # noqa: NPY002  (rliable uses the legacy generator)
+        try:
+            for m, matrix in complete.items():
+                np.random.seed(seed)  # noqa: NPY002
+                point, interval = library.get_interval_estimates(
+                    {m: matrix}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps)
+                out[m] = {"iqm": float(point[m][0]), "low": float(interval[m][0, 0]),
+                          "high": float(interval[m][1, 0])}
+        finally:
+            np.random.set_state(saved)  # noqa: NPY002
     return out
 
 
