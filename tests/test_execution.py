@@ -355,6 +355,7 @@ def _in_private_network(command: str) -> list[str]:
 
 
 @pytest.mark.slow  # a local Ray starts in 3 to 20 s here; the full suite (CI) runs it
+@pytest.mark.xdist_group("ray")  # one local Ray at a time, in one test process
 @needs_ray
 def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
     markers = tmp_path / "markers"
@@ -383,6 +384,7 @@ def test_ray_equals_serial_survives_a_killed_worker_and_resumes(tmp_path):
 
 
 @pytest.mark.slow  # a local Ray starts in 3 to 20 s here; the full suite (CI) runs it
+@pytest.mark.xdist_group("ray")  # one local Ray at a time, in one test process
 @needs_ray
 def test_affenv_eval_on_local_ray_writes_the_serial_per_seed_metrics(tmp_path):
     argv = ("--controllers PD AFFTCFIC --scenario hard --seeds 0-5 --duration 0.5 "
