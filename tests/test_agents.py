@@ -369,6 +369,7 @@ def test_validation_callback_scores_the_evaluation_cost_on_fixed_seeds(tmp_path)
     assert (tmp_path / "best_model.zip").exists()
 
 
+@pytest.mark.slow  # a short training run; no mutation is killed only here
 def test_asynchronous_validation_matches_the_synchronous_one(tmp_path):
     from agents.callbacks import ValidationCostCallback
 
@@ -470,6 +471,7 @@ def test_hyperparameter_files_build_every_algorithm():
             list(getattr(model.policy, "net_arch", [64, 64])) == [64, 64]
 
 
+@pytest.mark.slow  # a short training run; no mutation is killed only here
 def test_train_writes_run_folder(tmp_path):
     from agents.train import load_hyperparams, main
 

@@ -15,7 +15,10 @@ def test_parse_seeds():
 
 def test_evaluate_writes_figures_and_metrics(tmp_path, capsys):
     out = tmp_path / "res"
-    code = main(["--duration", "0.6", "--seeds", "0-1", "--out", str(out), "--no-progress"])
+    # --workers 1: the outputs, without worker start-up (the per-core default is tested in
+    # tests/test_faults.py)
+    code = main(["--duration", "0.6", "--seeds", "0-1", "--out", str(out), "--no-progress",
+                 "--workers", "1"])
     assert code == 0
     for name in ("fig4_tracking", "fig5_errors", "fig6_force", "fig7_control", "fig8_alpha"):
         path = out / f"{name}.png"

@@ -412,7 +412,7 @@ def test_metrics_md_says_why_the_tuned_variant_differs(tmp_path):
 
     out = tmp_path / "res"
     main(["--duration", "0.3", "--out", str(out), "--no-progress", "--no-figures",
-          "--controllers", "AFFTCFIC", "AFFTCFIC-tuned"])
+          "--controllers", "AFFTCFIC", "AFFTCFIC-tuned", "--workers", "1"])
     text = (out / "metrics.md").read_text()
     assert "| AFFTCFIC-tuned |" in text
     assert "R1 = 50, R2 = 5" in text and "docs/reproduction.md" in text and "bounce" in text

@@ -270,6 +270,7 @@ def test_batched_and_one_episode_jobs_give_the_same_records():
     assert without_timing(batched) == without_timing(single)
 
 
+@pytest.mark.slow  # reads 5,614 records and bootstraps the headline
 def test_the_shipped_leaderboard_is_a_complete_v1_run_of_the_pinned_protocol():
     """The package's leaderboard records: every episode of v1 for every method on it, the
     pinned costs among them, and docs/leaderboard.md made from them."""
