@@ -109,3 +109,19 @@ def format_number(value: Any, scale: float = 1.0, spec: str = ".3g", *,
     if infinite is not None and isinstance(value, float) and math.isinf(value):
         return infinite
     return str(value)
+
+
+def format_estimate(value: Any, half_width: Any = None, scale: float = 1.0,
+                    spec: str = ".3g", *, min_half_width: float = -math.inf,
+                    missing: str | None = "-", snap_below: float = 0.0) -> str:
+    """An estimate and its interval, ``value ± half_width`` (both times ``scale``; the
+    half-width with two significant digits), the one such cell of every report table. The
+    interval is left out when it is missing or not above ``min_half_width`` (the rounding
+    noise of identical seeds); ``value`` prints as :func:`format_number` does (``missing``,
+    ``snap_below``)."""
+    text = format_number(value, scale, spec, missing=missing, snap_below=snap_below)
+    if (isinstance(value, (int, float)) and math.isfinite(value)
+            and isinstance(half_width, (int, float)) and math.isfinite(half_width)
+            and half_width > min_half_width):
+        text += f" ± {format_number(half_width, scale, '.2g', snap_below=snap_below)}"
+    return text

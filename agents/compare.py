@@ -9,7 +9,9 @@ Every method runs in the residual env with the same scenario and seed: the base 
 each agent (a shipped one by ``--pretrained``, or run folders written by ``affenv-train``,
 with the env kwargs they were trained with). Writes ``results.json`` (per preset and method:
 per-seed metrics, means with 95 % Student-t intervals, paired differences against the
-base, win rates, failures), ``results.md`` (one table per preset) and, for run folders,
+base, win rates, failures, and the benchmark's statistic: the geometric-mean ratio of protocol
+v1's episode cost, which has no correction-effort term, so methods of different action
+spaces compare on it), ``results.md`` (one table per preset) and, for run folders,
 ``learning_curve.md`` (validation cost per evaluation).
 """
 
@@ -18,7 +20,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from affenv import execution as ex
-from affenv.reporting import format_number, jsonable
+from affenv.reporting import format_estimate, format_number, jsonable
+from affenv.statistics import paired_ratio
 from agents.evaluation import (
     PRESET_NAMES,
     TEST_SEEDS,
@@ -57,31 +59,28 @@ def load_run(run_dir: str | Path, which: str = "last") -> tuple[Any, dict[str, A
     return model, config
 
 
-def _fmt(mean: float, half: float | None = None, scale: float = 1.0, digits: int = 3) -> str:
-    """``mean`` (and ``± half`` if finite) times ``scale``, ``digits`` significant digits."""
-    text = format_number(mean, scale, f".{digits}g", missing=None)
-    if isinstance(mean, (int, float)) and math.isfinite(mean) and half is not None \
-            and math.isfinite(half):
-        text += f" ± {format_number(half, scale, '.2g')}"
-    return text
-
-
 def results_table(results: dict[str, Any]) -> str:
     """Markdown table of one preset's comparison (one row per method)."""
-    header = ("| method | cost | paired diff vs base | win rate | RMS e_x >2s (mm) | "
-              "RMS e_y >2s (mm) | peak F (N) | failures |")
-    lines = [header, "|" + "---|" * 8]
+    header = ("| method | cost | paired diff vs base | win rate | benchmark cost | "
+              "ratio vs base [95 %] | RMS e_x >2s (mm) | RMS e_y >2s (mm) | peak F (N) | "
+              "failures |")
+    lines = [header, "|" + "---|" * 10]
     for name, entry in results.items():
         s = entry["summary"]
         pc = entry.get("paired")
-        paired = (f"{pc['mean_diff']:+.3g} ± {pc['ci95']:.2g}" if pc else "0 (reference)")
-        win = f"{pc['win_rate']:.2f}" if pc else "-"
-        lines.append(
-            f"| {name} | {_fmt(s['cost'], s['cost_ci95'])} | {paired} | {win} | "
-            f"{_fmt(s['rms_error_x_after_2s'], s['rms_error_x_after_2s_ci95'], 1e3)} | "
-            f"{_fmt(s['rms_error_y_after_2s'], s['rms_error_y_after_2s_ci95'], 1e3)} | "
-            f"{_fmt(s['peak_contact_force'], s['peak_contact_force_ci95'])} | "
-            f"{s['failures']}/{s['n_seeds']} |")
+        paired = (format_estimate(pc["mean_diff"], pc["ci95"], spec="+.3g") if pc
+                  else "0 (reference)")
+        win = format_number(pc["win_rate"], spec=".2f") if pc else "-"
+        r = entry.get("ratio")
+        ratio = (f"{format_number(r['ratio'])} [{format_number(r['low'])}, "
+                 f"{format_number(r['high'])}]" if r else "1 (reference)")
+        benchmark = format_estimate(s.get("benchmark_cost"), s.get("benchmark_cost_ci95"))
+        cells = [format_estimate(s[key], s[f"{key}_ci95"], scale, missing=None)
+                 for key, scale in (("rms_error_x_after_2s", 1e3), ("rms_error_y_after_2s", 1e3),
+                                    ("peak_contact_force", 1.0))]
+        lines.append(f"| {name} | {format_estimate(s['cost'], s['cost_ci95'], missing=None)} | "
+                     f"{paired} | {win} | {benchmark} | {ratio} | " + " | ".join(cells)
+                     + f" | {s['failures']}/{s['n_seeds']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -119,16 +118,30 @@ def base_reference(env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     return kwargs, ZeroPolicy(2 if kwargs.get("residual", "force") == "force" else 6)
 
 
+def benchmark_ratio(candidate: list[dict], reference: list[dict]) -> dict[str, float]:
+    """The benchmark's statistic of ``candidate`` against ``reference`` on the same seeds:
+    the geometric-mean ratio of their ``benchmark_cost`` (protocol v1's cost) with its 95 %
+    interval (:func:`affenv.statistics.paired_ratio`)."""
+    by_seed = {r["seed"]: r.get("benchmark_cost", np.nan) for r in reference}
+    pairs = [(c.get("benchmark_cost", np.nan), by_seed[c["seed"]]) for c in candidate
+             if c["seed"] in by_seed]
+    return paired_ratio([p[0] for p in pairs], [p[1] for p in pairs])
+
+
 def add_paired(rows: dict[str, Any]) -> None:
     """Add to every method of one preset's ``rows`` its paired comparison with the base
-    (``"paired"``) and, for the agents, with the constant-gain correction if it was
-    scored (``"paired_vs_constant"``)."""
+    (``"paired"``: the difference of ``cost``; ``"ratio"``: the geometric-mean ratio of the
+    benchmark cost) and, for the agents, with the constant-gain correction if it was scored
+    (``"paired_vs_constant"``, ``"ratio_vs_constant"``)."""
     for label, entry in rows.items():
         if label != BASE:
             entry["paired"] = paired_comparison(entry["per_seed"], rows[BASE]["per_seed"])
+            entry["ratio"] = benchmark_ratio(entry["per_seed"], rows[BASE]["per_seed"])
         if label not in (BASE, CONSTANT) and CONSTANT in rows:
             entry["paired_vs_constant"] = paired_comparison(entry["per_seed"],
                                                             rows[CONSTANT]["per_seed"])
+            entry["ratio_vs_constant"] = benchmark_ratio(entry["per_seed"],
+                                                         rows[CONSTANT]["per_seed"])
 
 
 @dataclass(frozen=True)

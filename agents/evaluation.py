@@ -14,6 +14,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from affenv.benchmark.protocol import episode_cost
 from affenv.benchmark.scoring import run_policy_episode
 from affenv.impedance import recorded_acceleration, step_cost
 from affenv.metrics import episode_metrics
@@ -59,8 +60,10 @@ def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
     """One deterministic episode of ``policy`` (the benchmark's episode runner,
     :func:`affenv.benchmark.scoring.run_policy_episode`) in a residual env made with
     ``record=True``: the episode metrics, the cost (the mean of
-    ``info["cost"]`` per agent step, failures included), the return, the residual share and
-    the scenario."""
+    ``info["cost"]`` per agent step, failures included), the benchmark's cost of the same
+    physics-rate trace (``benchmark_cost``: protocol v1's
+    :func:`affenv.benchmark.protocol.episode_cost`, without the correction-effort term),
+    the return, the residual share and the scenario."""
     unwrapped: ArmResidualEnv = env.unwrapped
     if not unwrapped.record:
         raise ValueError("run_scored_episode needs a residual env made with record=True")
@@ -73,6 +76,7 @@ def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
     m.update(rollout_cost(rollout, unwrapped))
     m["return"] = ret
     m["cost"] = episode.info_sums["cost"] / unwrapped.episode_steps
+    m["benchmark_cost"] = episode_cost(rollout, unwrapped.target_impedance).cost
     m["residual_share"] = residual_share(rollout)
     m["seed"] = seed
     m["scenario"] = episode.reset_info.get("scenario", {})
@@ -93,8 +97,8 @@ def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "
 
 
 #: the metrics a residual comparison summarises over seeds (affenv.statistics.aggregate)
-SUMMARY_KEYS = ("cost", "cost_tracking", "cost_force", "rms_error_x", "rms_error_y",
-                "rms_error_x_after_2s", "rms_error_y_after_2s", "peak_contact_force",
+SUMMARY_KEYS = ("cost", "benchmark_cost", "cost_tracking", "cost_force", "rms_error_x",
+                "rms_error_y", "rms_error_x_after_2s", "rms_error_y_after_2s", "peak_contact_force",
                 "rms_impedance_residual", "rms_control", "residual_share")
 
 

@@ -36,6 +36,7 @@ from affenv.benchmark.scoring import run_method_episode
 from affenv.execution import JOBS_FOLDER, Execution, Job, SweepError, run_jobs
 from affenv.metrics import IMPACT_GAP, count_impacts, episode_metrics
 from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
+    format_estimate,
     format_number,
     jsonable,
     package_versions,
@@ -144,9 +145,10 @@ def variant_notes(results: dict[str, Any]) -> list[str]:
         values = {}
         for who, key in (("base", variant.base), ("variant", name)):
             m = results[key]["metrics"]
-            values[f"{who}_impacts"] = _num(m.get("impacts"), 1.0, ".3g")
-            values[f"{who}_contact"] = _num(m.get("contact_time"), 1.0, ".2f")
-            values[f"{who}_peak"] = _num(m.get("peak_contact_force"), 1.0, ".0f")
+            for name, key, spec in (("impacts", "impacts", ".3g"),
+                                    ("contact", "contact_time", ".2f"),
+                                    ("peak", "peak_contact_force", ".0f")):
+                values[f"{who}_{name}"] = format_number(m.get(key), 1.0, spec, snap_below=SNAP)
         notes.append(variant.note.format(**values))
     return notes
 
@@ -300,9 +302,8 @@ def add_robustness(results: dict[str, Any], reference: str) -> None:
         entry["robustness"] = robust
 
 
-def _num(value: Any, scale: float, spec: str) -> str:
-    """``value * scale`` formatted with ``spec``; NaN and None as ``-``."""
-    return format_number(value, scale, spec, snap_below=1e-12)
+#: differences below this are the rounding noise of identical seeds: printed as 0
+SNAP = 1e-12
 
 
 def write_table(results: dict[str, Any], path: Path, title: str) -> str:
@@ -313,15 +314,13 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
         cells = []
         for key, _, scale in TABLE_COLUMNS:
             v = m.get(key, math.nan)
-            if isinstance(v, (int, float)) and math.isfinite(v):
-                text = f"{v * scale:.3g}" if key != "failures" else str(int(v))
-                ci = m.get(f"{key}_ci95")
-                # Identical seeds give a spread of rounding noise only: print no interval.
-                if isinstance(ci, (int, float)) and ci > 1e-9 * max(1.0, abs(v)):
-                    text += f" ± {ci * scale:.2g}"
-            else:
-                text = str(v)
-            cells.append(text)
+            if key == "failures" and isinstance(v, (int, float)) and math.isfinite(v):
+                cells.append(str(int(v)))
+                continue
+            # Identical seeds give a spread of rounding noise only: print no interval.
+            noise = 1e-9 * max(1.0, abs(v)) if isinstance(v, (int, float)) else 0.0
+            cells.append(format_estimate(v, m.get(f"{key}_ci95"), scale, missing=None,
+                                         min_half_width=noise))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "| controller | failure rate | CVaR10 RMS error >2s (mm) | paired "
               "difference in RMS error >2s (mm, 95 % CI) | win rate | paired difference in "
@@ -331,14 +330,16 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
         paired = rb.get("paired_vs_reference")
         if paired:
             e, f = paired["rms_error_after_2s"], paired["peak_contact_force"]
-            diff = (f"{_num(e['mean'], 1e3, '+.3g')} ± {_num(e['ci95'], 1e3, '.2g')} vs "
-                    f"{rb['reference']}", _num(e["win_rate"], 1.0, ".0%"),
-                    f"{_num(f['mean'], 1.0, '+.3g')} ± {_num(f['ci95'], 1.0, '.2g')}")
+            diff = (format_estimate(e["mean"], e["ci95"], 1e3, "+.3g", snap_below=SNAP)
+                    + f" vs {rb['reference']}",
+                    format_number(e["win_rate"], 1.0, ".0%", snap_below=SNAP),
+                    format_estimate(f["mean"], f["ci95"], 1.0, "+.3g", snap_below=SNAP))
         else:
             diff = ("(reference)", "-", "-")
         cv = rb.get("cvar10_rms_error_after_2s", math.nan)
-        lines.append(f"| {name} | {_num(rb.get('failure_rate'), 1.0, '.0%')} | "
-                     f"{_num(cv, 1e3, '.3g')} | " + " | ".join(diff) + " |")
+        failure_rate = format_number(rb.get("failure_rate"), 1.0, ".0%", snap_below=SNAP)
+        cvar = format_number(cv, 1e3, ".3g", snap_below=SNAP)
+        lines.append(f"| {name} | {failure_rate} | {cvar} | " + " | ".join(diff) + " |")
     lines += ["", "Errors are x - x_r (end-effector against the impedance reference); "
               "'>2s' after the first 2 s; settle: time after which |x - x_r| stays within 5 mm; "
               "forces are |tau_e|; ± is a 95 % Student-t interval over seeds; "

@@ -68,6 +68,30 @@ def test_residual_env_cost_with_zero_correction_is_the_protocol_cost(task):
         cost.cost, rel=1e-12)
 
 
+def test_the_residual_comparison_reports_the_protocol_cost():
+    """affenv-eval-residual's per-seed ``benchmark_cost`` is the protocol's cost of the same
+    episode (the base alone: AFFTCFIC's protocol record), and its ratios are the protocol's
+    statistic on it."""
+    from agents.compare import BASE, add_paired, benchmark_ratio
+    from agents.evaluation import run_scored_episode
+
+    env = gym.make("affenv/ArmWallResidual-v0", base_only=True, record=True, scenario="hard")
+    zero = type("Zero", (), {"predict": lambda self, obs, *a, **k: (
+        np.zeros(env.action_space.shape, dtype=np.float32), None)})()
+    per_seed = [run_scored_episode(env, zero, seed, {"task_seed": seed})
+                for seed in (10002, 10003)]
+    env.close()
+    for entry in per_seed:
+        record = score_episode("AFFTCFIC", WALL, "hard", entry["seed"])
+        assert entry["benchmark_cost"] == pytest.approx(record["cost"], rel=1e-12)
+        assert entry["benchmark_cost"] == pytest.approx(entry["cost"], rel=1e-12)
+    doubled = [{**e, "benchmark_cost": 2 * e["benchmark_cost"]} for e in per_seed]
+    assert benchmark_ratio(doubled, per_seed)["ratio"] == pytest.approx(2.0)
+    rows = {BASE: {"per_seed": per_seed}, "twice": {"per_seed": doubled}}
+    add_paired(rows)
+    assert rows["twice"]["ratio"]["ratio"] == pytest.approx(2.0)
+
+
 USER_PD = """
 import numpy as np
 
