@@ -1,7 +1,7 @@
 """The constant-gain correction: the non-learning reference of every residual table.
 
 The same impedance correction that the agents set (``residual="impedance"``,
-:class:`agents.residual_env.ImpedanceCorrection`), with gains that never change:
+:class:`agents.action_spaces.ImpedanceCorrection`), with gains that never change:
 ``K_p``, ``K_d`` and ``f_ff`` per axis, tuned once on training seeds by optuna's TPE
 sampler (seeded) to minimise the mean evaluation cost. ``scripts/tune_constant_gains.py``
 runs the tuning and writes ``agents/pretrained/constant_gains.json``, which
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.action_spaces import ImpedanceCorrection
 from agents.algorithms import ZeroPolicy
-from agents.residual_env import ImpedanceCorrection
 
 GAINS_FILE = Path(__file__).resolve().parent / "pretrained" / "constant_gains.json"
 #: the untuned prior: the feedback law of the issue that motivated the impedance space

@@ -41,8 +41,8 @@ def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
                                       rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
                                       rollout["tau_e"][1:])
     err = rollout["x"][1:] - rollout["x_r"][1:]
-    track, force = step_cost(err, r, rollout["in_contact"][1:], env.error_scale,
-                             env.force_scale)
+    track, force = step_cost(err, r, rollout["in_contact"][1:], env.settings.error_scale,
+                             env.settings.force_scale)
     return {"cost_tracking": float(np.mean(track)), "cost_force": float(np.mean(force))}
 
 

@@ -3,7 +3,11 @@ baseline controller.
 
 Inside, a base controller (AFFTCFIC by default, any of :data:`baselines.CONTROLLERS` by
 kwarg) drives the arm at the physics rate (1 kHz); the agent acts at a lower rate
-(``agent_dt``, default 0.02 s = 50 Hz). Two action spaces (``residual=``):
+(``agent_dt``, default 0.02 s = 50 Hz). The action spaces are classes of
+:mod:`agents.action_spaces` (what an action means, the correction it adds at each physics
+step, what the effort terms charge), chosen by ``residual=`` and its kwargs
+(:func:`action_space_of`); the scales and weights of the cost, the reward and the
+observation are one :class:`ResidualSettings`:
 
 - ``"force"``: the agent's action is a force added to the base command and held between
   agent steps, ``u = clip(base + residual_scale * force_bound * a, +-max_force)``. With
@@ -54,7 +58,17 @@ from affenv.impedance import backward_difference, step_cost
 from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, N_VALUES, pack_values
 from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
-from affenv.validation import check_choice, check_number, check_pair
+from affenv.validation import check_choice, check_number
+from agents.action_spaces import (
+    ActionSpace,
+    AgentStep,
+    ForceOnConstantGains,
+    ForceResidual,
+    ImpedanceCorrection,
+    ImpedanceGains,
+    NoCorrection,
+    correction_of,
+)
 from baselines import CONTROLLERS
 
 TASKS: dict[str, type[ArmContactEnv]] = {"wall": ArmWallEnv, "human": ArmHumanEnv}
@@ -66,60 +80,73 @@ _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
 _V_X, _V_XDOT, _V_TAU_E = INFO_SLICES["x"], INFO_SLICES["xdot"], INFO_SLICES["tau_e"]
 _V_X_R, _V_X_D = INFO_SLICES["x_r"], INFO_SLICES["x_d"]
 _V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
-#: centre of the paper's circle (m): positions are observed relative to it
-_WORKSPACE_CENTRE = np.array([0.7, 0.7])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
 OBSERVATION_CLIP = 10.0
 
 
 @dataclass(frozen=True)
-class ImpedanceCorrection:
-    """The ``"impedance"`` action space: ``a in [-1, 1]^6`` -> per-axis gains around a
-    centre.
+class ResidualSettings:
+    """The residual env's scales and weights, in one place.
 
-    ``a[0:2]`` set ``K_p = max(kp + kp_span a, 0)`` (N/m, x and y), ``a[2:4]`` set
-    ``K_d = max(kd + kd_span a, 0)`` (N s/m), ``a[4:6]`` set ``f_ff = feedforward +
-    feedforward_span a`` (N). The zero action is the centre: by default ``K_p = 1000``,
-    ``K_d = 50``, ``f_ff = 0`` (the constant correction measured in ``docs/residual.md``);
-    the recommended agent is centred on the tuned constant gains
-    (:mod:`agents.constant_gain`), so that its zero action is that reference. The
-    correction is clipped to ``+-correction_bound`` N per axis.
+    Cost and reward (:func:`affenv.impedance.step_cost`): ``error_scale`` (m) and
+    ``force_scale`` (N) are the tracking error and impedance-force error of cost 1,
+    ``force_weight`` weighs the force term, ``residual_weight`` and ``change_weight`` the
+    effort terms, ``deviation_weight`` the training pull towards the zero action (the
+    impedance space only), ``failure_cost`` the evaluation cost and ``cost_clip`` the
+    clipped training cost per agent step left on a failure.
 
-    Gains are not rate-limited: they are held for an agent period and the correction is a
-    continuous function of the state, so a gain step changes the force by at most
-    ``correction_bound``, the same as a force-residual step.
+    Observation: the tracking error over ``error_scale`` and its rate over
+    ``velocity_error_factor * error_scale`` (m/s); the position relative to
+    ``workspace_centre`` (m, the paper's circle) over ``position_scale`` (m); the velocity
+    over ``velocity_scale`` (m/s); the impedance reference's deflection ``x_r - x_d`` over
+    ``deflection_scale`` (m); the force reading over ``force_scale``; a base's adaptive
+    state over :meth:`state_scale`.
     """
 
-    kp: tuple[float, float] = (1000.0, 1000.0)
-    kd: tuple[float, float] = (50.0, 50.0)
-    feedforward: tuple[float, float] = (0.0, 0.0)
-    kp_span: float = 1000.0
-    kd_span: float = 50.0
-    feedforward_span: float = 10.0
-    correction_bound: float = 30.0
+    error_scale: float = 0.02
+    force_scale: float = 40.0
+    force_weight: float = 1.0
+    residual_weight: float = 0.01
+    change_weight: float = 0.01
+    deviation_weight: float = 0.0
+    failure_cost: float = 100.0
+    cost_clip: float = 50.0
+    velocity_error_factor: float = 10.0
+    workspace_centre: tuple[float, float] = (0.7, 0.7)
+    position_scale: float = 0.3
+    velocity_scale: float = 0.5
+    deflection_scale: float = 0.05
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "kp", check_pair("kp", self.kp, nonnegative=True))
-        object.__setattr__(self, "kd", check_pair("kd", self.kd, nonnegative=True))
-        object.__setattr__(self, "feedforward",
-                           check_pair("feedforward", self.feedforward, nonnegative=False))
-        for name in ("kp_span", "kd_span", "feedforward_span", "correction_bound"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be >= 0 and finite, got {value!r}")
-            object.__setattr__(self, name, value)
+        for name in ("error_scale", "force_scale", "cost_clip", "velocity_error_factor",
+                     "position_scale", "velocity_scale", "deflection_scale"):
+            object.__setattr__(self, name, check_number(name, getattr(self, name),
+                                                        positive=True))
+        for name in ("force_weight", "residual_weight", "change_weight", "deviation_weight",
+                     "failure_cost"):
+            object.__setattr__(self, name, check_number(name, getattr(self, name),
+                                                        nonnegative=True))
 
-    def gains(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(K_p, K_d, f_ff)``, each of shape ``(2,)``, for an action in ``[-1, 1]^6``."""
-        kp = np.maximum(np.add(self.kp, self.kp_span * action[0:2]), 0.0)
-        kd = np.maximum(np.add(self.kd, self.kd_span * action[2:4]), 0.0)
-        return kp, kd, np.add(self.feedforward, self.feedforward_span * action[4:6])
+    def state_scale(self, key: str) -> float:
+        """The scale of a base's adaptive state ``key`` (AFFTCFIC: ``Ghat`` 1 N, ``xi1``
+        0.01 m, ``v1`` and ``z1`` ``error_scale``, ``z2`` 0.2 m/s; others 1)."""
+        if key in ("v1", "z1"):
+            return self.error_scale
+        return {"g_hat": 1.0, "xi1": 0.01, "z2": 0.2}.get(key, 1.0)
 
 
-def _correction_of(value: ImpedanceCorrection | dict[str, Any] | None
-                   ) -> ImpedanceCorrection | None:
-    """An :class:`ImpedanceCorrection` from itself, a dict of its fields or ``None``."""
-    return ImpedanceCorrection(**value) if isinstance(value, dict) else value
+def action_space_of(residual: str, base_only: bool, residual_bound: float,
+                    impedance: ImpedanceCorrection,
+                    constant_correction: ImpedanceCorrection | None) -> ActionSpace:
+    """The action space that the residual env's ``residual=`` and related kwargs name."""
+    size = ImpedanceGains.size if residual == "impedance" else ForceResidual.size
+    if base_only:
+        return NoCorrection(size)
+    if residual == "impedance":
+        return ImpedanceGains(impedance)
+    if constant_correction is not None:
+        return ForceOnConstantGains(constant_correction, residual_bound)
+    return ForceResidual(residual_bound)
 
 
 def _check_arguments(task: str, base: str | None, residual: str, constant_correction: Any,
@@ -147,27 +174,11 @@ def _check_arguments(task: str, base: str | None, residual: str, constant_correc
 
 
 @dataclass
-class _Correction:
-    """What one agent action sets for its physics steps: a fixed force ``residual`` (N), or
-    the gains of a feedback correction (``kp`` N/m, ``kd`` N s/m, ``feedforward`` N, clipped
-    to ``bound`` N) plus, on a constant-gain correction, the ``learned_force`` (N)."""
-
-    impedance_mode: bool
-    corrected_force: bool
-    residual: np.ndarray
-    kp: np.ndarray | None = None
-    kd: np.ndarray | None = None
-    feedforward: np.ndarray | None = None
-    bound: float = 0.0
-    learned_force: np.ndarray | None = None
-
-
-@dataclass
 class _PhysicsRun:
-    """The sums over the physics steps of one agent step (costs per :func:`step_cost`)."""
+    """The sums over the physics steps of one agent step (costs per :func:`step_cost`);
+    ``residual`` the correction of its last physics step (N)."""
 
     residual: np.ndarray
-    correction_sum: np.ndarray
     n: int = 0
     track_sum: float = 0.0
     force_sum: float = 0.0
@@ -273,8 +284,8 @@ class ArmResidualEnv(gym.Env):
         self.base_name = base
         self.base_config = base_config
         self.residual = residual
-        self.impedance = _correction_of(impedance) or ImpedanceCorrection()
-        self.constant_correction = _correction_of(constant_correction)
+        self.impedance = correction_of(impedance) or ImpedanceCorrection()
+        self.constant_correction = correction_of(constant_correction)
         self.base_only = bool(base_only)
         self.residual_scale = check_number("residual_scale", residual_scale, positive=True)
         self.force_bound = check_number("force_bound", force_bound, positive=True)
@@ -282,16 +293,13 @@ class ArmResidualEnv(gym.Env):
         self.observe_base_command = bool(observe_base_command)
         self.observe_base_state = bool(observe_base_state)
         self.observe_phase = bool(observe_phase)
-        self.error_scale = check_number("error_scale", error_scale, positive=True)
-        self.force_scale = check_number("force_scale", force_scale, positive=True)
-        self.force_weight = check_number("force_weight", force_weight, nonnegative=True)
-        self.residual_weight = check_number("residual_weight", residual_weight,
-                                            nonnegative=True)
-        self.change_weight = check_number("change_weight", change_weight, nonnegative=True)
-        self.deviation_weight = check_number("deviation_weight", deviation_weight,
-                                             nonnegative=True)
-        self.failure_cost = check_number("failure_cost", failure_cost, nonnegative=True)
-        self.cost_clip = check_number("cost_clip", cost_clip, positive=True)
+        self.settings = ResidualSettings(
+            error_scale=error_scale, force_scale=force_scale, force_weight=force_weight,
+            residual_weight=residual_weight, change_weight=change_weight,
+            deviation_weight=deviation_weight, failure_cost=failure_cost, cost_clip=cost_clip)
+        self.actions: ActionSpace = action_space_of(residual, self.base_only,
+                                                    self.residual_bound, self.impedance,
+                                                    self.constant_correction)
         self.record = bool(record)
         self.render_mode = render_mode
         self._env_kwargs = dict(env_kwargs)
@@ -299,11 +307,12 @@ class ArmResidualEnv(gym.Env):
         self.controller = (None if base is None else
                            CONTROLLERS[base].from_env(self.inner, base_config))
         self._set_agent_rate(agent_dt)
-        n_action = 2 if residual == "force" else 6
+        n_action = self.actions.size
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
         self._state_keys: tuple[str, ...] = (
             tuple(getattr(self.controller, "STATE_KEYS", ())) if self.observe_base_state else ())
         self._names = self._build_names(n_action)
+        self._workspace_centre = np.array(self.settings.workspace_centre)
         self.observation_space = spaces.Box(-OBSERVATION_CLIP, OBSERVATION_CLIP,
                                             shape=(len(self._names),), dtype=np.float32)
         self._reset_episode_state(np.zeros(self.inner.observation_space.shape), 0.0)
@@ -343,8 +352,7 @@ class ArmResidualEnv(gym.Env):
         self._t = t
         self._base = np.zeros(2)
         self._prev_action = np.zeros(self.action_space.shape[0])
-        n_effective = 4 if self.constant_correction is not None and not self.base_only else 2
-        self._prev_effective = np.zeros(n_effective)
+        self._prev_effective = np.zeros(self.actions.effort_size)
         self._agent_steps = 0
         self._failure: str | None = None
         self._trace: dict[str, list] = {}
@@ -375,24 +383,23 @@ class ArmResidualEnv(gym.Env):
             "agent_dt": self.agent_dt, "residual_scale": self.residual_scale,
             "force_bound": self.force_bound, "observe_base_command": self.observe_base_command,
             "observe_base_state": self.observe_base_state, "observe_phase": self.observe_phase,
-            "error_scale": self.error_scale,
-            "force_scale": self.force_scale, "force_weight": self.force_weight,
-            "residual_weight": self.residual_weight, "change_weight": self.change_weight,
-            "deviation_weight": self.deviation_weight,
-            "failure_cost": self.failure_cost, "cost_clip": self.cost_clip,
+            **{name: getattr(self.settings, name) for name in (
+                "error_scale", "force_scale", "force_weight", "residual_weight",
+                "change_weight", "deviation_weight", "failure_cost", "cost_clip")},
+            "action_space": repr(self.actions),
             "env_kwargs": dict(self._env_kwargs), "inner": self.inner.config(),
         }
 
     # ------------------------------------------------------------------ helpers
     def _agent_observation(self) -> np.ndarray:
-        o = self._inner_obs
+        o, scales = self._inner_obs, self.settings
         parts = [
-            (o[_X] - o[_X_R]) / self.error_scale,
-            (o[_XDOT] - o[_XDOT_R]) / (10.0 * self.error_scale),
-            (o[_X] - _WORKSPACE_CENTRE) / 0.3,
-            o[_XDOT] / 0.5,
-            (o[_X_R] - o[_X_D]) / 0.05,
-            o[_TAU_E] / self.force_scale,
+            (o[_X] - o[_X_R]) / scales.error_scale,
+            (o[_XDOT] - o[_XDOT_R]) / (scales.velocity_error_factor * scales.error_scale),
+            (o[_X] - self._workspace_centre) / scales.position_scale,
+            o[_XDOT] / scales.velocity_scale,
+            (o[_X_R] - o[_X_D]) / scales.deflection_scale,
+            o[_TAU_E] / scales.force_scale,
         ]
         if self.observe_phase:
             t = self._t
@@ -401,9 +408,7 @@ class ArmResidualEnv(gym.Env):
             parts.append(self._base / self.force_bound)
         if self._state_keys:
             state = self.controller.internal_state()
-            scales = {"g_hat": 1.0, "xi1": 0.01, "v1": self.error_scale, "z1": self.error_scale,
-                      "z2": 0.2}
-            parts += [state[key][0] / scales.get(key, 1.0) for key in self._state_keys]
+            parts += [state[key][0] / scales.state_scale(key) for key in self._state_keys]
         parts.append(self._prev_action)
         obs = np.concatenate(parts)
         np.clip(obs, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=obs)
@@ -478,81 +483,58 @@ class ArmResidualEnv(gym.Env):
         if self._failure is not None:
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
-        plan = self._correction(a)
-        run = self._run_physics_steps(plan)
+        step = self.actions.begin(a)
+        run = self._run_physics_steps(step)
         self._agent_steps += 1
         n = max(run.n, 1)
-        effective = self._effective_correction(a, plan, run.correction_sum, n)
+        effective = step.effort(n)
         change = effective - self._prev_effective
         self._prev_effective = effective
         self._prev_action = a
-        effort = (self.residual_weight * float(effective @ effective)
-                  + self.change_weight * float(change @ change))
+        w = self.settings
+        effort = (w.residual_weight * float(effective @ effective)
+                  + w.change_weight * float(change @ change))
         # training only: a pull towards the zero action (the centre gains), not a cost
-        deviation = self.deviation_weight * float(a @ a) if plan.impedance_mode else 0.0
+        deviation = w.deviation_weight * float(a @ a) if self.actions.pulls_to_centre else 0.0
         truncated = run.truncated
         if run.terminated:
             left = max(self.episode_steps - self._agent_steps, 0)
-            cost = self.failure_cost * (left + 1)
-            reward = -self.cost_clip * (left + 1) - effort - deviation
+            cost = w.failure_cost * (left + 1)
+            reward = -w.cost_clip * (left + 1) - effort - deviation
             truncated = False
         else:
-            cost = (run.track_sum + self.force_weight * run.force_sum) / n
+            cost = (run.track_sum + w.force_weight * run.force_sum) / n
             reward = -run.clipped_sum / n - effort - deviation
+        reported = step.info(n, run.residual)
         out = dict(run.info)
         out.update(
             base_command=self._base.copy(),
-            residual=(run.correction_sum / n if plan.impedance_mode
-                      else run.correction_sum / n + plan.learned_force if plan.corrected_force
-                      else run.residual),
+            residual=reported.pop("residual"),
             command=np.clip(self._base + run.residual, -self.max_force, self.max_force),
             cost=cost + effort,
             cost_tracking=run.track_sum / n, cost_force=run.force_sum / n,
             reward_tracking=reward + effort + deviation, reward_effort=-effort,
             reward_deviation=-deviation, failure=self._failure,
         )
-        if plan.impedance_mode:
-            out.update(kp=plan.kp, kd=plan.kd, feedforward=plan.feedforward)
+        out.update(reported)
         return self._agent_observation(), float(reward), bool(run.terminated), bool(truncated), out
 
-    def _correction(self, a: np.ndarray) -> _Correction:
-        """What the action ``a`` (validated) sets for this agent step."""
-        # the force residual on top of a constant-gain correction: the correction's gains
-        # are the centre's whatever the action
-        if self.residual == "impedance" and not self.base_only:
-            kp, kd, feedforward = self.impedance.gains(a)
-            return _Correction(True, False, np.zeros(2), kp, kd, feedforward,
-                               self.impedance.correction_bound)
-        if self.constant_correction is not None and not self.base_only:
-            kp, kd, feedforward = self.constant_correction.gains(np.zeros(6))
-            return _Correction(False, True, np.zeros(2), kp, kd, feedforward,
-                               self.constant_correction.correction_bound,
-                               learned_force=a * self.residual_bound)
-        residual = np.zeros(2) if self.base_only else a * self.residual_bound
-        return _Correction(False, False, residual)
-
-    def _run_physics_steps(self, plan: _Correction) -> _PhysicsRun:
-        """The physics steps of one agent step: base command plus correction, the inner
-        env's step, the cost terms of :func:`step_cost`, the base's next command."""
+    def _run_physics_steps(self, step: AgentStep) -> _PhysicsRun:
+        """The physics steps of one agent step: base command plus the action's correction,
+        the inner env's step, the cost terms of :func:`step_cost`, the base's next
+        command."""
         impedance = self.inner.target_impedance
         dt = self.inner.dt_physics
         bound = self.max_force
-        run = _PhysicsRun(residual=plan.residual, correction_sum=np.zeros(2))
-        feedback = plan.impedance_mode or plan.corrected_force
+        w = self.settings
+        run = _PhysicsRun(residual=np.zeros(2))
         xdot_prev = self._xdot_prev
         o = self._inner_obs
         inner = self.inner
         last = self.n_inner - 1
         for k in range(self.n_inner):
             base = self._base
-            if feedback:
-                residual = (plan.kp * (o[_X_R] - o[_X]) + plan.kd * (o[_XDOT_R] - o[_XDOT])
-                            + plan.feedforward)
-                np.clip(residual, -plan.bound, plan.bound, out=residual)
-                run.correction_sum += residual
-                if plan.corrected_force:
-                    residual = residual + plan.learned_force
-                run.residual = residual
+            run.residual = step.correction(o)
             command = np.clip(base + run.residual, -bound, bound)
             # The inner env's public step contract: its info dict is built only where it is
             # used (recording, and the last physics step, whose info the agent step returns).
@@ -572,9 +554,8 @@ class ArmResidualEnv(gym.Env):
             r = impedance.residual(values[_V_XDDOT_D], values[_V_XDOT_D], values[_V_X_D],
                                    xddot, xdot, values[_V_X], values[_V_TAU_E])
             track, force = step_cost(values[_V_X] - values[_V_X_R], r,
-                                     np.array(record.in_contact), self.error_scale,
-                                     self.force_scale)
-            run.add_cost(float(track), float(force), self.force_weight, self.cost_clip)
+                                     np.array(record.in_contact), w.error_scale, w.force_scale)
+            run.add_cost(float(track), float(force), w.force_weight, w.cost_clip)
             if self.record or run.truncated or k == last:
                 run.info = inner.step_outputs(record)[1]
                 self._record(run.info, base, command - base)
@@ -591,20 +572,6 @@ class ArmResidualEnv(gym.Env):
                 break
         self._xdot_prev = xdot_prev
         return run
-
-    def _effective_correction(self, a: np.ndarray, plan: _Correction,
-                              correction_sum: np.ndarray, n: int) -> np.ndarray:
-        """The applied correction in units of its bound (the mean over the ``n`` physics
-        steps of a feedback correction), what the effort terms charge."""
-        if plan.impedance_mode:
-            return correction_sum / (n * max(self.impedance.correction_bound, 1e-12))
-        if plan.corrected_force:
-            # both parts charged as their own spaces charge them, so that the zero action
-            # costs exactly what the constant-gain reference costs in the impedance space
-            return np.concatenate([correction_sum / (n * max(plan.bound, 1e-12)), a])
-        if self.base_only:
-            return np.zeros(2)
-        return a
 
     # ------------------------------------------------------------------ recording
     def physics_rollout(self) -> Rollout:

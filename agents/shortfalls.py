@@ -43,8 +43,9 @@ def window_costs(env, rollout) -> tuple[float, float]:
                                     rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
                                     rollout["tau_e"][1:])
     track, force = step_cost(rollout["x"][1:] - rollout["x_r"][1:], r,
-                             rollout["in_contact"][1:], u.error_scale, u.force_scale)
-    cost = track + u.force_weight * force
+                             rollout["in_contact"][1:], u.settings.error_scale,
+                             u.settings.force_scale)
+    cost = track + u.settings.force_weight * force
     early = rollout.t[1:] <= 2.0
     return float(cost[early].mean()), float(cost[~early].mean())
 

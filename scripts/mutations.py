@@ -71,9 +71,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "reward = tracking + effort", "reward = tracking",
         "the base env's reward without its effort term"),
     Mutation(
-        "residual_half_scaled", "agents/residual_env.py",
-        "residual = np.zeros(2) if self.base_only else a * self.residual_bound",
-        "residual = np.zeros(2) if self.base_only else 0.5 * a * self.residual_bound",
+        "residual_half_scaled", "agents/action_spaces.py",
+        "return _HeldForce(action * self.bound, action)",
+        "return _HeldForce(0.5 * action * self.bound, action)",
         "the agent's residual applied at half its documented scale"),
     Mutation(
         "payload_ignored", "affenv/model.py",

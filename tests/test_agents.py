@@ -196,6 +196,64 @@ def test_impedance_correction_at_the_physics_rate():
         ImpedanceCorrection(kp=(-10.0, 1.0))
 
 
+def test_each_action_space_says_what_an_action_means():
+    """The action-space classes: the correction per physics step (N), the effort terms'
+    vector and what info reports, for a state with x_r - x = (0.01, 0.05) m and
+    xdot_r - xdot = (0.1, 0) m/s; the residual env picks the class its kwargs name."""
+    from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
+    from agents.action_spaces import (
+        ForceOnConstantGains,
+        ForceResidual,
+        ImpedanceGains,
+        NoCorrection,
+    )
+    from agents.residual_env import ResidualSettings
+
+    obs = np.zeros(OBSERVATION_SIZE)
+    obs[FIELD_SLICES["x"]] = (0.5, 0.6)
+    obs[FIELD_SLICES["x_r"]] = (0.51, 0.65)
+    obs[FIELD_SLICES["xdot_r"]] = (0.1, 0.0)
+    a = np.array([0.5, -1.0])
+
+    step = ForceResidual(bound=30.0).begin(a)
+    assert step.correction(obs).tolist() == [15.0, -30.0]
+    assert step.correction(obs).tolist() == [15.0, -30.0]  # held
+    assert step.effort(2).tolist() == a.tolist()
+
+    gains = ImpedanceCorrection(kp=(100.0, 200.0), kd=(10.0, 20.0), feedforward=(1.0, -1.0),
+                                correction_bound=5.0)
+    space = ImpedanceGains(gains)
+    assert space.size == 6 and space.pulls_to_centre
+    step = space.begin(np.zeros(6))
+    # x: 100 * 0.01 + 10 * 0.1 + 1 = 3 N; y: 200 * 0.05 - 1 = 9 N, clipped to 5 N
+    np.testing.assert_allclose(step.correction(obs), [3.0, 5.0])
+    np.testing.assert_allclose(step.correction(obs), [3.0, 5.0])
+    np.testing.assert_allclose(step.effort(2), [0.6, 1.0])
+    info = step.info(2, np.zeros(2))
+    np.testing.assert_allclose(info["residual"], [3.0, 5.0])
+    assert info["kp"].tolist() == [100.0, 200.0]
+
+    on_gains = ForceOnConstantGains(gains, bound=30.0)
+    assert on_gains.size == 2 and on_gains.effort_size == 4
+    step = on_gains.begin(a)
+    np.testing.assert_allclose(step.correction(obs), [18.0, -25.0])
+    np.testing.assert_allclose(step.effort(1), [0.6, 1.0, 0.5, -1.0])
+    np.testing.assert_allclose(step.info(1, np.zeros(2))["residual"], [18.0, -25.0])
+
+    step = NoCorrection(6).begin(np.ones(6))
+    assert step.correction(obs).tolist() == [0.0, 0.0] and step.effort(1).tolist() == [0, 0]
+
+    for kwargs, kind in (({}, ForceResidual), ({"residual": "impedance"}, ImpedanceGains),
+                         ({"constant_correction": {"kp": [1.0, 1.0]}}, ForceOnConstantGains),
+                         ({"residual": "impedance", "base_only": True}, NoCorrection)):
+        env = gym.make("affenv/ArmWallResidual-v0", **kwargs).unwrapped
+        assert isinstance(env.actions, kind), kwargs
+        assert env.action_space.shape == (env.actions.size,)
+    assert gym.make("affenv/ArmWallResidual-v0").unwrapped.actions.bound == 30.0
+    with pytest.raises(ValueError, match="deflection_scale"):
+        ResidualSettings(deflection_scale=0.0)
+
+
 def test_force_on_constant_gains_zero_action_is_the_constant_reference():
     imp = {"kp": [1500.0, 900.0], "kd": [20.0, 60.0], "feedforward": [3.0, -2.0]}
     kwargs = {"record": True, "duration": 2.0, "scenario": "medium"}
