@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual",
-         "table", "first_call")
+         "table", "first_call", "batch_world")
 CLOSED_LOOP_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
 
 
@@ -147,6 +147,68 @@ def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
     tip_x = link2.local_to_world((1.0, 0.0)).x
     return {"steps_per_s": median, "repeats": rates,
             "in_contact": bool(tip_x + radius >= wall_x - 1e-3)}
+
+
+def case_batch_world(steps: int, repeats: int, n_envs: int = 64) -> dict[str, Any]:
+    """``n_envs`` arms on compliant walls: one :class:`affenv.batch_world.BatchArmWorld`
+    against one :class:`affenv.world.ArmWorld` per arm (the peer), timed alternately repeat
+    by repeat, the same torques (gravity compensation plus ``J^T (20, 0)`` N into the wall,
+    computed once) and the tip state from the joint state at every step, as an env does;
+    arm-steps per second."""
+    from affenv.batch_world import BatchArmWorld
+    from affenv.model import (
+        ArmParameters,
+        inverse_kinematics,
+        jacobian,
+        joint_gravity,
+        kinematics_scalar,
+    )
+    from affenv.world import ArmWorld, WallParameters
+
+    params = ArmParameters()
+    l1, l2 = params.link_lengths
+    wall = WallParameters(model="compliant", position=0.8)
+    q = inverse_kinematics((0.79, 0.7), params, elbow_sign=-1)
+    torque = joint_gravity(q, params) + jacobian(q, params).T @ np.array([20.0, 0.0])
+    torques = np.tile(torque, (n_envs, 1))
+    start = (float(q[0]), float(q[1])), (0.0, 0.0)
+    singles = [ArmWorld(params, wall, 1e-3) for _ in range(n_envs)]
+    batch = BatchArmWorld([params] * n_envs, [wall] * n_envs, 1e-3)
+
+    def run_singles() -> float:
+        for w in singles:
+            w.set_joint_state(*start)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            for w in singles:
+                q1, q2, dq1, dq2 = w.joint_state()
+                tip = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)[:4]
+                w.step(float(torque[0]), float(torque[1]), None, tip)
+        return n_envs * steps / (time.perf_counter() - t0)
+
+    def run_batch() -> float:
+        for i in range(n_envs):
+            batch.set_arm(i, params, wall, *start)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            state = batch.joint_state()
+            q1, q12 = state[:, 0], state[:, 0] + state[:, 1]
+            c1, s1, c12, s12 = np.cos(q1), np.sin(q1), np.cos(q12), np.sin(q12)
+            w1, w12 = state[:, 2], state[:, 2] + state[:, 3]
+            tip = np.stack([l1 * c1 + l2 * c12, l1 * s1 + l2 * s12,
+                            -l1 * s1 * w1 - l2 * s12 * w12, l1 * c1 * w1 + l2 * c12 * w12],
+                           axis=1)
+            batch.step(torques, tip)
+        return n_envs * steps / (time.perf_counter() - t0)
+
+    run_singles(), run_batch()  # warm-up
+    pairs = [(run_singles(), run_batch()) for _ in range(repeats)]
+    ratios = [b / a for a, b in pairs]
+    return {"n_arms": n_envs, "steps": steps,
+            "separate_arm_steps_per_s": statistics.median(a for a, _ in pairs),
+            "batch_arm_steps_per_s": statistics.median(b for _, b in pairs),
+            "batch_vs_separate_median": statistics.median(ratios), "ratios": ratios,
+            "in_contact": int(batch.in_contact.sum())}
 
 
 def case_armwall(steps: int, repeats: int) -> dict[str, Any]:
@@ -485,6 +547,7 @@ _CASE_FUNCS = {
     "residual": case_residual,
     "table": case_table,
     "first_call": case_first_call,
+    "batch_world": case_batch_world,
 }
 
 
@@ -569,6 +632,9 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
     for row, v in table.items():  # issue 12's targets, ratios to Reacher-v5
         s[f"table_{row}_vs_reacher"] = v["ratio_median"]
         s[f"target_table_{row}"] = v["ratio_median"] >= v["target"]
+    bw = results.get("batch_world", {})
+    if "batch_vs_separate_median" in bw:
+        s["batch_world_vs_separate_worlds"] = bw["batch_vs_separate_median"]
     b = results.get("batched", {})
     if "native" in b:
         native = b["native"]["realtime_factor"]
@@ -604,6 +670,12 @@ def format_table(results: dict[str, Any]) -> str:
             for v in r["rows"].values():
                 rows.append(f"| {case}: {v['what']} | {v['ratio_median']:.2f} x Reacher-v5 "
                             f"(target {v['target']}; {v['steps_per_s']:,.0f}/s) | {mem_s} |")
+        elif "batch_vs_separate_median" in r:
+            rows.append(f"| {case}: {r['n_arms']} arms on compliant walls, one space / one "
+                        f"ArmWorld each, alternating repeats | "
+                        f"{r['batch_vs_separate_median']:.1f}x ("
+                        f"{r['batch_arm_steps_per_s']:,.0f} / "
+                        f"{r['separate_arm_steps_per_s']:,.0f} arm-steps/s) | {mem_s} |")
         elif "cold_s_median" in r:
             rows.append(f"| {case}: first AFFTCFIC predict, empty numba cache / cached | "
                         f"{r['cold_s_median']:.2f} s / {r['warm_s_median']:.3f} s | {mem_s} |")
@@ -635,7 +707,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps, --batched-steps and --repeats must be >= 1, --n-envs >= 2")
     if args.case:  # child process: one case, JSON on the last line
         func = _CASE_FUNCS[args.case]
-        if args.case == "batched":
+        if args.case in ("batched", "batch_world"):
             result = func(args.steps, args.repeats, n_envs=args.n_envs)
         elif args.case == "table":
             result = func(args.steps, args.repeats, n_envs=args.n_envs,
