@@ -1,7 +1,10 @@
-"""Model selection on fixed held-out validation seeds during training."""
+"""During training: model selection on fixed held-out validation seeds
+(:class:`ValidationCostCallback`) and what exploration costs (:class:`TrainingSafetyCallback`).
+"""
 
 from __future__ import annotations
 
+import csv
 import multiprocessing
 import shutil
 from collections import deque
@@ -148,3 +151,70 @@ class ValidationCostCallback(BaseCallback):
             self._pool.shutdown()
             self._pool = None
             shutil.rmtree(self.best_path / "snapshots", ignore_errors=True)
+
+
+#: a training episode whose contact force exceeds this (N) counts as unsafe
+UNSAFE_CONTACT_FORCE = 100.0
+_EPISODE_FIELDS = ("end_timestep", "env", "agent_steps", "cost", "failure",
+                   "peak_contact_force")
+
+
+class TrainingSafetyCallback(BaseCallback):
+    """What exploration costs, from the training episodes themselves (safe-control-gym
+    counts constraint violations during learning for the same reason): per finished
+    episode of every sub-environment, its agent steps, its evaluation cost (the sum of
+    ``info["cost"]``, the failure penalty included), whether it failed and its peak contact
+    force (the largest ``info["peak_contact_force"]``, N). The training env must be the
+    residual env (its ``info`` has both keys).
+
+    At the end writes ``path`` (CSV, one row per episode) and keeps :meth:`summary`.
+    """
+
+    def __init__(self, path: str | Path, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.path = Path(path)
+        self.episodes: list[dict[str, Any]] = []
+        self.total_cost = 0.0
+
+    def _on_training_start(self) -> None:
+        n = self.training_env.num_envs
+        self._cost = np.zeros(n)
+        self._peak = np.zeros(n)
+        self._steps = np.zeros(n, dtype=int)
+
+    def _on_step(self) -> bool:
+        infos, dones = self.locals["infos"], self.locals["dones"]
+        for i, info in enumerate(infos):
+            cost = float(info["cost"])
+            self.total_cost += cost
+            self._cost[i] += cost
+            self._peak[i] = max(self._peak[i], float(info["peak_contact_force"]))
+            self._steps[i] += 1
+            if dones[i]:
+                self.episodes.append({
+                    "end_timestep": int(self.num_timesteps), "env": i,
+                    "agent_steps": int(self._steps[i]), "cost": float(self._cost[i]),
+                    "failure": bool(info.get("failure")),
+                    "peak_contact_force": float(self._peak[i])})
+                self._cost[i] = self._peak[i] = 0.0
+                self._steps[i] = 0
+        return True
+
+    def _on_training_end(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self.path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=_EPISODE_FIELDS)
+            writer.writeheader()
+            writer.writerows(self.episodes)
+
+    def summary(self) -> dict[str, Any]:
+        """The training-time safety of the run: finished episodes, failures, the peak
+        contact force (N), the episodes whose peak exceeds :data:`UNSAFE_CONTACT_FORCE`,
+        and the total training cost (the sum of ``info["cost"]`` over every agent step,
+        unfinished episodes included)."""
+        peaks = [e["peak_contact_force"] for e in self.episodes]
+        return {"episodes": len(self.episodes),
+                "failures": sum(e["failure"] for e in self.episodes),
+                "peak_contact_force": max(peaks, default=0.0),
+                "episodes_over_100N": sum(p > UNSAFE_CONTACT_FORCE for p in peaks),
+                "total_training_cost": self.total_cost}

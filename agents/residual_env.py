@@ -180,6 +180,7 @@ class _PhysicsRun:
 
     residual: np.ndarray
     n: int = 0
+    peak_force: float = 0.0
     track_sum: float = 0.0
     force_sum: float = 0.0
     clipped_sum: float = 0.0
@@ -231,7 +232,9 @@ class ArmResidualEnv(gym.Env):
     diverges) the episode terminates with reward ``-cost_clip * (agent steps left + 1)``.
     ``info["cost"]`` is the unclipped evaluation cost of the step (failure:
     ``failure_cost * (agent steps left + 1)``); ``info["cost_tracking"]``,
-    ``info["cost_force"]`` its mean terms, ``info["reward_effort"]`` ``-effort``. With
+    ``info["cost_force"]`` its mean terms, ``info["peak_contact_force"]`` the largest
+    ``|tau_e|`` (N, the true contact force) of its physics steps (what training-time safety
+    counts), ``info["reward_effort"]`` ``-effort``. With
     ``"impedance"``, ``deviation_weight |a|^2`` (default 0) is subtracted from the reward
     too (``info["reward_deviation"]``): a pull towards the centre gains for training, not
     part of the cost.
@@ -513,6 +516,7 @@ class ArmResidualEnv(gym.Env):
             command=np.clip(self._base + run.residual, -self.max_force, self.max_force),
             cost=cost + effort,
             cost_tracking=run.track_sum / n, cost_force=run.force_sum / n,
+            peak_contact_force=run.peak_force,
             reward_tracking=reward + effort + deviation, reward_effort=-effort,
             reward_deviation=-deviation, failure=self._failure,
         )
@@ -556,6 +560,8 @@ class ArmResidualEnv(gym.Env):
             track, force = step_cost(values[_V_X] - values[_V_X_R], r,
                                      np.array(record.in_contact), w.error_scale, w.force_scale)
             run.add_cost(float(track), float(force), w.force_weight, w.cost_clip)
+            tau_e = values[_V_TAU_E]
+            run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))
             if self.record or run.truncated or k == last:
                 run.info = inner.step_outputs(record)[1]
                 self._record(run.info, base, command - base)

@@ -169,6 +169,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
                        tensorboard_log=str(run_dir / "tb") if tensorboard else None,
                        verbose=verbose)
     callbacks = _callbacks(run_cfg, n_envs, eval_env, val_seeds, run_dir)
+    safety = callbacks.callbacks[-1]
     config = {
         "algo": algo, "seed": seed, "env_id": ENV_ID, "env_kwargs": kwargs,
         "no_base": no_base, "hyperparams": hp, "run": run_cfg,
@@ -196,6 +197,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "agent_steps_per_second": model.num_timesteps / train_seconds,
         "train_cpu_seconds": train_cpu, "validation_cpu_seconds": validation_cpu,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "training_safety": safety.summary(),
     }
     if final_eval:
         report.update(held_out_report(kwargs, model, TEST_SEEDS[: n_test or len(TEST_SEEDS)],
@@ -206,10 +208,11 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
 
 def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_env: Any, val_seeds: Any,
                run_dir: Path) -> Any:
-    """Model selection on the validation seeds and periodic checkpoints."""
+    """Model selection on the validation seeds, periodic checkpoints and the training
+    episodes' safety log (last)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
-    from agents.callbacks import ValidationCostCallback
+    from agents.callbacks import TrainingSafetyCallback, ValidationCostCallback
 
     eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
     return CallbackList([
@@ -218,6 +221,7 @@ def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_env: Any, val_seeds: A
                                asynchronous=bool(run_cfg.get("async_validation", True))),
         CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
                            str(run_dir / "checkpoints"), name_prefix="model"),
+        TrainingSafetyCallback(run_dir / "training_episodes.csv"),
     ])
 
 

@@ -98,6 +98,23 @@ def test_residual_is_scaled_held_and_added():
     np.testing.assert_array_equal(r["tau"][1:], r.diagnostics["base_command"] + expected)
 
 
+def test_each_agent_step_reports_its_peak_contact_force():
+    """info["peak_contact_force"]: the largest true |tau_e| (N) of the agent step's physics
+    steps, what training-time safety counts."""
+    env = gym.make("affenv/ArmWallResidual-v0", record=True, scenario="hard", duration=2.0)
+    env.reset(seed=3)
+    peaks, done = [], False
+    while not done:
+        *_, terminated, truncated, info = env.step(np.ones(2, dtype=np.float32))
+        peaks.append(info["peak_contact_force"])
+        done = terminated or truncated
+    tau_e = env.unwrapped.physics_rollout()["tau_e"][1:]
+    n = env.unwrapped.n_inner
+    expected = np.hypot(tau_e[:, 0], tau_e[:, 1])[: len(peaks) * n].reshape(-1, n).max(axis=1)
+    np.testing.assert_allclose(peaks, expected, rtol=1e-15)
+    assert max(peaks) > 0
+
+
 def test_residual_held_between_agent_steps_and_agent_rate():
     env = gym.make("affenv/ArmWallResidual-v0", record=True, agent_dt=0.01, **SHORT)
     assert env.unwrapped.n_inner == 10 and env.unwrapped.episode_steps == 100
@@ -545,10 +562,20 @@ def test_train_writes_run_folder(tmp_path):
                  "--env-kwargs", json.dumps({"duration": 0.4})]) == 0
     run = tmp_path / "r"
     for name in ("model.zip", "config.json", "versions.json", "report.json",
-                 "eval/evaluations.npz"):
+                 "eval/evaluations.npz", "training_episodes.csv"):
         assert (run / name).exists(), name
     report = json.loads((run / "report.json").read_text())
     assert report["total_timesteps"] == 80 and report["paired_cost"]["n"] == 1
+    # training-time safety: 0.4 s episodes are 20 agent steps, so 4 finished episodes
+    import csv
+
+    episodes = list(csv.DictReader((run / "training_episodes.csv").open()))
+    safety = report["training_safety"]
+    assert safety["episodes"] == len(episodes) == 4
+    assert [int(e["agent_steps"]) for e in episodes] == [20] * 4
+    assert safety["failures"] == sum(e["failure"] == "True" for e in episodes)
+    assert safety["peak_contact_force"] == max(float(e["peak_contact_force"]) for e in episodes)
+    assert safety["total_training_cost"] == pytest.approx(sum(float(e["cost"]) for e in episodes))
     # the budget in CPU time: training here, validation in its (asynchronous) worker
     assert report["train_cpu_seconds"] > 0 and report["validation_cpu_seconds"] > 0
     config = json.loads((run / "config.json").read_text())
