@@ -36,6 +36,7 @@ from agents.evaluation import (
     base_kwargs_of,
     paired_comparison,
 )
+from agents.learning_curves import validation_curves
 
 MODEL_FILES = {"last": "model.zip", "best": "best/best_model.zip"}
 BASE = "AFFTCFIC alone"
@@ -82,17 +83,6 @@ def results_table(results: dict[str, Any]) -> str:
                      f"{paired} | {win} | {benchmark} | {ratio} | " + " | ".join(cells)
                      + f" | {s['failures']}/{s['n_seeds']} |")
     return "\n".join(lines) + "\n"
-
-
-def validation_curves(run_dirs: list[Path]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per run folder: agent steps and the validation cost per agent step (n_evals, seeds)."""
-    curves = {}
-    for run_dir in run_dirs:
-        log = run_dir / "eval" / "evaluations.npz"
-        if log.exists():
-            data = np.load(log)
-            curves[run_dir.name] = (data["timesteps"], -data["results"] / data["ep_lengths"])
-    return curves
 
 
 def learning_curve_table(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> str:

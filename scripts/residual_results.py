@@ -67,7 +67,7 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
     import matplotlib.pyplot as plt
 
     from affenv.statistics import mean_ci
-    from agents.compare import validation_curves
+    from agents.learning_curves import validation_curves
 
     groups: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
     for run, (t, cost) in validation_curves(runs).items():

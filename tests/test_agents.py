@@ -725,3 +725,39 @@ def test_constant_gain_file_is_tuned_and_is_the_zero_action_of_its_env():
     np.testing.assert_allclose(info["kp"], gains["kp"])
     np.testing.assert_allclose(info["kd"], gains["kd"])
     np.testing.assert_allclose(info["feedforward"], gains["feedforward"])
+
+
+def test_learning_curve_numbers(tmp_path):
+    """Mean curve over seeds, area under it, the budget at which it reaches a reference,
+    and the figure, on curves whose answers are known."""
+    from agents.learning_curves import (
+        area_under_curve,
+        budget_to_reach,
+        mean_curve,
+        plot_learning_curves,
+        validation_curve,
+    )
+
+    steps = np.array([0, 10_000, 20_000, 30_000])
+    runs = [(steps, np.array([4.0, 2.0, 1.0, 1.0])), (steps, np.array([6.0, 4.0, 3.0, 1.0]))]
+    at, mean, half = mean_curve(runs)
+    assert mean.tolist() == [5.0, 3.0, 2.0, 1.0] and half[-1] == 0 and half[0] > 0
+    # trapezoids: (5+3)/2 + (3+2)/2 + (2+1)/2 = 8, over 3 intervals of 10,000 steps
+    assert area_under_curve(at, mean, 30_000) == pytest.approx(8 / 3)
+    # cut at 15,000 steps: the curve there is 2.5 -> ((5+3)/2 * 1e4 + (3+2.5)/2 * 5e3) / 1.5e4
+    assert area_under_curve(at, mean, 15_000) == pytest.approx((4e4 + 1.375e4) / 1.5e4)
+    assert budget_to_reach(at, mean, 2.0) == 20_000 and budget_to_reach(at, mean, 0.5) is None
+    with pytest.raises(ValueError, match="different agent steps"):
+        mean_curve([runs[0], (steps + 1, runs[1][1])])
+    with pytest.raises(ValueError, match="reach the budget"):
+        area_under_curve(at, mean, 40_000)
+    run = tmp_path / "run"
+    (run / "eval").mkdir(parents=True)
+    np.savez(run / "eval" / "evaluations.npz", timesteps=steps,
+             results=-np.array([[400.0, 600.0], [200, 400], [100, 300], [100, 100]]),
+             ep_lengths=np.full((4, 2), 100))
+    assert validation_curve(run)[1].tolist() == [5.0, 3.0, 2.0, 1.0]
+    path = plot_learning_curves({"a": runs}, {"constant gains": 1.5}, tmp_path / "lc.png")
+    assert path.stat().st_size > 10_000
+    with pytest.raises(FileNotFoundError, match="evaluations.npz"):
+        validation_curve(tmp_path)
