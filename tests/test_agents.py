@@ -761,3 +761,83 @@ def test_learning_curve_numbers(tmp_path):
     assert path.stat().st_size > 10_000
     with pytest.raises(FileNotFoundError, match="evaluations.npz"):
         validation_curve(tmp_path)
+
+
+def test_the_prior_deviation_term_of_the_actor_loss():
+    """prior_weight: q1_forward (TD3's actor loss only) is Q - w mean|Q| |a|^2, w annealed
+    linearly from prior_weight once the actor learns; w = 0 leaves Q exactly."""
+    from agents.algorithms import PriorRegularisedTD3Policy, ResidualTD3
+
+    env = gym.make("affenv/ArmWallResidual-v0", duration=0.4)
+    model = ResidualTD3(env=env, prior_weight=0.5, prior_anneal_steps=1000, learning_starts=100,
+                        actor_burn_in=200, seed=0, device="cpu")
+    assert isinstance(model.policy, PriorRegularisedTD3Policy)
+    critic = model.critic
+    obs = torch.as_tensor(np.stack([env.observation_space.sample() for _ in range(8)]))
+    actions = torch.as_tensor(np.random.default_rng(0).uniform(-1, 1, (8, 2)), dtype=torch.float32)
+    critic.prior_weight = 0.0
+    q = critic.q1_forward(obs, actions)
+    critic.prior_weight = 0.5
+    expected = q - 0.5 * q.abs().mean() * (actions ** 2).sum(dim=1, keepdim=True)
+    torch.testing.assert_close(critic.q1_forward(obs, actions), expected)
+    for steps, weight in ((0, 0.5), (300, 0.5), (800, 0.25), (1300, 0.0), (5000, 0.0)):
+        model.num_timesteps = steps
+        assert model.current_prior_weight() == pytest.approx(weight), steps
+    with pytest.raises(ValueError, match="prior_anneal_steps"):
+        ResidualTD3(env=env, prior_weight=0.5)
+    with pytest.raises(ValueError, match="prior_weight"):
+        ResidualTD3(env=env, prior_weight=-1.0, prior_anneal_steps=10)
+    assert type(ResidualTD3(env=env).policy).__name__ == "ZeroInitTD3Policy"
+
+
+def test_jump_start_lets_the_prior_act_first_in_each_training_episode():
+    """jump_start_steps: the first h(t) agent steps of each training episode take the zero
+    action (the prior, no exploration noise), h(t) moving back linearly to 0."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from agents.algorithms import ResidualTD3
+
+    class Actions(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.rows = []  # (agent step of the episode, h at that time, action)
+            self.step_in_episode = 0
+
+        def _on_step(self):
+            self.rows.append((self.step_in_episode, self.h, self.locals["actions"][0].copy()))
+            self.step_in_episode = 0 if self.locals["dones"][0] else self.step_in_episode + 1
+            return True
+
+        def _on_rollout_start(self):
+            self.h = self.model.current_jump_start()
+
+    env = gym.make("affenv/ArmWallResidual-v0", duration=0.4)  # 20 agent steps
+    model = ResidualTD3(env=env, jump_start_steps=10, jump_start_anneal=100, learning_starts=0,
+                        train_freq=1, gradient_steps=0, seed=0, device="cpu",
+                        action_noise=NormalActionNoise(np.zeros(2), np.full(2, 0.3)))
+    callback = Actions()
+    model.learn(120, callback=callback)
+    assert model.current_jump_start() == 0
+    prior = [a for k, h, a in callback.rows if k < h]
+    learner = [a for k, h, a in callback.rows if k >= h]
+    assert len(prior) > 20 and all(np.all(a == 0) for a in prior)
+    assert all(np.any(a != 0) for a in learner)  # exploration noise on the learner's steps
+    hs = [h for _, h, _ in callback.rows]
+    assert hs[0] == 10 and hs[-1] <= 1 and hs == sorted(hs, reverse=True)
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "agents"
+                                         / "hyperparams").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_hyperparameter_file_builds_its_env_and_model(path):
+    """A configuration that would fail only when a long run starts fails here."""
+    from agents.train import check_env_kwargs, load_hyperparams, make_model, run_env_kwargs
+
+    algo = path.stem.split("_")[0]
+    hp = load_hyperparams(algo, path)
+    kwargs = run_env_kwargs(hp, None, False)
+    check_env_kwargs(kwargs)
+    env = gym.make("affenv/ArmWallResidual-v0", **kwargs)
+    model = make_model(algo, env, hp, seed=0)
+    assert model.action_space.shape == env.action_space.shape
+    assert hp["run"]["total_timesteps"] >= 1
