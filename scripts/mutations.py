@@ -233,4 +233,19 @@ MUTATIONS: tuple[Mutation, ...] = (
         "residual_acceleration_not_over_dt", "affenv/impedance.py",
         "return (np.asarray(value) - previous) / dt", "return np.asarray(value) - previous",
         "the backward-difference acceleration of every impedance residual not divided by dt"),
+    # ---------------------------------------------------------------- added: residual round 2
+    Mutation(
+        "prior_deviation_rewarded", "agents/algorithms.py",
+        "return q - self.prior_weight * scale * (actions ** 2).sum(dim=1, keepdim=True)",
+        "return q + self.prior_weight * scale * (actions ** 2).sum(dim=1, keepdim=True)",
+        "the actor loss's deviation term pushing away from the prior instead of towards it"),
+    Mutation(
+        "jump_start_one_step_late", "agents/algorithms.py",
+        "prior = steps < h", "prior = steps <= h",
+        "the prior acting one agent step beyond the hand-over point"),
+    Mutation(
+        "training_peak_force_last_step", "agents/residual_env.py",
+        "run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))",
+        "run.peak_force = math.hypot(tau_e[0], tau_e[1])",
+        "an agent step's peak contact force taken from its last physics step only"),
 )

@@ -841,3 +841,34 @@ def test_every_hyperparameter_file_builds_its_env_and_model(path):
     model = make_model(algo, env, hp, seed=0)
     assert model.action_space.shape == env.action_space.shape
     assert hp["run"]["total_timesteps"] >= 1
+
+
+@pytest.mark.slow  # two short training runs
+def test_round2_summary_of_run_folders(tmp_path):
+    """scripts/residual_round2.py on two tiny runs of two configurations: the tables, the
+    figure and the JSON, with the references measured on the runs' validation seeds."""
+    import importlib.util
+
+    from agents.train import load_hyperparams, train
+
+    root = Path(__file__).resolve().parents[1]
+    for name, file in (("prior", "td3_prior_kept.yaml"), ("jump", "td3_jump_start.yaml")):
+        hp = load_hyperparams("td3", root / "agents" / "hyperparams" / file)
+        hp["run"].update(eval_freq=40, n_eval_episodes=1, async_validation=False)
+        hp["algorithm"].update(learning_starts=20, batch_size=16, buffer_size=500,
+                               actor_burn_in=0)
+        train("td3", seed=0, out=tmp_path / "runs", name=f"{name}_seed0", hyperparams=hp,
+              total_timesteps=80, env_kwargs={"duration": 0.4}, progress_bar=False,
+              final_eval=False)
+    spec = importlib.util.spec_from_file_location("round2", root / "scripts" / "residual_round2.py")
+    round2 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(round2)
+    assert round2.main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]) == 0
+    data = json.loads((tmp_path / "out" / "round2.json").read_text())
+    assert set(data["configurations"]) == {"prior", "jump"}
+    assert data["references"]["AFFTCFIC"] > 0 and data["references"]["constant gains"] > 0
+    prior = data["configurations"]["prior"]
+    assert prior["agent_steps"] == 80 and prior["training_episodes"] == 4
+    table = (tmp_path / "out" / "round2.md").read_text()
+    assert "| prior | 1 | 80 |" in table and "episodes above 100 N" in table
+    assert (tmp_path / "out" / "learning_curves.png").stat().st_size > 10_000
