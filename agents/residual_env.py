@@ -57,7 +57,7 @@ from affenv.envs.arm_wall import ArmWallEnv
 from affenv.impedance import backward_difference, step_cost
 from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, N_VALUES, pack_values
-from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
+from affenv.rollout import RECORDED_KEYS, Rollout
 from affenv.validation import check_choice, check_number
 from agents.action_spaces import (
     ActionSpace,
@@ -171,6 +171,20 @@ def _check_arguments(task: str, base: str | None, residual: str, constant_correc
     if constant_correction is not None and base is None:
         raise ValueError("constant_correction needs a base controller (base=None is "
                          "learning from scratch)")
+
+
+@dataclass
+class _Trace:
+    """The physics-rate recording of an episode (``record=True``), one entry per physics
+    step after the reset's: the inner env's step values (:mod:`affenv.record`), its time
+    (s) and flags, and the base command and the correction (N) that led there."""
+
+    values: list[np.ndarray] = field(default_factory=list)
+    t: list[float] = field(default_factory=list)
+    in_contact: list[bool] = field(default_factory=list)
+    saturated: list[bool] = field(default_factory=list)
+    base_command: list[np.ndarray] = field(default_factory=list)
+    residual: list[np.ndarray] = field(default_factory=list)
 
 
 @dataclass
@@ -358,7 +372,7 @@ class ArmResidualEnv(gym.Env):
         self._prev_effective = np.zeros(self.actions.effort_size)
         self._agent_steps = 0
         self._failure: str | None = None
-        self._trace: dict[str, list] = {}
+        self._trace = _Trace()
         self._xdot_prev = np.zeros(2)
 
     @property
@@ -427,15 +441,18 @@ class ArmResidualEnv(gym.Env):
         action, _ = self.controller.predict(obs, episode_start=np.array([episode_start]))
         return action.astype(np.float64)
 
-    def _record(self, info: dict[str, Any], base: np.ndarray, residual: np.ndarray) -> None:
-        if not self.record:
-            return
+    def _record(self, values: np.ndarray, t: float, in_contact: bool, saturated: bool,
+                base: np.ndarray, residual: np.ndarray) -> None:
+        """One physics-rate row of the recording: the inner env's step values (the layout
+        of :mod:`affenv.record`, the numbers its ``info`` holds) and flags, and the base
+        command and correction (N) applied to reach it."""
         tr = self._trace
-        for key in RECORDED_KEYS + RECORDED_FLAGS:
-            tr.setdefault(key, []).append(np.copy(info[key]))
-        tr.setdefault("t", []).append(info["t"])
-        tr.setdefault("base_command", []).append(base.copy())
-        tr.setdefault("residual", []).append(residual.copy())
+        tr.values.append(values)
+        tr.t.append(t)
+        tr.in_contact.append(in_contact)
+        tr.saturated.append(saturated)
+        tr.base_command.append(base.copy())
+        tr.residual.append(residual)
 
     def _validate_action(self, action: Any) -> np.ndarray:
         n = self.action_space.shape[0]
@@ -476,7 +493,11 @@ class ArmResidualEnv(gym.Env):
         except FloatingPointError as err:  # pragma: no cover - a base that fails at t = 0
             raise RuntimeError(f"base controller failed at reset: {err}") from err
         zeros = np.zeros(2)
-        self._record(info, zeros, zeros)
+        if self.record:
+            values = np.empty(N_VALUES)
+            pack_values(values, 0, *self.inner.state_values())
+            self._record(values, float(info["t"]), bool(info["in_contact"]),
+                         bool(info["saturated"]), zeros, zeros)
         info = dict(info)
         info.update(base_command=self._base.copy(), residual=zeros)
         return self._agent_observation(), info
@@ -562,9 +583,11 @@ class ArmResidualEnv(gym.Env):
             run.add_cost(float(track), float(force), w.force_weight, w.cost_clip)
             tau_e = values[_V_TAU_E]
             run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))
-            if self.record or run.truncated or k == last:
+            if self.record:
+                self._record(values, record.t, record.in_contact, record.saturated, base,
+                             command - base)
+            if run.truncated or k == last:
                 run.info = inner.step_outputs(record)[1]
-                self._record(run.info, base, command - base)
             o = self._inner_obs = obs.astype(np.float64)
             self._t = record.t
             try:
@@ -584,15 +607,17 @@ class ArmResidualEnv(gym.Env):
         """The recorded episode at the physics rate as an :class:`affenv.rollout.Rollout`
         (needs ``record=True``); ``diagnostics`` holds ``base_command`` and ``residual``
         (N, one row per physics step)."""
-        if not self.record or not self._trace:
+        if not self.record or not self._trace.t:
             raise RuntimeError("physics_rollout() needs record=True and a reset")
         tr = self._trace
-        signals = {k: np.array(tr[k], dtype=float if k in RECORDED_KEYS else bool)
-                   for k in RECORDED_KEYS + RECORDED_FLAGS}
+        values = np.array(tr.values)  # (steps + 1, N_VALUES)
+        signals = {k: values[:, INFO_SLICES[k]].copy() for k in RECORDED_KEYS}
+        signals["in_contact"] = np.array(tr.in_contact, dtype=bool)
+        signals["saturated"] = np.array(tr.saturated, dtype=bool)
         return Rollout(
-            t=np.array(tr["t"]), signals=signals,
-            diagnostics={"base_command": np.array(tr["base_command"][1:]),
-                         "residual": np.array(tr["residual"][1:])},
+            t=np.array(tr.t), signals=signals,
+            diagnostics={"base_command": np.array(tr.base_command[1:]),
+                         "residual": np.array(tr.residual[1:])},
             failure=self._failure, dt=self.inner.dt_physics,
         )
 
