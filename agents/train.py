@@ -169,7 +169,6 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
                        tensorboard_log=str(run_dir / "tb") if tensorboard else None,
                        verbose=verbose)
     callbacks = _callbacks(run_cfg, n_envs, eval_env, val_seeds, run_dir)
-    safety = callbacks.callbacks[-1]
     config = {
         "algo": algo, "seed": seed, "env_id": ENV_ID, "env_kwargs": kwargs,
         "no_base": no_base, "hyperparams": hp, "run": run_cfg,
@@ -197,7 +196,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "agent_steps_per_second": model.num_timesteps / train_seconds,
         "train_cpu_seconds": train_cpu, "validation_cpu_seconds": validation_cpu,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "training_safety": safety.summary(),
+        "training_safety": callbacks.callbacks[-1].summary(),  # TrainingSafetyCallback
     }
     if final_eval:
         report.update(held_out_report(kwargs, model, TEST_SEEDS[: n_test or len(TEST_SEEDS)],
