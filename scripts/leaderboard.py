@@ -107,7 +107,8 @@ def main() -> int:
         shutil.copyfile(path, ROOT / "docs" / f"leaderboard_{path.name}")
     made = "; then ".join(
         f"`{run['command']}`: {run['episodes']} episodes in {run['seconds'] / 60:.0f} min on "
-        f"{run['workers']} local processes ({run['machine']}, {run['date']})" for run in runs)
+        f"{run['workers']} local processes ({run['machine']}, {run['date']})"
+        + (f"; {run['note']}" if run.get("note") else "") for run in runs)
     block = "\n".join([
         table(records), "",
         f"{len(records)} episodes of {len({r.method for r in records})} methods, made by "
