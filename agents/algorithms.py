@@ -120,11 +120,16 @@ class _ZeroWarmupMixin:
         for group in self.actor.optimizer.param_groups:
             group["lr"] = lr
 
+    def _zero_buffer_action(self, n_envs: int) -> np.ndarray:
+        """The zero action (the prior) of ``n_envs`` envs, scaled as the replay buffer
+        stores actions."""
+        zeros = np.zeros((n_envs, *self.action_space.shape), dtype=self.action_space.dtype)
+        return self.policy.scale_action(zeros)
+
     def _sample_action(self, learning_starts: int, action_noise: Any = None,
                        n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
         if self.zero_warmup and self.num_timesteps < learning_starts:
-            zeros = np.zeros((n_envs, *self.action_space.shape), dtype=self.action_space.dtype)
-            buffer_action = self.policy.scale_action(zeros)
+            buffer_action = self._zero_buffer_action(n_envs)
             return self.policy.unscale_action(buffer_action), buffer_action
         return super()._sample_action(learning_starts, action_noise, n_envs)
 
@@ -202,10 +207,8 @@ class ResidualTD3(_ZeroWarmupMixin, TD3):
             steps = self._episode_steps(n_envs)
             prior = steps < h
             if prior.any():
-                zero = self.policy.scale_action(
-                    np.zeros((1, *self.action_space.shape), dtype=self.action_space.dtype))
                 buffer_action = buffer_action.copy()
-                buffer_action[prior] = zero
+                buffer_action[prior] = self._zero_buffer_action(1)
                 action = self.policy.unscale_action(buffer_action)
         return action, buffer_action
 

@@ -35,6 +35,7 @@ from agents.evaluation import (
     TEST_SEEDS,
     base_kwargs_of,
     paired_comparison,
+    paired_values,
 )
 from agents.learning_curves import validation_curves
 
@@ -112,10 +113,7 @@ def benchmark_ratio(candidate: list[dict], reference: list[dict]) -> dict[str, f
     """The benchmark's statistic of ``candidate`` against ``reference`` on the same seeds:
     the geometric-mean ratio of their ``benchmark_cost`` (protocol v1's cost) with its 95 %
     interval (:func:`affenv.statistics.paired_ratio`)."""
-    by_seed = {r["seed"]: r.get("benchmark_cost", np.nan) for r in reference}
-    pairs = [(c.get("benchmark_cost", np.nan), by_seed[c["seed"]]) for c in candidate
-             if c["seed"] in by_seed]
-    return paired_ratio([p[0] for p in pairs], [p[1] for p in pairs])
+    return paired_ratio(*paired_values(candidate, reference, "benchmark_cost"))
 
 
 def add_paired(rows: dict[str, Any]) -> None:

@@ -9,6 +9,7 @@ cost per agent step (``info["cost"]``), failures included.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -83,15 +84,23 @@ def run_scored_episode(env: gym.Env, policy: Any, seed: int | None,
     return m
 
 
+def paired_values(candidate: list[dict], reference: list[dict], key: str
+                  ) -> tuple[list[float], list[float]]:
+    """``key`` of ``candidate`` and of ``reference`` on the seeds both have, in the
+    candidate's order (NaN where an entry lacks ``key``: results written before it)."""
+    by_seed = {r["seed"]: r.get(key, math.nan) for r in reference}
+    pairs = [(c.get(key, math.nan), by_seed[c["seed"]]) for c in candidate
+             if c["seed"] in by_seed]
+    return [a for a, _ in pairs], [b for _, b in pairs]
+
+
 def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "cost"
                       ) -> dict[str, float]:
     """Paired difference ``candidate - reference`` of ``key`` over the same seeds
     (:func:`affenv.statistics.paired_difference`): mean, 95 % Student-t half-width, the
     win rate (share of seeds where the candidate is lower, ties counting half), the ties
     and n."""
-    by_seed = {r["seed"]: r[key] for r in reference}
-    pairs = [(c[key], by_seed[c["seed"]]) for c in candidate if c["seed"] in by_seed]
-    d = paired_difference([p[0] for p in pairs], [p[1] for p in pairs])
+    d = paired_difference(*paired_values(candidate, reference, key))
     return {"mean_diff": d["mean"], "ci95": d["ci95"], "win_rate": d["win_rate"],
             "ties": d["ties"], "n": d["n"]}
 

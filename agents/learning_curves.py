@@ -24,6 +24,13 @@ import numpy as np
 from affenv.statistics import mean_ci
 
 
+def _validation_log(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """A run's agent steps ``(n_evals,)`` and validation cost per agent step of each seed
+    ``(n_evals, seeds)``, from ``eval/evaluations.npz``."""
+    data = np.load(Path(run_dir) / "eval" / "evaluations.npz")
+    return data["timesteps"], -data["results"] / data["ep_lengths"]
+
+
 def validation_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """One run's agent steps ``(n_evals,)`` and validation cost per agent step
     ``(n_evals,)`` (the mean over its validation seeds)."""
@@ -31,20 +38,15 @@ def validation_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     if not log.is_file():
         raise FileNotFoundError(f"{log} does not exist: not a run folder of affenv-train, "
                                 f"or it has not been evaluated yet")
-    data = np.load(log)
-    return data["timesteps"], (-data["results"] / data["ep_lengths"]).mean(axis=1)
+    steps, costs = _validation_log(run_dir)
+    return steps, costs.mean(axis=1)
 
 
 def validation_curves(run_dirs: list[Path]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per run folder that has a validation log: agent steps and the validation cost per
     agent step of each seed ``(n_evals, seeds)``."""
-    curves = {}
-    for run_dir in run_dirs:
-        log = run_dir / "eval" / "evaluations.npz"
-        if log.exists():
-            data = np.load(log)
-            curves[run_dir.name] = (data["timesteps"], -data["results"] / data["ep_lengths"])
-    return curves
+    return {run_dir.name: _validation_log(run_dir) for run_dir in run_dirs
+            if (run_dir / "eval" / "evaluations.npz").exists()}
 
 
 def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]

@@ -87,14 +87,11 @@ def main() -> int:
         start = time.perf_counter()
         if cli.main(argv) != 0:
             return 1
-        protocol, complete, records = read_scores(args.out / "scores.json")
+        protocol, complete, scored = read_scores(args.out / "scores.json")
         if not complete:
             raise SystemExit("the leaderboard needs the full protocol")
-        records = add_to_shipped(protocol, records) if args.add else records
-        run = {"command": command, "methods": sorted({r.method for r in records}
-                                                     if not args.add else set(methods)),
-               "episodes": len(records) if not args.add else
-               sum(r.method in methods or r.method in (BASE, TOP) for r in records),
+        records = add_to_shipped(protocol, scored) if args.add else scored
+        run = {"command": command, "methods": sorted(methods), "episodes": len(scored),
                "seconds": round(time.perf_counter() - start),
                "workers": args.workers or os.cpu_count(),
                "machine": f"{platform.processor() or platform.machine()}, "
