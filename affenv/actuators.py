@@ -62,6 +62,21 @@ class Actuators:
         self._jac = (1.0, 0.0, 0.0, 1.0)
         self._unclipped = True
 
+    @property
+    def pending(self) -> tuple[tuple[float, float], ...]:
+        """The input delay line's commands (N m), oldest first (empty without delay)."""
+        return () if self._commands is None else tuple(self._commands)
+
+    @property
+    def command_jacobian(self) -> tuple[float, float, float, float]:
+        """The Jacobian (m) the last physics step's command was mapped with."""
+        return self._jac
+
+    @property
+    def unclipped(self) -> bool:
+        """Whether the last physics step's torques were within the limit."""
+        return self._unclipped
+
     def hold(self, a0: float, a1: float) -> tuple[float, float]:
         """The command held over one environment step: a force action clipped to
         ``+-max_force`` (N), or the torque action (N m) as it is."""

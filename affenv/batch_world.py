@@ -146,7 +146,16 @@ class BatchArmWorld:
         """Make arm ``i`` a fresh arm of ``params`` and ``wall`` at joint angles ``q`` (rad)
         with rates ``dq`` (rad/s): new bodies and pivots, so that no joint warm-start state
         survives (as :meth:`ArmWorld.set_joint_state` rebuilds its space)."""
-        self._place(i, params, wall, q, dq)
+        self.set_arms([(i, params, wall, q, dq)])
+
+    def set_arms(self, arms: list[tuple[int, ArmParameters, WallParameters | None,
+                                        tuple[float, float], tuple[float, float]]]) -> None:
+        """:meth:`set_arm` for several arms ``(i, params, wall, q, dq)`` at once (the
+        constraints are re-ordered and the bodies re-indexed once)."""
+        if not arms:
+            return
+        for i, params, wall, q, dq in arms:
+            self._place(i, params, wall, q, dq)
         self._order_constraints()
         self._index_bodies()
 
@@ -216,6 +225,18 @@ class BatchArmWorld:
         records = np.frombuffer(buffer.float_buf(), dtype=np.float64)
         self._bodies = records.reshape(-1, _STATE_STRIDE)[self._order].reshape(
             self.n, 2, _STATE_STRIDE)
+
+    @property
+    def bodies(self) -> np.ndarray:
+        """``(N, 2, 6)``: per arm and link, the state read after the last step: the angle
+        (rad), the origin's position (m), the centre of gravity's velocity (m/s) and the
+        angular velocity (rad/s)."""
+        return self._bodies
+
+    @property
+    def link1_lengths(self) -> np.ndarray:
+        """``(N,)``: each arm's true link-1 length (m), where its elbow pivot sits."""
+        return self._l1
 
     def joint_state(self) -> np.ndarray:
         """``(N, 4)``: ``q1, q2, dq1, dq2`` of every arm in rad and rad/s, as joint encoders

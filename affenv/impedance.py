@@ -77,6 +77,17 @@ class ImpedanceReference:
         self._k = impedance.stiffness.ravel().tolist()
         self.reset()
 
+    @property
+    def coefficients(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """``M_d^-1``, ``B_d`` and ``K_d``, each row-major as four floats, as :meth:`step`
+        uses them."""
+        return tuple(self._a), tuple(self._b), tuple(self._k)
+
+    @property
+    def offset(self) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+        """``(e, de, dde)``: the offset ``x_d - x_r`` (m) and its rates."""
+        return self.e, self.de, self.dde
+
     def reset(self) -> None:
         """Zero offset: the reference starts on the desired trajectory."""
         # Tuples, not lists: this runs every physics step and tuples are cheaper to build.

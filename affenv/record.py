@@ -20,7 +20,10 @@ Units: m, m/s, m/s^2 (base frame), N (``tau_e_measured``, ``tau``, ``tau_e``), N
 from __future__ import annotations
 
 import struct
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
 
 from affenv.observation import OBSERVATION_SIZE
 
@@ -78,3 +81,120 @@ class StepRecord(NamedTuple):
 def info_value(values: tuple[float, ...], key: str) -> tuple[float, float]:
     """The pair of info entry ``key`` (one of :data:`INFO_KEYS`) in ``values``."""
     return values[INFO_SLICES[key]]
+
+
+Pair = tuple[float, float]
+Quad = tuple[float, float, float, float]
+
+
+class ArmState(NamedTuple):
+    """Everything an arm environment's next step depends on, by name: what
+    :meth:`ArmContactEnv.arm_state` returns between steps (the batched vector env copies an
+    episode's start from it). SI units, base frame.
+
+    Attributes:
+        q, dq: the plant's joint angles (rad) and rates (rad/s).
+        x, xdot, jacobian: the end-effector's position (m), velocity (m/s) and Jacobian
+            ``(J11, J12, J21, J22)`` (m) from ``q`` with the nominal link lengths.
+        obs_q, obs_dq, obs_x, obs_xdot, tau_e_measured: what the sensors report.
+        tau_e: the force the end-effector exerts (N, true).
+        desired: ``(x_d, xdot_d, xddot_d)`` now; offset: the impedance reference's
+            ``(e, de, dde)`` (``e = x_d - x_r``); reference: ``(x_r, xdot_r, xddot_r)``.
+        tau, torque: the Cartesian force (N) and joint torques (N m) last applied;
+            command_jacobian: the Jacobian they were mapped with; unclipped: nothing was
+            clipped at the last physics step; saturated: something was in the last env step.
+        in_contact, steps, reward_terms, failure: the last step's contact flag, the physics
+            steps since reset, the ``(tracking, effort)`` reward terms and why the episode
+            failed (``None``).
+        commands: the input delay line, oldest first (N m pairs; empty without delay).
+        samples: the sensors' pending samples, oldest first (``q1, q2, dq1, dq2, fx, fy``).
+        start_joint_state: ``(q, dq)`` the episode started from.
+    """
+
+    q: Pair
+    dq: Pair
+    x: Pair
+    xdot: Pair
+    jacobian: Quad
+    obs_q: Pair
+    obs_dq: Pair
+    obs_x: Pair
+    obs_xdot: Pair
+    tau_e: Pair
+    tau_e_measured: Pair
+    desired: tuple[Pair, Pair, Pair]
+    offset: tuple[Pair, Pair, Pair]
+    reference: tuple[Pair, Pair, Pair]
+    tau: Pair
+    torque: Pair
+    command_jacobian: Quad
+    unclipped: bool
+    saturated: bool
+    in_contact: bool
+    steps: int
+    reward_terms: Pair
+    failure: str | None
+    commands: tuple[Pair, ...]
+    samples: tuple[tuple[float, ...], ...]
+    start_joint_state: tuple[Pair, Pair]
+
+
+class ArmEpisode(NamedTuple):
+    """An arm environment's configuration for its current episode (the scenario applied):
+    what :meth:`ArmContactEnv.episode` returns.
+
+    Attributes:
+        plant, wall: the true arm parameters and wall (``None``: free space) of the episode.
+        cartesian, max_force, torque_limit, input_delay_steps: the actuators (a force action
+            bound in N, the episode's torque limit in N m, the input delay in physics steps).
+        sensors_perturbed, sensors_noisy, position_noise, velocity_noise, force_noise,
+            force_bias, sensor_delay_steps: the sensors (rad, rad/s, N; physics steps).
+        link_lengths: the nominal link lengths (m) of the encoders' kinematics.
+        inverse_mass, damping, stiffness: the target impedance's ``M_d^-1``, ``B_d``,
+            ``K_d``, row-major.
+        trajectory: the desired trajectory; tracking_weight, effort_weight, duration: the
+            reward's weights and the episode length (s); dt: the physics step (s).
+        external_force: ``t -> (fx, fy)`` (N) applied to the end-effector besides the wall
+            (the human), or ``None``.
+    """
+
+    plant: Any
+    wall: Any
+    cartesian: bool
+    max_force: float
+    torque_limit: float
+    input_delay_steps: int
+    sensors_perturbed: bool
+    sensors_noisy: bool
+    position_noise: float
+    velocity_noise: float
+    force_noise: float
+    force_bias: Pair
+    sensor_delay_steps: int
+    link_lengths: Pair
+    inverse_mass: Quad
+    damping: Quad
+    stiffness: Quad
+    trajectory: Any
+    tracking_weight: float
+    effort_weight: float
+    duration: float
+    dt: float
+    external_force: Any
+
+
+@dataclass
+class StepBatch:
+    """One step (or reset) of a contiguous group of a vector env's sub-environments, before
+    the ``info`` is assembled: each row's values (:data:`VALUE_KEYS`), reward, flags, the
+    scalars ``t, in_contact, saturated, reward_tracking, reward_effort``, the failure
+    reasons, which rows stepped (``False``: reset instead) and the resets' ``(row, info)``."""
+
+    values: np.ndarray  # (k, N_VALUES) float64
+    rewards: np.ndarray  # (k,)
+    terminations: np.ndarray  # (k,) bool
+    truncations: np.ndarray  # (k,) bool
+    scalars: np.ndarray  # (k, 5) float64
+    failures: list[str | None]
+    stepped: np.ndarray  # (k,) bool
+    reset_infos: list[tuple[int, dict[str, Any]]]

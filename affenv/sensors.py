@@ -51,6 +51,11 @@ class Sensors:
         """Empty the delay line (the first reading is reported until it fills)."""
         self._buffer: deque = deque()
 
+    @property
+    def pending(self) -> tuple[tuple[float, ...], ...]:
+        """The delay line's samples ``(q1, q2, dq1, dq2, fx, fy)``, oldest first."""
+        return tuple(self._buffer)
+
     def read(self, q: Pair, dq: Pair, x: Pair, xdot: Pair, tau_e: Pair,
              owner: Any) -> tuple[Pair, Pair, Pair, Pair, Pair]:
         """``(q, qdot, x, xdot, tau_e)`` as measured, from the true values; the noise is

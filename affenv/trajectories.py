@@ -13,6 +13,29 @@ from typing import Protocol, runtime_checkable
 Vec2 = tuple[float, float]
 
 
+def circle_state(center_x: float, center_y: float, radius: float, rate: float,
+                 t: float) -> tuple[float, float, float, float, float, float]:
+    """:class:`Circle`'s ``x, y, xdot, ydot, xddot, yddot`` at ``t`` (s), in plain floats:
+    the one formula, which the batched vector env compiles (:mod:`affenv.envs.batched`)."""
+    w, r = rate, radius
+    c, s = math.cos(w * t), math.sin(w * t)
+    return (center_x - r * c, center_y + r * s, r * w * s, r * w * c, r * w * w * c,
+            -r * w * w * s)
+
+
+def figure_eight_state(center_x: float, center_y: float, amplitude_x: float,
+                       amplitude_y: float, rate: float,
+                       t: float) -> tuple[float, float, float, float, float, float]:
+    """:class:`FigureEight`'s ``x, y, xdot, ydot, xddot, yddot`` at ``t`` (s), as
+    :func:`circle_state`."""
+    w, ax, ay = rate, amplitude_x, amplitude_y
+    s, c = math.sin(w * t), math.cos(w * t)
+    s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+    # y = ay sin cos = ay/2 sin(2wt)
+    return (center_x + ax * s, center_y + 0.5 * ay * s2, ax * w * c, ay * w * c2,
+            -ax * w * w * s, -2 * ay * w * w * s2)
+
+
 @runtime_checkable
 class Trajectory(Protocol):
     """A desired trajectory: position, velocity and acceleration at time ``t`` (s)."""
@@ -43,13 +66,9 @@ class Circle:
         _check_finite("Circle.angular_rate", self.angular_rate)
 
     def __call__(self, t: float) -> tuple[Vec2, Vec2, Vec2]:
-        w, r = self.angular_rate, self.radius
-        c, s = math.cos(w * t), math.sin(w * t)
-        return (
-            (self.center[0] - r * c, self.center[1] + r * s),
-            (r * w * s, r * w * c),
-            (r * w * w * c, -r * w * w * s),
-        )
+        x, y, vx, vy, ax, ay = circle_state(self.center[0], self.center[1], self.radius,
+                                            self.angular_rate, t)
+        return (x, y), (vx, vy), (ax, ay)
 
 
 @dataclass(frozen=True)
@@ -70,16 +89,10 @@ class FigureEight:
         _check_finite("FigureEight.angular_rate", self.angular_rate)
 
     def __call__(self, t: float) -> tuple[Vec2, Vec2, Vec2]:
-        w = self.angular_rate
-        ax, ay = self.amplitude
-        s, c = math.sin(w * t), math.cos(w * t)
-        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        # y = ay sin cos = ay/2 sin(2wt)
-        return (
-            (self.center[0] + ax * s, self.center[1] + 0.5 * ay * s2),
-            (ax * w * c, ay * w * c2),
-            (-ax * w * w * s, -2 * ay * w * w * s2),
-        )
+        x, y, vx, vy, ax, ay = figure_eight_state(self.center[0], self.center[1],
+                                                  self.amplitude[0], self.amplitude[1],
+                                                  self.angular_rate, t)
+        return (x, y), (vx, vy), (ax, ay)
 
 
 @dataclass(frozen=True)

@@ -224,9 +224,12 @@ class ArmWorld:
     def pivot_gap(self) -> float:
         """Largest opening of the two pivots, in m (0 for an ideal chain)."""
         l1 = self.params.link_lengths[0]
-        base = self.link1.position.length
-        elbow = (self.link1.local_to_world((l1, 0.0)) - self.link2.position).length
-        return max(base, elbow)
+        base_x, base_y = self.link1.position
+        elbow_x, elbow_y = self.link1.local_to_world((l1, 0.0)) - self.link2.position
+        # Products rather than Vec2d.length's ** 2 (the C library's pow): the batched vector
+        # env computes the same gap in compiled code.
+        return max(math.sqrt(base_x * base_x + base_y * base_y),
+                   math.sqrt(elbow_x * elbow_x + elbow_y * elbow_y))
 
     # ------------------------------------------------------------------ stepping
     def step(self, torque1: float, torque2: float,

@@ -266,3 +266,87 @@ def test_vector_env_worker_errors_at_construction_and_after_close():
     single.close()
     with pytest.raises(RuntimeError, match="closed"):
         single.reset()
+
+
+def _random_rollouts_equal(kwargs: dict, env_id: str, steps: int, scale: float,
+                           seed: int = 11) -> tuple[int, int]:
+    """The batched native vector env and SyncVectorEnv on the same random actions: every
+    output equal, bit for bit, and the sub-environments' generators in the same state at the
+    end; returns (autoresets, failures) seen."""
+    native = gym.make_vec(env_id, num_envs=4, batched=True, **kwargs)
+    sync = gym.make_vec(env_id, num_envs=4, vectorization_mode="sync", **kwargs)
+    assert native.unwrapped.batched
+    rng = np.random.default_rng(seed)
+    a, b = native.reset(seed=seed), sync.reset(seed=seed)
+    np.testing.assert_array_equal(a[0], b[0])
+    _equal_info(a[1], b[1])
+    resets = failures = 0
+    for _ in range(steps):
+        action = (scale * rng.uniform(-1, 1, size=(4, 2))).astype(np.float32)
+        a, b = native.step(action), sync.step(action)
+        for x, y in zip(a[:4], b[:4], strict=True):
+            assert x.dtype == y.dtype and x.shape == y.shape
+            np.testing.assert_array_equal(x, y)
+        _equal_info(a[4], b[4])
+        resets += int(np.sum(a[4].get("_scenario", np.zeros(4, dtype=bool))))
+        failures += int(np.sum(a[2]))
+    states = [g.bit_generator.state for g in native.unwrapped.get_attr("np_random")]
+    assert states == [g.bit_generator.state for g in sync.get_attr("np_random")]
+    native.close()
+    sync.close()
+    return resets, failures
+
+
+@pytest.mark.parametrize("env_id,kwargs", [
+    ("affenv/ArmWall-v0", {"scenario": "hard"}),
+    ("affenv/ArmWall-v0", {"scenario": "train", "frame_skip": 3, "trajectory": "figure_eight"}),
+    ("affenv/ArmHuman-v0", {"scenario": "hard", "frame_skip": 2}),
+    ("affenv/ArmFree-v0", {"scenario": "medium", "trajectory": "fixed_point"}),
+])
+def test_batched_vector_env_equals_sync_through_autoresets(env_id, kwargs):
+    """One pymunk space for all arms, compiled kernels around it: the same numbers as the
+    single envs stepped one by one, sensor noise and delays, input delays, torque limits and
+    the human's pushes included, through autoresets (the sensors' noise is drawn ahead and
+    given back to each generator at the reset: its state is checked)."""
+    resets, _ = _random_rollouts_equal(dict(kwargs, duration=0.12), env_id, steps=160,
+                                       scale=300.0)
+    assert resets >= 4
+
+
+def test_batched_vector_env_failures_leave_the_other_arms_alone():
+    """Arms that diverge (torques far beyond the joints' speed limit) fail as in sync and are
+    parked; the others, in the same pymunk space, go on unchanged, through the failed
+    arms' autoresets."""
+    kwargs = {"action_mode": "joint_torque", "torque_limit": 5e3, "duration": 0.3}
+    resets, failures = _random_rollouts_equal(kwargs, "affenv/ArmFree-v0", steps=320,
+                                              scale=5e3)
+    assert failures >= 2 and resets >= failures
+
+
+def test_batched_vector_env_chosen_where_it_applies():
+    assert gym.make_vec("affenv/ArmWall-v0", num_envs=2).unwrapped.batched
+    assert gym.make_vec("affenv/ArmFree-v0", num_envs=2).unwrapped.batched
+    for kwargs in ({"wall": "rigid"}, {"render_mode": "rgb_array"},
+                   {"trajectory": lambda t: ((0.5, 0.5), (0.0, 0.0), (0.0, 0.0))}):
+        envs = gym.make_vec("affenv/ArmWall-v0", num_envs=2, **kwargs)
+        assert not envs.unwrapped.batched, kwargs
+        with pytest.raises(ValueError, match="batched=True"):
+            gym.make_vec("affenv/ArmWall-v0", num_envs=2, batched=True, **kwargs)
+    assert not gym.make_vec("affenv/ArmWall-v0", num_envs=2, batched=False).unwrapped.batched
+    with pytest.raises(ValueError, match="batched must be"):
+        gym.make_vec("affenv/ArmWall-v0", num_envs=2, batched="yes")
+
+
+def test_batched_vector_env_set_attr_reaches_the_kernels():
+    """A weight set between steps changes the next reward, as in SyncVectorEnv."""
+    native = gym.make_vec("affenv/ArmWall-v0", num_envs=2)
+    sync = gym.make_vec("affenv/ArmWall-v0", num_envs=2, vectorization_mode="sync")
+    action = np.full((2, 2), 20.0, dtype=np.float32)
+    for envs in (native, sync):
+        envs.reset(seed=1)
+        envs.step(action)
+        envs.unwrapped.set_attr("effort_weight", [1.0, 2.0]) if envs is native else \
+            envs.set_attr("effort_weight", [1.0, 2.0])
+    a, b = native.step(action), sync.step(action)
+    np.testing.assert_array_equal(a[1], b[1])
+    assert a[4]["reward_effort"][1] == 2 * a[4]["reward_effort"][0] != 0.0

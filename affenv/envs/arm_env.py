@@ -36,7 +36,7 @@ from affenv.human import HumanProfile
 from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_KEYS, N_VALUES, StepRecord, pack_values
+from affenv.record import INFO_KEYS, N_VALUES, ArmEpisode, ArmState, StepRecord, pack_values
 from affenv.scenarios import (
     NOMINAL,
     Scenario,
@@ -54,9 +54,9 @@ __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
 # The info rows of the values, as pairs (see affenv.record).
 _INFO_ROWS = slice(OBSERVATION_SIZE // 2, None)
-# The pivots open only when the integration blows up; checking them costs a few pymunk
-# calls, so every this many physics steps (joint speeds are checked every step).
-_PIVOT_CHECK_EVERY = 10
+#: The pivots open only when the integration blows up; checking them costs a few pymunk
+#: calls, so every this many physics steps (joint speeds are checked every step).
+PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
 #: Largest physics step (s) accepted. Measured (docs/environments.md, "The time step"): at
 #: 4 ms zero action, PD and AFFTCFIC all hold a full 10 s episode on the default wall with
@@ -348,6 +348,8 @@ class ArmContactEnv(gym.Env):
 
     def _reset_state(self, q: tuple[float, float], dq: tuple[float, float]) -> None:
         self._world.set_joint_state(q, dq)
+        # The joint state the episode starts from: the batched vector env places its arm so.
+        self.start_joint_state = (q, dq)
         self._task.reset()
         self._actuators.reset()
         self._sensors.reset()
@@ -416,6 +418,29 @@ class ArmContactEnv(gym.Env):
                 *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d, *tau_e_measured,
                 *self._tau, *self._actuators.torque, *self._x, *self._xdot, *self._tau_e,
                 *self._q, *self._dq)
+
+    def arm_state(self) -> ArmState:
+        """The state the next step starts from, by name (:class:`affenv.record.ArmState`)."""
+        actuators = self._actuators
+        return ArmState(
+            self._q, self._dq, self._x, self._xdot, self._jac, self._obs_q, self._obs_dq,
+            self._obs_x, self._obs_xdot, self._tau_e, self._tau_e_measured, self._desired,
+            self._task.reference.offset, self._ref, self._tau, actuators.torque,
+            actuators.command_jacobian, actuators.unclipped, actuators.saturated,
+            self._in_contact, self._step_count, self._reward_terms, self._failure,
+            actuators.pending, self._sensors.pending, self.start_joint_state)
+
+    def episode(self) -> ArmEpisode:
+        """The current episode's configuration (:class:`affenv.record.ArmEpisode`)."""
+        actuators, sensors, task = self._actuators, self._sensors, self._task
+        inverse_mass, damping, stiffness = task.reference.coefficients
+        return ArmEpisode(
+            self._world.params, self._world.wall, actuators.cartesian, actuators.max_force,
+            actuators.limit, actuators.delay_steps, sensors.perturbed, sensors.noisy,
+            sensors.position_noise, sensors.velocity_noise, sensors.force_noise,
+            sensors.force_bias, sensors.delay_steps, self._link_lengths, inverse_mass,
+            damping, stiffness, task.trajectory, task.tracking_weight, task.effort_weight,
+            task.duration, self.dt_physics, self._external_force if self._pushed else None)
 
     def _last_observation(self) -> np.ndarray:
         """The observation (float32) of the last finite values."""
@@ -619,7 +644,7 @@ class ArmContactEnv(gym.Env):
             dq1, dq2 = self._dq
             # Only the joint speeds every step (NaN fails the test too); the rest of the
             # state is checked for finiteness in _score and the pivots every few steps.
-            pivots = self._step_count % _PIVOT_CHECK_EVERY == 0
+            pivots = self._step_count % PIVOT_CHECK_EVERY == 0
             if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
                      and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
                 self._failure = world.diverged(*self._q, dq1, dq2, check_pivots=pivots)

@@ -37,7 +37,7 @@ from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES, pack_values
+from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES, StepBatch, pack_values
 
 _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
                  ("reward_tracking", np.float64), ("reward_effort", np.float64))
@@ -45,30 +45,17 @@ _STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.b
 _ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize
 
 
-@dataclass
-class _Batch:
-    """One step of a contiguous group of sub-environments, before the info is assembled."""
-
-    values: np.ndarray  # (k, N_VALUES) float64
-    rewards: np.ndarray  # (k,)
-    terminations: np.ndarray  # (k,) bool
-    truncations: np.ndarray  # (k,) bool
-    scalars: np.ndarray  # (k, len(_STEP_SCALARS)) float64
-    failures: list[str | None]
-    stepped: np.ndarray  # (k,) bool: False where the sub-environment was reset instead
-    reset_infos: list[tuple[int, dict[str, Any]]]  # (row, info) of the resets
-
-
 class _Group:
     """Sub-environments stepped in this process (the whole vector env, or one worker's part)."""
 
-    def __init__(self, env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any]) -> None:
-        self.envs = [env_class(**kwargs) for _ in range(n)]
+    def __init__(self, envs: list[ArmContactEnv]) -> None:
+        self.envs = envs
+        n = len(envs)
         self.autoreset = np.zeros(n, dtype=bool)
         self.values = np.zeros((n, N_VALUES))
 
     def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
-              mask: np.ndarray | None) -> _Batch:
+              mask: np.ndarray | None) -> StepBatch:
         n = len(self.envs)
         reset_infos = []
         values = self.values.copy()
@@ -80,11 +67,11 @@ class _Group:
                 reset_infos.append((i, info))
                 self.autoreset[i] = False
         self.values = values
-        return _Batch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+        return StepBatch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
                       np.zeros((n, len(_STEP_SCALARS))), [None] * n, np.zeros(n, dtype=bool),
                       reset_infos)
 
-    def step(self, actions: np.ndarray) -> _Batch:
+    def step(self, actions: np.ndarray) -> StepBatch:
         n = len(self.envs)
         values = np.empty((n, N_VALUES))
         rewards = np.zeros(n)
@@ -121,7 +108,7 @@ class _Group:
                           record.reward_tracking, record.reward_effort)
         self.autoreset = terminations | truncations
         self.values = values
-        return _Batch(values, rewards, terminations, truncations, scalars, failures, stepped,
+        return StepBatch(values, rewards, terminations, truncations, scalars, failures, stepped,
                       reset_infos)
 
     def render(self) -> tuple[Any, ...]:
@@ -143,14 +130,34 @@ class _Group:
             env.close()
 
 
+def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
+                batched: bool | None) -> Any:
+    """The group that steps ``n`` sub-environments: all arms in one batched world
+    (:class:`affenv.envs.batched.BatchedGroup`) where they allow it and ``batched`` is not
+    ``False``, else one after the other (:class:`_Group`)."""
+    envs = [env_class(**kwargs) for _ in range(n)]
+    if batched is False:
+        return _Group(envs)
+    from affenv.envs.batched import BatchedGroup, batchable
+
+    reason = batchable(envs[0])
+    if reason is None:
+        return BatchedGroup(envs)
+    if batched:
+        raise ValueError(f"batched=True, but the batched vector env cannot step these "
+                         f"environments: {reason}; pass batched=None (the default) to fall "
+                         f"back to stepping them one by one")
+    return _Group(envs)
+
+
 def _worker(conn: Any, payload: CloudpickleWrapper) -> None:
     """A worker process: one :class:`_Group`; one reply (a result or the exception, with its
     traceback) per command, so that the replies stay in step with the commands."""
     # Ctrl-C goes to the main process, which then shuts the workers down.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    env_class, n, kwargs = payload.fn
+    env_class, n, kwargs, batched = payload.fn
     try:
-        group = _Group(env_class, n, kwargs)
+        group = _make_group(env_class, n, kwargs, batched)
     except Exception as err:  # reported by the constructor in the main process
         conn.send(_WorkerError(err, traceback.format_exc()))
         return
@@ -192,10 +199,10 @@ class _WorkerError:
     traceback: str
 
 
-def _concatenate(batches: list[_Batch], offsets: list[int]) -> _Batch:
+def _concatenate(batches: list[StepBatch], offsets: list[int]) -> StepBatch:
     if len(batches) == 1:
         return batches[0]
-    return _Batch(
+    return StepBatch(
         np.concatenate([b.values for b in batches]),
         np.concatenate([b.rewards for b in batches]),
         np.concatenate([b.terminations for b in batches]),
@@ -215,6 +222,11 @@ class ArmVectorEnv(VectorEnv):
         num_envs: number of sub-environments (>= 1).
         env_class: the environment class (default :class:`affenv.envs.ArmWallEnv`).
         num_workers: processes that step them, this one included (default 1: no worker).
+        batched: ``None`` (default): the arms of each process's sub-environments share one
+            pymunk space and compiled kernels step them together
+            (:mod:`affenv.envs.batched`; the same numbers) where the environments allow it
+            (free space or the compliant wall, a named trajectory, no rendering), else they
+            step one by one; ``True``: batched or an error; ``False``: one by one.
         render_mode: ``None``, ``"rgb_array"`` (``render()`` returns one frame per
             sub-environment) or ``"human"`` (every sub-environment draws each step).
         **kwargs: keyword arguments of every sub-environment (see the environment's class).
@@ -224,7 +236,8 @@ class ArmVectorEnv(VectorEnv):
                 "render_modes": ["human", "rgb_array"]}
 
     def __init__(self, num_envs: int, env_class: type[ArmContactEnv] | None = None,
-                 num_workers: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+                 num_workers: int = 1, render_mode: str | None = None,
+                 batched: bool | None = None, **kwargs: Any) -> None:
         if env_class is None:
             env_class = ArmWallEnv
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
@@ -247,7 +260,10 @@ class ArmVectorEnv(VectorEnv):
         self._offsets = [int(v) for v in np.cumsum([0, *sizes[:-1]])]
         self._sizes = sizes
         # Chunk 0 is stepped here while the worker processes step the others.
-        self._group = _Group(env_class, sizes[0], kwargs)
+        if batched not in (None, True, False):
+            raise ValueError(f"batched must be None, True or False, got {batched!r}")
+        self._group = _make_group(env_class, sizes[0], kwargs, batched)
+        self.batched = type(self._group) is not _Group
         probe = self._group.envs[0]
         self._pipes: list[Any] = []
         self._processes: list[Any] = []
@@ -259,7 +275,7 @@ class ArmVectorEnv(VectorEnv):
                 parent, child = ctx.Pipe()
                 # cloudpickle, as gymnasium's AsyncVectorEnv: kwargs may hold lambdas.
                 process = ctx.Process(target=_worker, daemon=True, args=(
-                    child, CloudpickleWrapper((env_class, size, kwargs))))
+                    child, CloudpickleWrapper((env_class, size, kwargs, batched))))
                 process.start()
                 child.close()
                 self._pipes.append(parent)
@@ -350,7 +366,7 @@ class ArmVectorEnv(VectorEnv):
             return [None] * self.num_workers
         return [values[o:o + s] for o, s in zip(self._offsets, self._sizes, strict=True)]
 
-    def _assemble(self, batch: _Batch, step: bool) -> tuple[np.ndarray, dict[str, Any]]:
+    def _assemble(self, batch: StepBatch, step: bool) -> tuple[np.ndarray, dict[str, Any]]:
         obs = batch.values[:, :OBSERVATION_SIZE].astype(np.float32)
         # What the resets report (their t, in_contact, ..., scenario), merged as gymnasium
         # merges infos. After reset() that is the whole info.

@@ -1,0 +1,643 @@
+"""The native vector env's batched path: every sub-environment's arm in one pymunk space.
+
+:class:`BatchedGroup` steps ``n`` sub-environments of one arm environment class as one:
+their arms live in one :class:`affenv.batch_world.BatchArmWorld` (one ``space.step`` for
+all), and what :meth:`ArmContactEnv.advance` does around the physics step (the actuators'
+clipping, ``J^T`` map, torque limit and input delay; the encoders' kinematics; the
+sensors' noise, bias and delay; the impedance reference; the divergence checks; the reward
+and the episode end) runs for all arms at once in four compiled kernels over one typed
+per-arm record, :data:`STATE` (shape ``(n,)``, named fields, SI units, base frame). One
+physics step reads: act (:func:`command`), simulate (``BatchArmWorld.step``), observe
+(:func:`sense`); one environment step ends with score (:func:`score`), which writes each
+arm's :data:`affenv.record.VALUE_KEYS` row, from which the vector env builds the
+observation and ``info`` as for the per-env path.
+
+The result is bit for bit what the sub-environments would have returned stepped one by one
+(tested against gymnasium's ``SyncVectorEnv`` through autoresets under ``hard``
+scenarios): the kernels do the single env's float operations in its order (numba, no
+fast-math, no fused multiply-add, the C library's ``cos``, ``sin`` and ``tanh`` as CPython),
+and the formulas that both share are one function each, interpreted by the single env and
+compiled here (:func:`affenv.model.kinematics_scalar`, :func:`affenv.trajectories.circle_state`
+and :func:`~affenv.trajectories.figure_eight_state`).
+
+The sub-environment objects stay the authority for everything an episode *starts* with:
+``reset`` runs on them (the seed, the scenario drawn, the start state, the reset ``info``),
+and the batch copies their episode into its record and its world. They are not stepped: a
+sub-environment read through ``call`` or ``get_attr`` shows its configuration and its
+episode's start, not the batch's current state. Sensor noise is drawn from each
+sub-environment's own generator, six numbers per physics step, in the single env's order.
+
+Scope (:func:`batchable`): the three registered classes, free space or the compliant wall,
+the three named trajectories, no rendering. Everything else (the rigid wall, a custom
+trajectory callable or subclass, ``render_mode``) keeps the per-env path.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from affenv.batch_world import BatchArmWorld
+from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
+from affenv.envs.arm_free import ArmFreeEnv
+from affenv.envs.arm_human import ArmHumanEnv
+from affenv.envs.arm_wall import ArmWallEnv
+from affenv.model import kinematics_scalar
+from affenv.observation import OBSERVATION_SIZE
+from affenv.record import N_VALUES, ArmEpisode, StepBatch
+from affenv.trajectories import Circle, FigureEight, FixedPoint, circle_state, figure_eight_state
+from affenv.world import MAX_JOINT_SPEED, MAX_PIVOT_GAP
+
+_F8, _B1, _I8 = np.float64, np.bool_, np.int64
+#: One arm's state after a step: the plant's true joint and end-effector state (``q``,
+#: ``dq``, ``x``, ``xdot``, the Jacobian ``jac`` of ``q`` with the nominal link lengths), what
+#: the sensors report (``obs_*``, ``tau_e_measured``), the true force ``tau_e`` the
+#: end-effector exerts, the desired state, the impedance reference's offset (``e``, ``de``,
+#: ``dde``) and reference, the actuators' held command, applied torque and its Cartesian
+#: equivalent, the step's flags, the physics step count, the failure code (see
+#: :data:`FAILURES`) and the reward terms.
+STATE = np.dtype([
+    ("q", _F8, 2), ("dq", _F8, 2), ("x", _F8, 2), ("xdot", _F8, 2), ("jac", _F8, 4),
+    ("obs_q", _F8, 2), ("obs_dq", _F8, 2), ("obs_x", _F8, 2), ("obs_xdot", _F8, 2),
+    ("tau_e", _F8, 2), ("tau_e_measured", _F8, 2),
+    ("x_d", _F8, 2), ("xdot_d", _F8, 2), ("xddot_d", _F8, 2),
+    ("e", _F8, 2), ("de", _F8, 2), ("dde", _F8, 2),
+    ("x_r", _F8, 2), ("xdot_r", _F8, 2), ("xddot_r", _F8, 2),
+    ("held", _F8, 2), ("tau", _F8, 2), ("torque", _F8, 2), ("command_jac", _F8, 4),
+    ("unclipped", _B1), ("saturated", _B1), ("in_contact", _B1),
+    ("steps", _I8), ("failure", _I8), ("gap", _F8),
+    ("command_head", _I8), ("samples", _I8),
+    ("reward", _F8), ("reward_tracking", _F8), ("reward_effort", _F8),
+    ("terminated", _B1), ("truncated", _B1),
+])
+#: One arm's episode configuration, copied from its sub-environment at each reset.
+CONFIG = np.dtype([
+    ("cartesian", _B1), ("max_force", _F8), ("torque_limit", _F8), ("input_delay", _I8),
+    ("perturbed", _B1), ("noisy", _B1), ("position_noise", _F8), ("velocity_noise", _F8),
+    ("force_noise", _F8), ("force_bias", _F8, 2), ("sensor_delay", _I8),
+    ("link_lengths", _F8, 2),
+    ("inverse_mass", _F8, 4), ("damping", _F8, 4), ("stiffness", _F8, 4),
+    ("trajectory", _I8), ("center", _F8, 2), ("radius", _F8), ("rate", _F8),
+    ("amplitude", _F8, 2),
+    ("tracking_weight", _F8), ("effort_weight", _F8), ("duration", _F8), ("dt", _F8),
+    ("pushed", _B1), ("pivot_every", _I8),
+])
+_CIRCLE, _FIGURE_EIGHT, _FIXED_POINT = range(3)
+_TRAJECTORIES = {Circle: _CIRCLE, FigureEight: _FIGURE_EIGHT, FixedPoint: _FIXED_POINT}
+#: The failure codes of ``STATE["failure"]`` and the reasons ``info["failure"]`` gives.
+FAILURES = {1: "non-finite joint state", 2: f"joint speed above {MAX_JOINT_SPEED} rad/s",
+            3: "pivot opened by {gap:.3g} m (> " + f"{MAX_PIVOT_GAP} m)",
+            4: "non-finite observation", 5: "non-finite reward"}
+_BATCHABLE_CLASSES = (ArmWallEnv, ArmFreeEnv, ArmHumanEnv)
+# Compiled lazily at the first call and cached on disk; error_model="numpy": a division by
+# zero gives inf or NaN, as float arithmetic does, instead of raising.
+_jit = njit(cache=True, error_model="numpy")
+_kinematics = _jit(kinematics_scalar)
+_circle = _jit(circle_state)
+_figure_eight = _jit(figure_eight_state)
+
+
+def batchable(env: ArmContactEnv) -> str | None:
+    """Why ``env`` cannot be stepped by :class:`BatchedGroup`, or ``None`` if it can."""
+    if type(env) not in _BATCHABLE_CLASSES:
+        return f"{type(env).__name__} is not one of the registered arm classes"
+    if env.wall is not None and env.wall.model != "compliant":
+        return f"the {env.wall.model!r} wall keeps one pymunk space per arm"
+    if type(env.trajectory) not in _TRAJECTORIES:
+        return f"the trajectory {env.trajectory!r} is not one of the named ones"
+    if env.render_mode is not None:
+        return "rendering draws each sub-environment's own world"
+    return None
+
+
+# ---------------------------------------------------------------------------------------
+# The kernels: the single env's per-step arithmetic (ArmContactEnv._advance and its
+# parts: Actuators, Sensors, ImpedanceReference, ImpedanceTask) for every active arm, in
+# the same float operations and order.
+
+
+@_jit
+def hold(state, config, active, actions):
+    """:meth:`Actuators.hold`: each arm's action, clipped to ``+-max_force`` (N) if it is a
+    force, held over the environment step."""
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        s, c = state[i], config[i]
+        a0, a1 = actions[i, 0], actions[i, 1]
+        if c.cartesian:
+            bound = c.max_force
+            f0 = a0 if -bound <= a0 <= bound else math.copysign(bound, a0)
+            f1 = a1 if -bound <= a1 <= bound else math.copysign(bound, a1)
+            s.saturated = f0 != a0 or f1 != a1
+        else:
+            f0, f1 = a0, a1
+            s.saturated = False
+        s.held[0], s.held[1] = f0, f1
+
+
+@_jit
+def command(state, config, active, commands, torques, tip):
+    """:meth:`Actuators.joint_torques` for one physics step: the ``J^T`` map, the torque
+    limit and the input delay; ``torques`` ``(n, 2)`` (N m) and ``tip`` ``(n, 4)`` (the true
+    ``x, xdot`` the compliant wall reads) for the world's step (zeros for idle arms)."""
+    for i in range(state.shape[0]):
+        s, c = state[i], config[i]
+        tip[i, 0], tip[i, 1], tip[i, 2], tip[i, 3] = s.x[0], s.x[1], s.xdot[0], s.xdot[1]
+        if not active[i]:
+            torques[i, 0] = torques[i, 1] = 0.0
+            continue
+        u0, u1 = s.held[0], s.held[1]
+        jac = s.jac
+        if c.cartesian:
+            t1 = jac[0] * u0 + jac[2] * u1
+            t2 = jac[1] * u0 + jac[3] * u1
+        else:
+            t1, t2 = u0, u1
+        limit = c.torque_limit
+        c1 = t1 if -limit <= t1 <= limit else math.copysign(limit, t1)
+        c2 = t2 if -limit <= t2 <= limit else math.copysign(limit, t2)
+        unclipped = c1 == t1 and c2 == t2
+        if not unclipped:
+            s.saturated = True
+        delay = c.input_delay
+        if delay > 0:  # a delay line of `delay` commands: apply the oldest, keep the newest
+            head = s.command_head
+            a1, a2 = commands[i, head, 0], commands[i, head, 1]
+            commands[i, head, 0], commands[i, head, 1] = c1, c2
+            s.command_head = (head + 1) % delay
+        else:
+            a1, a2 = c1, c2
+        for k in range(4):
+            s.command_jac[k] = jac[k]
+        s.unclipped = unclipped
+        s.torque[0], s.torque[1] = a1, a2
+        torques[i, 0], torques[i, 1] = a1, a2
+
+
+@_jit
+def sense(state, config, active, bodies, contact_force, world_contact, external, noise,
+          samples, plant_l1):
+    """After the world's step: the joint state (as :meth:`ArmWorld.joint_state`), the force
+    the end-effector exerts, the encoders' kinematics, the sensors, the desired state, the
+    impedance reference (:class:`ImpedanceReference`) and the divergence checks of
+    :meth:`ArmContactEnv._advance`; a failing arm gets its code in ``state["failure"]``."""
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        s, c = state[i], config[i]
+        q1 = bodies[i, 0, 0]
+        q2 = bodies[i, 1, 0] - q1
+        dq1 = bodies[i, 0, 5]
+        dq2 = bodies[i, 1, 5] - dq1
+        s.steps += 1
+        cx, cy = contact_force[i, 0], contact_force[i, 1]
+        if c.pushed:
+            ex, ey = external[i, 0], external[i, 1]
+            e0, e1 = -(cx + ex), -(cy + ey)
+            s.in_contact = world_contact[i] or (ex != 0.0 or ey != 0.0)
+        else:
+            e0, e1 = -cx, -cy
+            s.in_contact = world_contact[i]
+        s.tau_e[0], s.tau_e[1] = e0, e1
+        l1, l2 = c.link_lengths[0], c.link_lengths[1]
+        x, y, vx, vy, j11, j12, j21, j22 = _kinematics(q1, q2, dq1, dq2, l1, l2)
+        s.q[0], s.q[1], s.dq[0], s.dq[1] = q1, q2, dq1, dq2
+        s.x[0], s.x[1], s.xdot[0], s.xdot[1] = x, y, vx, vy
+        s.jac[0], s.jac[1], s.jac[2], s.jac[3] = j11, j12, j21, j22
+        t = s.steps * c.dt
+        if c.trajectory == 0:
+            xd, yd, vxd, vyd, axd, ayd = _circle(c.center[0], c.center[1], c.radius, c.rate, t)
+        elif c.trajectory == 1:
+            xd, yd, vxd, vyd, axd, ayd = _figure_eight(c.center[0], c.center[1],
+                                                      c.amplitude[0], c.amplitude[1],
+                                                      c.rate, t)
+        else:
+            xd, yd, vxd, vyd, axd, ayd = c.center[0], c.center[1], 0.0, 0.0, 0.0, 0.0
+        s.x_d[0], s.x_d[1], s.xdot_d[0], s.xdot_d[1] = xd, yd, vxd, vyd
+        s.xddot_d[0], s.xddot_d[1] = axd, ayd
+        if c.perturbed:
+            _measure(s, c, i, noise, samples)
+        else:
+            s.obs_q[0], s.obs_q[1], s.obs_dq[0], s.obs_dq[1] = q1, q2, dq1, dq2
+            s.obs_x[0], s.obs_x[1], s.obs_xdot[0], s.obs_xdot[1] = x, y, vx, vy
+            s.tau_e_measured[0], s.tau_e_measured[1] = e0, e1
+        _follow(s, c)
+        pivots = s.steps % c.pivot_every == 0
+        if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
+                 and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
+            s.failure = _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, plant_l1[i])
+
+
+@_jit
+def _measure(s, c, i, noise, samples):
+    """:meth:`Sensors.read`: noise, bias, then the delay line (its first sample is reported
+    until the delay has elapsed); ``samples[i]`` is a ring of ``sensor_delay + 1``."""
+    pn, vn, fn = c.position_noise, c.velocity_noise, c.force_noise
+    n = noise[i]
+    size = c.sensor_delay + 1
+    count = s.samples
+    slot = samples[i, count % size]
+    slot[0] = s.q[0] + pn * n[0]
+    slot[1] = s.q[1] + pn * n[1]
+    slot[2] = s.dq[0] + vn * n[2]
+    slot[3] = s.dq[1] + vn * n[3]
+    slot[4] = s.tau_e[0] + c.force_bias[0] + fn * n[4]
+    slot[5] = s.tau_e[1] + c.force_bias[1] + fn * n[5]
+    count += 1
+    s.samples = count
+    oldest = count - 1 - c.sensor_delay
+    observed = samples[i, (oldest if oldest > 0 else 0) % size]
+    q1, q2, dq1, dq2 = observed[0], observed[1], observed[2], observed[3]
+    ox, oy, vx, vy, _, _, _, _ = _kinematics(q1, q2, dq1, dq2, c.link_lengths[0],
+                                             c.link_lengths[1])
+    s.obs_q[0], s.obs_q[1], s.obs_dq[0], s.obs_dq[1] = q1, q2, dq1, dq2
+    s.obs_x[0], s.obs_x[1], s.obs_xdot[0], s.obs_xdot[1] = ox, oy, vx, vy
+    s.tau_e_measured[0], s.tau_e_measured[1] = observed[4], observed[5]
+
+
+@_jit
+def _follow(s, c):
+    """:meth:`ImpedanceReference.step` under the measured force, then its reference."""
+    e0, e1, de0, de1 = s.e[0], s.e[1], s.de[0], s.de[1]
+    b, k, a = c.damping, c.stiffness, c.inverse_mass
+    tau0, tau1 = s.tau_e_measured[0], s.tau_e_measured[1]
+    dt = c.dt
+    f0 = tau0 - (b[0] * de0 + b[1] * de1) - (k[0] * e0 + k[1] * e1)
+    f1 = tau1 - (b[2] * de0 + b[3] * de1) - (k[2] * e0 + k[3] * e1)
+    dde0 = a[0] * f0 + a[1] * f1
+    dde1 = a[2] * f0 + a[3] * f1
+    de0 = de0 + dt * dde0
+    de1 = de1 + dt * dde1
+    e0, e1 = e0 + dt * de0, e1 + dt * de1
+    s.e[0], s.e[1], s.de[0], s.de[1], s.dde[0], s.dde[1] = e0, e1, de0, de1, dde0, dde1
+    s.x_r[0], s.x_r[1] = s.x_d[0] - e0, s.x_d[1] - e1
+    s.xdot_r[0], s.xdot_r[1] = s.xdot_d[0] - de0, s.xdot_d[1] - de1
+    s.xddot_r[0], s.xddot_r[1] = s.xddot_d[0] - dde0, s.xddot_d[1] - dde1
+
+
+@_jit
+def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
+    """:meth:`ArmWorld.diverged` as a failure code (0: none); the pivot gap (m) in ``gap``."""
+    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
+            and math.isfinite(dq2)):
+        return 1
+    if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
+        return 2
+    if pivots:
+        # ArmWorld.pivot_gap: link 1's origin, and link 1's (l1, 0) minus link 2's origin
+        bx, by = bodies[i, 0, 1], bodies[i, 0, 2]
+        angle = bodies[i, 0, 0]
+        ex = (math.cos(angle) * l1 + bx) - bodies[i, 1, 1]
+        ey = (math.sin(angle) * l1 + by) - bodies[i, 1, 2]
+        gap = max(math.sqrt(bx * bx + by * by), math.sqrt(ex * ex + ey * ey))
+        s.gap = gap
+        if not gap < MAX_PIVOT_GAP:
+            return 3
+    return 0
+
+
+@_jit
+def score(state, config, active, values, previous):
+    """The end of an environment step (:meth:`ArmContactEnv._score`): the Cartesian force
+    the applied torques are worth, each arm's values row (the last finite observation and
+    finite info after a failure), the reward and its terms, termination and truncation."""
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        s, c = state[i], config[i]
+        _cartesian_force(s, c)
+        row = values[i]
+        _pack(s, row)
+        terminated = s.failure != 0
+        if not terminated:
+            total = 0.0
+            for k in range(row.shape[0]):
+                total += row[k]
+            if not math.isfinite(total):
+                s.failure = 4
+                terminated = True
+        if terminated:
+            for k in range(OBSERVATION_SIZE):
+                row[k] = previous[i, k]
+            for k in range(OBSERVATION_SIZE, row.shape[0]):
+                v = row[k]
+                row[k] = v if math.isfinite(v) else 0.0
+        ex = s.x[0] - s.x_r[0]
+        ey = s.x[1] - s.x_r[1]
+        tracking = -c.tracking_weight * (ex * ex + ey * ey)
+        effort = -c.effort_weight * (s.tau[0] * s.tau[0] + s.tau[1] * s.tau[1])
+        reward = tracking + effort
+        if not terminated and not math.isfinite(reward):
+            s.failure = 5
+            terminated = True
+        failure_reward = -c.tracking_weight
+        s.reward = failure_reward if terminated else reward
+        s.reward_tracking = tracking if math.isfinite(tracking) else failure_reward
+        s.reward_effort = effort if math.isfinite(effort) else 0.0
+        s.terminated = terminated
+        s.truncated = (not terminated) and s.steps * c.dt >= c.duration - 0.5 * c.dt
+
+
+@_jit
+def _cartesian_force(s, c):
+    """:meth:`Actuators.cartesian_force`: the held force when nothing was clipped or
+    delayed, else the applied torques through the Jacobian they were computed with."""
+    if c.cartesian and s.unclipped and c.input_delay == 0:
+        s.tau[0], s.tau[1] = s.held[0], s.held[1]
+        return
+    j11, j12, j21, j22 = s.command_jac[0], s.command_jac[1], s.command_jac[2], s.command_jac[3]
+    det = j11 * j22 - j12 * j21
+    if abs(det) > 1e-9:
+        a1, a2 = s.torque[0], s.torque[1]
+        s.tau[0], s.tau[1] = (j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det
+    else:
+        s.tau[0] = s.tau[1] = 0.0
+
+
+@_jit
+def _pack(s, row):
+    """:meth:`ArmContactEnv.state_values`' layout (:data:`affenv.record.VALUE_KEYS`)."""
+    fields = (s.obs_x, s.obs_xdot, s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d,
+              s.tau_e_measured, s.obs_q, s.obs_dq,
+              s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d, s.tau_e_measured,
+              s.tau, s.torque, s.x, s.xdot, s.tau_e, s.q, s.dq)
+    k = 0
+    for pair in fields:
+        row[k], row[k + 1] = pair[0], pair[1]
+        k += 2
+
+
+
+# ---------------------------------------------------------------------------------------
+# The group: the sub-environments' episodes in one record and one world.
+
+
+class BatchedGroup:
+    """``envs`` (all :func:`batchable`, of one class and configuration) stepped as one.
+
+    The interface of the vector env's per-env group: ``reset``, ``step`` (both return a
+    ``_Batch`` of :mod:`affenv.envs.vector`), ``call``, ``set_attr``, ``render``, ``close``.
+    """
+
+    def __init__(self, envs: list[ArmContactEnv]) -> None:
+        for env in envs:
+            reason = batchable(env)
+            if reason is not None:
+                raise ValueError(f"the batched vector env cannot step this environment: "
+                                 f"{reason}; pass batched=False")
+        self.envs = envs
+        self.n = n = len(envs)
+        first = envs[0]
+        self.frame_skip, self.dt = first.frame_skip, first.dt_physics
+        self.state = np.zeros(n, dtype=STATE)
+        self.config = np.zeros(n, dtype=CONFIG)
+        self.commands = np.zeros((n, 1, 2))  # input delay lines (grown as scenarios need)
+        self.samples = np.zeros((n, 1, 6))  # sensor delay lines
+        self._external_forces: list[Any] = [None] * n  # the human's t -> force, per arm
+        episodes = [env.episode() for env in envs]
+        self.world = BatchArmWorld([e.plant for e in episodes], [e.wall for e in episodes],
+                                   self.dt)
+        self.world.set_arms([self._load(i, env) for i, env in enumerate(envs)])
+        self.autoreset = np.zeros(n, dtype=bool)
+        self.values = np.array([env.state_values() for env in envs])
+        self._torques = np.zeros((n, 2))
+        self._tip = np.zeros((n, 4))
+        self._external = np.zeros((n, 2))
+        self._noise = np.zeros((n, 6))
+        self._draws = _NoiseDraws(envs)
+
+    # ------------------------------------------------------------------ episodes
+    def _configure(self, i: int, env: ArmContactEnv) -> ArmEpisode:
+        """Arm ``i``'s configuration row from its sub-environment's current episode."""
+        episode = env.episode()
+        row = self.config[i]
+        row["cartesian"], row["max_force"] = episode.cartesian, episode.max_force
+        row["torque_limit"], row["input_delay"] = episode.torque_limit, episode.input_delay_steps
+        row["perturbed"], row["noisy"] = episode.sensors_perturbed, episode.sensors_noisy
+        row["position_noise"] = episode.position_noise
+        row["velocity_noise"] = episode.velocity_noise
+        row["force_noise"], row["force_bias"] = episode.force_noise, episode.force_bias
+        row["sensor_delay"] = episode.sensor_delay_steps
+        row["link_lengths"] = episode.link_lengths
+        row["inverse_mass"], row["damping"] = episode.inverse_mass, episode.damping
+        row["stiffness"] = episode.stiffness
+        trajectory = episode.trajectory
+        row["trajectory"] = _TRAJECTORIES[type(trajectory)]
+        if isinstance(trajectory, FixedPoint):
+            row["center"] = trajectory.point
+        else:
+            row["center"], row["rate"] = trajectory.center, trajectory.angular_rate
+            if isinstance(trajectory, Circle):
+                row["radius"] = trajectory.radius
+            else:
+                row["amplitude"] = trajectory.amplitude
+        row["tracking_weight"] = episode.tracking_weight
+        row["effort_weight"] = episode.effort_weight
+        row["duration"], row["dt"] = episode.duration, episode.dt
+        row["pushed"] = episode.external_force is not None
+        row["pivot_every"] = PIVOT_CHECK_EVERY
+        self._external_forces[i] = episode.external_force
+        self.commands = _grown(self.commands, episode.input_delay_steps)
+        self.samples = _grown(self.samples, episode.sensor_delay_steps + 1)
+        return episode
+
+    def _load(self, i: int, env: ArmContactEnv) -> tuple[Any, ...]:
+        """Copy sub-environment ``i``'s episode (just reset) into the record; returns the
+        placement of its arm for :meth:`BatchArmWorld.set_arms`."""
+        episode = self._configure(i, env)
+        arm = env.arm_state()
+        if arm.failure is not None:
+            raise ValueError(f"sub-environment {i} starts failed ({arm.failure})")
+        if arm.commands and any(c != (0.0, 0.0) for c in arm.commands):
+            raise ValueError(f"sub-environment {i} starts with torques in its delay line")
+        (x_d, xdot_d, xddot_d), (e, de, dde) = arm.desired, arm.offset
+        x_r, xdot_r, xddot_r = arm.reference
+        state = self.state
+        for name, value in (
+                ("q", arm.q), ("dq", arm.dq), ("x", arm.x), ("xdot", arm.xdot),
+                ("jac", arm.jacobian), ("obs_q", arm.obs_q), ("obs_dq", arm.obs_dq),
+                ("obs_x", arm.obs_x), ("obs_xdot", arm.obs_xdot), ("tau_e", arm.tau_e),
+                ("tau_e_measured", arm.tau_e_measured), ("x_d", x_d), ("xdot_d", xdot_d),
+                ("xddot_d", xddot_d), ("e", e), ("de", de), ("dde", dde), ("x_r", x_r),
+                ("xdot_r", xdot_r), ("xddot_r", xddot_r), ("held", (0.0, 0.0)),
+                ("tau", arm.tau), ("torque", arm.torque),
+                ("command_jac", arm.command_jacobian), ("unclipped", arm.unclipped),
+                ("saturated", arm.saturated), ("in_contact", arm.in_contact),
+                ("steps", arm.steps), ("failure", 0), ("gap", 0.0), ("command_head", 0),
+                ("samples", len(arm.samples)), ("reward", 0.0),
+                ("reward_tracking", arm.reward_terms[0]),
+                ("reward_effort", arm.reward_terms[1]), ("terminated", False),
+                ("truncated", False)):
+            state[name][i] = value
+        self.commands[i] = 0.0
+        for k, sample in enumerate(arm.samples):
+            self.samples[i, k] = sample
+        q, dq = arm.start_joint_state
+        return (i, episode.plant, episode.wall, q, dq)
+
+    def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
+              mask: np.ndarray | None) -> Any:
+        n = self.n
+        values = self.values.copy()
+        reset_infos, placements = [], []
+        for i, env in enumerate(self.envs):
+            if mask is None or mask[i]:
+                self._draws.rewind(i)
+                _, info = env.reset(seed=seeds[i], options=None if options is None
+                                    else dict(options))
+                placements.append(self._load(i, env))
+                values[i] = env.state_values()
+                reset_infos.append((i, info))
+                self.autoreset[i] = False
+        self.world.set_arms(placements)
+        self.values = values
+        return StepBatch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+                      np.zeros((n, 5)), [None] * n, np.zeros(n, dtype=bool), reset_infos)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, actions: np.ndarray) -> Any:
+        """One environment step of every sub-environment (next-step autoreset)."""
+        n, state, config, world = self.n, self.state, self.config, self.world
+        values = np.empty((n, N_VALUES))
+        stepping = ~self.autoreset
+        reset_infos, placements = [], []
+        for i in np.flatnonzero(self.autoreset).tolist():  # reset, not stepped, this call
+            self._draws.rewind(i)
+            _, info = self.envs[i].reset()
+            placements.append(self._load(i, self.envs[i]))
+            values[i] = self.envs[i].state_values()
+            reset_infos.append((i, info))
+        hold(state, config, stepping, np.asarray(actions, dtype=np.float64))
+        running = stepping.copy()
+        for _ in range(self.frame_skip):
+            self._physics_step(running)
+        score(state, config, stepping, values, self.values)
+        # The reset arms stepped idle with the others; they start their episode now.
+        world.set_arms(placements)
+        terminated = state["terminated"] & stepping
+        truncated = state["truncated"] & stepping
+        failures: list[str | None] = [None] * n
+        for i in np.flatnonzero(terminated).tolist():
+            failures[i] = FAILURES[int(state["failure"][i])].format(gap=state["gap"][i])
+        scalars = np.zeros((n, 5))
+        scalars[:, 0] = state["steps"] * self.dt
+        scalars[:, 1] = state["in_contact"]
+        scalars[:, 2] = state["saturated"]
+        scalars[:, 3] = state["reward_tracking"]
+        scalars[:, 4] = state["reward_effort"]
+        scalars[~stepping] = 0.0
+        rewards = np.where(stepping, state["reward"], 0.0)
+        self.autoreset = terminated | truncated
+        self.values = values
+        return StepBatch(values, rewards, terminated, truncated, scalars, failures, stepping,
+                      reset_infos)
+
+    def _physics_step(self, running: np.ndarray) -> None:
+        """Act, simulate, observe, for the ``running`` arms (the others idle with zero
+        torque); an arm that fails stops running and is parked."""
+        state, config, world = self.state, self.config, self.world
+        noise, external = self._noise, self._external
+        noisy = np.flatnonzero(running & config["noisy"])
+        if noisy.size:
+            self._draws.next(noisy, noise)
+        for i in np.flatnonzero(running & config["pushed"]).tolist():
+            external[i] = self._external_forces[i](int(state["steps"][i]) * self.dt)
+        command(state, config, running, self.commands, self._torques, self._tip)
+        world.step(self._torques, self._tip, external)
+        sense(state, config, running, world.bodies, world.contact_force, world.in_contact,
+              external, noise, self.samples, world.link1_lengths)
+        failed = np.flatnonzero(running & (state["failure"] != 0))
+        if failed.size:
+            # A diverged arm could go non-finite, and a NaN impulse on the static body that
+            # holds every arm's base pivot would reach the other arms: park it at rest.
+            running[failed] = False
+            world.set_arms([(i, world.params[i], world.walls[i],
+                             self.envs[i].arm_state().start_joint_state[0], (0.0, 0.0))
+                            for i in failed.tolist()])
+
+    # ------------------------------------------------------------------ the rest
+    def render(self) -> tuple[Any, ...]:
+        return tuple(env.render() for env in self.envs)
+
+    def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
+        self._draws.rewind_all()  # a caller may read or use the generators
+        out = []
+        for env in self.envs:
+            attr = getattr(env, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def set_attr(self, name: str, values: list[Any]) -> None:
+        self._draws.rewind_all()
+        for env, value in zip(self.envs, values, strict=True):
+            setattr(env, name, value)
+        for i, env in enumerate(self.envs):  # a weight or the duration may have changed
+            self._configure(i, env)
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+class _NoiseDraws:
+    """The sensors' noise, drawn ahead from each sub-environment's generator.
+
+    The single env draws six uniform numbers per physics step (:meth:`Sensors.read`); one
+    draw per arm and step costs more than the arm's physics, so each arm draws
+    :data:`LOOKAHEAD` steps at once (the same numbers: a block of uniforms is the sequence of
+    its rows) and gives back what it has not used before anything else reads its generator
+    (a reset, ``call``, ``set_attr``), by moving the generator back (``advance``, PCG64's, the
+    generator gymnasium seeds). A generator without ``advance`` draws one step at a time.
+    """
+
+    LOOKAHEAD = 64
+
+    def __init__(self, envs: list[ArmContactEnv]) -> None:
+        self.envs = envs
+        n = len(envs)
+        self.blocks = np.zeros((n, self.LOOKAHEAD, 6))
+        self.sizes = np.zeros(n, dtype=np.int64)  # rows drawn in each arm's block
+        self.used = np.zeros(n, dtype=np.int64)  # rows of it already given out
+
+    def next(self, arms: np.ndarray, noise: np.ndarray) -> None:
+        """One step's six numbers for each of ``arms``, into ``noise[arms]``."""
+        empty = arms[self.used[arms] == self.sizes[arms]]
+        for i in empty.tolist():
+            rng = self.envs[i].np_random
+            rows = self.LOOKAHEAD if hasattr(rng.bit_generator, "advance") else 1
+            self.blocks[i, :rows] = rng.uniform(-1.0, 1.0, size=(rows, 6))
+            self.sizes[i], self.used[i] = rows, 0
+        noise[arms] = self.blocks[arms, self.used[arms]]
+        self.used[arms] += 1
+
+    def rewind(self, i: int) -> None:
+        """Give arm ``i``'s unused numbers back to its generator."""
+        unused = int(self.sizes[i] - self.used[i])
+        if unused:
+            generator = self.envs[i].np_random.bit_generator
+            # advance also drops a buffered half of a 64-bit draw (integers() may have left
+            # one; uniform() does not use it): it is put back.
+            before = generator.state
+            generator.advance(-6 * unused)
+            if "has_uint32" in before:
+                after = generator.state
+                after["has_uint32"], after["uinteger"] = before["has_uint32"], before["uinteger"]
+                generator.state = after
+        self.sizes[i] = self.used[i] = 0
+
+    def rewind_all(self) -> None:
+        for i in range(len(self.envs)):
+            self.rewind(i)
+
+
+def _grown(rings: np.ndarray, size: int) -> np.ndarray:
+    """``rings`` ``(n, k, m)`` with room for ``size`` entries per arm (zeros added)."""
+    if size <= rings.shape[1]:
+        return rings
+    grown = np.zeros((rings.shape[0], size, rings.shape[2]))
+    grown[:, :rings.shape[1]] = rings
+    return grown
