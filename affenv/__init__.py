@@ -28,14 +28,19 @@ _VARIANTS: dict[str, str] = {
     "affenv/ArmHumanResidual-v0": "agents.residual_env:ArmHumanResidualEnv",
 }
 
-# Variants with a native vector env (affenv.envs.vector), the default of gym.make_vec; the
-# residual envs run a controller inside and vectorise with "sync" or "async".
+# Variants with a native vector env, the default of gym.make_vec: affenv.envs.vector for the
+# base envs, agents.residual_vector for the residual envs (one batched world and one batched
+# base controller for all sub-environments).
 _VECTOR_VARIANTS: dict[str, str] = {
     "affenv/ArmWall-v0": "affenv.envs.vector:ArmWallVectorEnv",
     "affenv/ArmFree-v0": "affenv.envs.vector:ArmFreeVectorEnv",
     "affenv/ArmHuman-v0": "affenv.envs.vector:ArmHumanVectorEnv",
+    "affenv/ArmWallResidual-v0": "agents.residual_vector:ArmWallResidualVectorEnv",
+    "affenv/ArmHumanResidual-v0": "agents.residual_vector:ArmHumanResidualVectorEnv",
 }
-VECTOR_ENV_IDS: list[str] = list(_VECTOR_VARIANTS)
+#: the base envs' native vector envs (affenv.envs.vector)
+VECTOR_ENV_IDS: list[str] = [env_id for env_id, entry in _VECTOR_VARIANTS.items()
+                             if entry.startswith("affenv.")]
 
 ENV_IDS: list[str] = []
 for _env_id, _entry_point in _VARIANTS.items():

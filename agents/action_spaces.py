@@ -2,7 +2,9 @@
 correction it adds to the base command at every physics step, and what the effort terms of
 the reward charge.
 
-An action space turns a (validated, clipped) action ``a in [-1, 1]^size`` into an
+An action space turns a (validated, clipped) action ``a in [-1, 1]^size`` (or a batch of
+them, shape ``(n, size)``: the vectorised residual env's; every operation is elementwise,
+so a row of a batch gets the numbers a single action gets) into an
 :class:`AgentStep` with :meth:`ActionSpace.begin`; the residual env then asks that step for
 the correction of each of its physics steps (:meth:`AgentStep.correction`, N, base frame,
 added to the base command before the actuator bound) and, at the end of the agent step, for
@@ -74,10 +76,11 @@ class ImpedanceCorrection:
             object.__setattr__(self, name, value)
 
     def gains(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(K_p, K_d, f_ff)``, each of shape ``(2,)``, for an action in ``[-1, 1]^6``."""
-        kp = np.maximum(np.add(self.kp, self.kp_span * action[0:2]), 0.0)
-        kd = np.maximum(np.add(self.kd, self.kd_span * action[2:4]), 0.0)
-        return kp, kd, np.add(self.feedforward, self.feedforward_span * action[4:6])
+        """``(K_p, K_d, f_ff)``, each of shape ``(2,)`` (``(n, 2)`` for a batch), for an
+        action in ``[-1, 1]^6``."""
+        kp = np.maximum(np.add(self.kp, self.kp_span * action[..., 0:2]), 0.0)
+        kd = np.maximum(np.add(self.kd, self.kd_span * action[..., 2:4]), 0.0)
+        return kp, kd, np.add(self.feedforward, self.feedforward_span * action[..., 4:6])
 
 
 def correction_of(value: ImpedanceCorrection | dict[str, Any] | None
@@ -89,22 +92,26 @@ def correction_of(value: ImpedanceCorrection | dict[str, Any] | None
 class AgentStep(ABC):
     """What one agent action sets for the physics steps of its agent step."""
 
-    def __init__(self) -> None:
-        #: the sum of the feedback corrections applied so far (N; zero without feedback)
-        self.correction_sum = np.zeros(2)
+    def __init__(self, shape: tuple[int, ...]) -> None:
+        #: the sum of the feedback corrections applied so far (N; zero without feedback),
+        #: shape ``(2,)`` or ``(n, 2)``
+        self.correction_sum = np.zeros(shape)
 
     @abstractmethod
-    def correction(self, inner_obs: np.ndarray) -> np.ndarray:
+    def correction(self, inner_obs: np.ndarray, active: np.ndarray | None = None
+                   ) -> np.ndarray:
         """The correction (N, base frame) added to the base command at this physics step,
-        from the inner env's current observation (float64, :mod:`affenv.observation`)."""
+        from the inner env's current observation (float64, :mod:`affenv.observation`);
+        for a batch, only the ``active`` rows (bool ``(n,)``; all if ``None``) count it in
+        :attr:`correction_sum`."""
 
     @abstractmethod
-    def effort(self, n: int) -> np.ndarray:
-        """The applied correction in units of its bound after ``n`` physics steps, what the
-        reward's effort terms charge (``residual_weight |c|^2 + change_weight |c -
-        c_prev|^2``)."""
+    def effort(self, n: Any) -> np.ndarray:
+        """The applied correction in units of its bound after ``n`` physics steps (an int,
+        or ``(n, 1)`` per row of a batch), what the reward's effort terms charge
+        (``residual_weight |c|^2 + change_weight |c - c_prev|^2``)."""
 
-    def info(self, n: int, last: np.ndarray) -> dict[str, Any]:
+    def info(self, n: Any, last: np.ndarray) -> dict[str, Any]:
         """What the agent step's ``info`` reports: ``residual``, the correction (N) of the
         step (``last``: that of its last physics step), and any further entries."""
         return {"residual": last}
@@ -112,13 +119,14 @@ class AgentStep(ABC):
 
 class _HeldForce(AgentStep):
     def __init__(self, force: np.ndarray, effort: np.ndarray) -> None:
-        super().__init__()
+        super().__init__(force.shape)
         self.force, self._effort = force, effort
 
-    def correction(self, inner_obs: np.ndarray) -> np.ndarray:
+    def correction(self, inner_obs: np.ndarray, active: np.ndarray | None = None
+                   ) -> np.ndarray:
         return self.force
 
-    def effort(self, n: int) -> np.ndarray:
+    def effort(self, n: Any) -> np.ndarray:
         return self._effort
 
 
@@ -129,29 +137,33 @@ class _Feedback(AgentStep):
     def __init__(self, gains: tuple[np.ndarray, np.ndarray, np.ndarray], bound: float,
                  learned_force: np.ndarray | None = None,
                  action: np.ndarray | None = None) -> None:
-        super().__init__()
+        super().__init__(gains[0].shape)
         self.kp, self.kd, self.feedforward = gains
         self.bound = bound
         self.learned_force = learned_force
         self.action = action
 
-    def correction(self, inner_obs: np.ndarray) -> np.ndarray:
+    def correction(self, inner_obs: np.ndarray, active: np.ndarray | None = None
+                   ) -> np.ndarray:
         o = inner_obs
-        force = (self.kp * (o[_X_R] - o[_X]) + self.kd * (o[_XDOT_R] - o[_XDOT])
-                 + self.feedforward)
+        force = (self.kp * (o[..., _X_R] - o[..., _X])
+                 + self.kd * (o[..., _XDOT_R] - o[..., _XDOT]) + self.feedforward)
         np.clip(force, -self.bound, self.bound, out=force)
-        self.correction_sum += force
+        if active is None:
+            self.correction_sum += force
+        else:
+            self.correction_sum[active] += force[active]
         return force if self.learned_force is None else force + self.learned_force
 
-    def effort(self, n: int) -> np.ndarray:
+    def effort(self, n: Any) -> np.ndarray:
         feedback = self.correction_sum / (n * max(self.bound, 1e-12))
         if self.learned_force is None:
             return feedback
         # both parts charged as their own spaces charge them, so that the zero action costs
         # exactly what the constant-gain reference costs in the impedance space
-        return np.concatenate([feedback, self.action])
+        return np.concatenate([feedback, self.action], axis=-1)
 
-    def info(self, n: int, last: np.ndarray) -> dict[str, Any]:
+    def info(self, n: Any, last: np.ndarray) -> dict[str, Any]:
         if self.learned_force is not None:
             return {"residual": self.correction_sum / n + self.learned_force}
         return {"residual": self.correction_sum / n, "kp": self.kp, "kd": self.kd,
@@ -185,7 +197,8 @@ class NoCorrection(ActionSpace):
         self.size = int(size)
 
     def begin(self, action: np.ndarray) -> AgentStep:
-        return _HeldForce(np.zeros(2), np.zeros(2))
+        zeros = np.zeros((*action.shape[:-1], 2))
+        return _HeldForce(zeros, zeros.copy())
 
 
 class ForceResidual(ActionSpace):
@@ -234,7 +247,8 @@ class ForceOnConstantGains(ActionSpace):
         self.bound = check_number("residual bound", bound, positive=True, unit="N")
 
     def begin(self, action: np.ndarray) -> AgentStep:
-        return _Feedback(self.correction.gains(np.zeros(6)), self.correction.correction_bound,
+        gains = self.correction.gains(np.zeros((*action.shape[:-1], 6)))
+        return _Feedback(gains, self.correction.correction_bound,
                          learned_force=action * self.bound, action=action)
 
     def __repr__(self) -> str:

@@ -409,27 +409,43 @@ class ArmResidualEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _agent_observation(self) -> np.ndarray:
-        o, scales = self._inner_obs, self.settings
+        state = self.controller.internal_state() if self._state_keys else {}
+        return self.observe(self._inner_obs, self._t, self._base,
+                            {key: value[0] for key, value in state.items()}, self._prev_action)
+
+    def observe(self, inner_obs: np.ndarray, t: Any, base: np.ndarray,
+                base_state: dict[str, np.ndarray], prev_action: np.ndarray) -> np.ndarray:
+        """The agent's observation (see the class docstring) from the inner env's
+        observation (float64, 22 entries), the time (s), the base command for the next
+        physics step (N), the base's adaptive state (``STATE_KEYS`` -> pairs) and the
+        previous action; for one env, or a batch of them (a leading axis on every input,
+        ``t`` an array: the vectorised residual env's; the same numbers per row)."""
+        o, scales = inner_obs, self.settings
         parts = [
-            (o[_X] - o[_X_R]) / scales.error_scale,
-            (o[_XDOT] - o[_XDOT_R]) / (scales.velocity_error_factor * scales.error_scale),
-            (o[_X] - self._workspace_centre) / scales.position_scale,
-            o[_XDOT] / scales.velocity_scale,
-            (o[_X_R] - o[_X_D]) / scales.deflection_scale,
-            o[_TAU_E] / scales.force_scale,
+            (o[..., _X] - o[..., _X_R]) / scales.error_scale,
+            (o[..., _XDOT] - o[..., _XDOT_R]) / (scales.velocity_error_factor
+                                                 * scales.error_scale),
+            (o[..., _X] - self._workspace_centre) / scales.position_scale,
+            o[..., _XDOT] / scales.velocity_scale,
+            (o[..., _X_R] - o[..., _X_D]) / scales.deflection_scale,
+            o[..., _TAU_E] / scales.force_scale,
         ]
         if self.observe_phase:
-            t = self._t
-            parts.append(np.array([math.sin(t), math.cos(t), t / self.inner.duration]))
+            duration = self.inner.duration
+            phase = [[math.sin(v), math.cos(v), v / duration] for v in np.ravel(t).tolist()]
+            parts.append(np.array(phase).reshape(*np.shape(t), 3))
         if self.observe_base_command:
-            parts.append(self._base / self.force_bound)
-        if self._state_keys:
-            state = self.controller.internal_state()
-            parts += [state[key][0] / scales.state_scale(key) for key in self._state_keys]
-        parts.append(self._prev_action)
-        obs = np.concatenate(parts)
+            parts.append(base / self.force_bound)
+        parts += [base_state[key] / scales.state_scale(key) for key in self._state_keys]
+        parts.append(prev_action)
+        obs = np.concatenate(parts, axis=-1)
         np.clip(obs, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=obs)
         return obs.astype(np.float32)
+
+    @property
+    def state_keys(self) -> tuple[str, ...]:
+        """The base's adaptive state entries the observation holds (``observe_base_state``)."""
+        return self._state_keys
 
     def _observation(self) -> np.ndarray:
         """The current observation (without advancing anything), as the base envs'."""

@@ -115,6 +115,53 @@ def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
                             tensorboard_log=tensorboard_log, **kwargs)
 
 
+def training_env(kwargs: dict[str, Any], n_envs: int, seed: int) -> Any:
+    """The SB3 ``VecEnv`` an agent trains on: ``make_vec_env`` of the single residual env
+    for one env (as every shipped run), else the vectorised residual env
+    (:mod:`agents.residual_vector`: one batched world and base for all ``n_envs``) through
+    :class:`agents.sb3_vec.GymnasiumVecEnv`; env ``i`` is reset with seed ``seed + i``
+    either way (and the two give the same transitions, tested)."""
+    if n_envs == 1:
+        from stable_baselines3.common.env_util import make_vec_env
+
+        return make_vec_env(ENV_ID, n_envs=1, seed=seed, env_kwargs=kwargs)
+    import gymnasium as gym
+
+    from agents.sb3_vec import GymnasiumVecEnv
+
+    env = GymnasiumVecEnv(gym.make_vec(ENV_ID, num_envs=n_envs, **kwargs))
+    env.seed(seed)
+    return env
+
+
+def per_env_schedule(hyperparams: dict[str, Any], n_envs: int) -> dict[str, Any]:
+    """``hyperparams`` for ``n_envs`` parallel envs with the same learning per agent step:
+    the file's ``train_freq`` (vector steps between updates) and ``gradient_steps`` are set so
+    that the updates per collected transition and the transitions between two update
+    rounds stay those of one env (``train_freq`` f, ``gradient_steps`` g -> f' =
+    max(1, f // n_envs) vector steps, g' = g f' n_envs / f updates: TD3's 4 and 4 become 1 and
+    4 with 4 envs). Off-policy algorithms only (PPO's rollout is per env already)."""
+    hp = {**hyperparams, "run": dict(hyperparams.get("run", {}), n_envs=int(n_envs)),
+          "algorithm": dict(hyperparams.get("algorithm", {}))}
+    algorithm = hp["algorithm"]
+    if n_envs == 1 or "n_steps" in algorithm:
+        return hp
+    freq = algorithm.get("train_freq", 1)
+    steps = algorithm.get("gradient_steps", 1)
+    if not (isinstance(freq, int) and isinstance(steps, int) and steps > 0):
+        raise ValueError(f"--n-envs rescales an integer train_freq and a positive integer "
+                         f"gradient_steps; the file has train_freq={freq!r}, "
+                         f"gradient_steps={steps!r}")
+    new_freq = max(1, freq // n_envs)
+    updates = steps * new_freq * n_envs
+    if updates % freq:
+        raise ValueError(f"--n-envs {n_envs}: train_freq={freq} and gradient_steps={steps} "
+                         f"have no schedule with the same updates per transition; choose "
+                         f"n_envs dividing train_freq")
+    algorithm["train_freq"], algorithm["gradient_steps"] = new_freq, updates // freq
+    return hp
+
+
 def _cpu_seconds() -> tuple[float, float]:
     """CPU seconds (user + system) of this process and of its finished child processes
     (the asynchronous validation worker, once it has been shut down)."""
@@ -135,7 +182,6 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     emptied first), so that two runs never mix in one folder."""
     import gymnasium as gym
     import torch
-    from stable_baselines3.common.env_util import make_vec_env
 
     import affenv  # noqa: F401  (registers the IDs)
     from agents.evaluation import TEST_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
@@ -161,7 +207,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
     run_dir = prepare_run_dir(Path(out) / name, overwrite)
 
-    train_env = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=kwargs)
+    train_env = training_env(kwargs, n_envs, seed)
     n_val = int(run_cfg.get("n_eval_episodes", 10))
     val_seeds = VALIDATION_SEEDS[:n_val]
     eval_env = gym.make(ENV_ID, **kwargs)
@@ -288,6 +334,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out test seeds (1 to 20, agents.evaluation.TEST_SEEDS)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing run folder of the same name")
+    p.add_argument("--n-envs", type=int, default=None,
+                   help="parallel training envs in one vectorised residual env (one batched "
+                        "world and base); train_freq and gradient_steps are rescaled to the "
+                        "same updates per agent step (default: the file's run.n_envs)")
     p.add_argument("--verbose", type=int, default=0)
     ex.add_arguments(p)
     return p
@@ -381,6 +431,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--resume finishes an interrupted --seeds run: give --seeds")
     try:
         hp = load_hyperparams(args.algo, args.hyperparams)
+        if args.n_envs is not None:
+            check_range("--n-envs", args.n_envs, 1, 64, integer=True,
+                        why=" (parallel training envs)")
+            hp = per_env_schedule(hp, args.n_envs)
         # here too, not only in train(): a --seeds run would fail in its workers
         check_env_kwargs(run_env_kwargs(hp, args.env_kwargs, args.no_base))
         if args.seeds is not None:

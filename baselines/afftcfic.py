@@ -155,6 +155,13 @@ class AFFTCFIC(ObservableState, Controller):
         self._views = self._diagnostic_views()
         self._diagnostics = self._views if had_diagnostics else {}
 
+    def row_state(self, rows: Any) -> tuple[NDArray[np.float64], ...]:
+        """Copies of rows' laws state and fuzzy weights (see :meth:`Controller.row_state`)."""
+        return self.state[rows].copy(), self.model.weights[rows].copy()
+
+    def set_row_state(self, rows: Any, state: tuple[NDArray[np.float64], ...]) -> None:
+        self.state[rows], self.model.weights[rows] = state
+
     def _reset_rows(self, mask: np.ndarray) -> None:
         self.model.reset_rows(mask)
         self.state[mask] = 0.0

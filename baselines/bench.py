@@ -426,6 +426,28 @@ def _residual_physics_runner(physics_steps: int) -> Callable[[], float]:
     return run
 
 
+def _residual_vector_runner(physics_steps: int, n_envs: int = 16) -> Callable[[], float]:
+    """The vectorised residual env (``gym.make_vec``, ``n_envs`` residual envs, one batched
+    world and AFFTCFIC) with the zero action: physics steps per second over all envs."""
+    import gymnasium as gym
+
+    import affenv  # noqa: F401
+
+    envs = gym.make_vec("affenv/ArmWallResidual-v0", num_envs=n_envs)
+    n_inner = envs.unwrapped.envs[0].n_inner
+    agent_steps = max(1, physics_steps // (n_inner * n_envs))
+    zero = np.zeros(envs.action_space.shape, dtype=np.float32)
+
+    def run() -> float:
+        envs.reset(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(agent_steps):
+            envs.step(zero)  # next-step autoreset: a 10 s episode ends in 500 steps anyway
+        return agent_steps * n_inner * n_envs / (time.perf_counter() - t0)
+
+    return run
+
+
 def _native_batched_runner(vector_steps: int, n_envs: int) -> Callable[[], float]:
     """``n_envs`` envs of the native vector env with the batched AFFTCFIC: env steps per
     second (aggregate)."""
@@ -440,10 +462,13 @@ TABLE_ROWS = {
     "afftcfic_closed_loop": "AFFTCFIC in closed loop: env steps/s",
     "residual_physics": "residual env (AFFTCFIC inside, zero action): physics steps/s",
     "native_batched": "64 envs, native vector env, batched AFFTCFIC, one process: env steps/s",
+    "residual_vector_physics": "16 residual envs, vectorised residual env (one batched world "
+                               "and AFFTCFIC), zero action: physics steps/s",
 }
-#: its targets, as ratios to Reacher-v5 steps/s
+#: its targets, as ratios to Reacher-v5 steps/s (issue 24: 10x for the batched AFFTCFIC on
+#: 64 envs, 4x for the vectorised residual env with 16; the others from earlier rounds)
 TABLE_TARGETS = {"armwall": 2.0, "afftcfic_closed_loop": 0.9, "residual_physics": 0.75,
-                 "native_batched": 3.0}
+                 "native_batched": 10.0, "residual_vector_physics": 4.0}
 
 
 def case_table(steps: int, repeats: int, n_envs: int = 64, batched_steps: int = 1000
@@ -464,7 +489,8 @@ def case_table(steps: int, repeats: int, n_envs: int = 64, batched_steps: int = 
     runners = {"armwall": _random_env_runner("affenv/ArmWall-v0", steps),
                "afftcfic_closed_loop": _closed_loop_steps_runner(steps),
                "residual_physics": _residual_physics_runner(steps),
-               "native_batched": _native_batched_runner(batched_steps, n_envs)}
+               "native_batched": _native_batched_runner(batched_steps, n_envs),
+               "residual_vector_physics": _residual_vector_runner(4 * steps)}
     reacher()
     for run in runners.values():
         run()  # warm-up (and the compiled laws' first call)

@@ -202,6 +202,24 @@ class Controller:
         self._n = None
         self._diagnostics = {}
 
+    def allocate_rows(self, n: int) -> None:
+        """Fresh internal state for batches of ``n`` rows now (as the first call with ``n``
+        rows would make it)."""
+        self._allocate(int(n))
+        self._n = int(n)
+
+    def row_state(self, rows: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """Copies of the internal state of batch ``rows`` (an index array): what
+        :meth:`set_row_state` puts back, here or into the rows of another controller of
+        the same class and configuration (the vectorised residual env moves a row's state
+        between a one-row controller and its batch). Controllers with a compiled law
+        implement it."""
+        raise NotImplementedError(f"{self.name} does not expose its per-row state")
+
+    def set_row_state(self, rows: ArrayLike, state: tuple[NDArray[np.float64], ...]) -> None:
+        """Give batch ``rows`` the internal state ``state`` (from :meth:`row_state`)."""
+        raise NotImplementedError(f"{self.name} does not expose its per-row state")
+
     def predict(
         self,
         observation: ArrayLike,

@@ -47,7 +47,7 @@ from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.model import kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import N_VALUES, ArmEpisode, StepBatch
+from affenv.record import ArmEpisode, StepBatch
 from affenv.trajectories import Circle, FigureEight, FixedPoint, circle_state, figure_eight_state
 from affenv.world import MAX_JOINT_SPEED, MAX_PIVOT_GAP
 
@@ -402,6 +402,9 @@ class BatchedGroup:
         self.world = BatchArmWorld([e.plant for e in episodes], [e.wall for e in episodes],
                                    self.dt)
         self.world.set_arms([self._load(i, env) for i, env in enumerate(envs)])
+        #: arms whose episode the record holds but the world not yet: placed at their next
+        #: step (the world steps every arm, so a reset arm that idles must wait)
+        self._pending: dict[int, tuple[Any, ...]] = {}
         self.autoreset = np.zeros(n, dtype=bool)
         self.values = np.array([env.state_values() for env in envs])
         self._torques = np.zeros((n, 2))
@@ -479,47 +482,70 @@ class BatchedGroup:
         q, dq = arm.start_joint_state
         return (i, episode.plant, episode.wall, q, dq)
 
+    def restart(self, i: int) -> np.ndarray:
+        """Take over sub-environment ``i``'s episode after it was reset (by this group or by
+        a caller, as the vectorised residual env does): its record now, its arm in the world
+        before the row next steps (it may idle meanwhile: the world steps every arm).
+        Returns its values row (:data:`affenv.record.VALUE_KEYS`)."""
+        self._pending[i] = self._load(i, self.envs[i])
+        values = np.array(self.envs[i].state_values())
+        # a new array: the last batch returned (and the info built on it) views the old one
+        self.values = self.values.copy()
+        self.values[i] = values
+        return values
+
+    def rewind_noise(self, i: int) -> None:
+        """Give sub-environment ``i``'s unused sensor noise back to its generator (before
+        anything else draws from it: a reset)."""
+        self._draws.rewind(i)
+
     def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
-              mask: np.ndarray | None) -> Any:
+              mask: np.ndarray | None) -> StepBatch:
         n = self.n
-        values = self.values.copy()
-        reset_infos, placements = [], []
+        reset_infos = []
         for i, env in enumerate(self.envs):
             if mask is None or mask[i]:
                 self._draws.rewind(i)
                 _, info = env.reset(seed=seeds[i], options=None if options is None
                                     else dict(options))
-                placements.append(self._load(i, env))
-                values[i] = env.state_values()
+                self.restart(i)
                 reset_infos.append((i, info))
                 self.autoreset[i] = False
-        self.world.set_arms(placements)
-        self.values = values
-        return StepBatch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
-                      np.zeros((n, 5)), [None] * n, np.zeros(n, dtype=bool), reset_infos)
+        return StepBatch(self.values.copy(), np.zeros(n), np.zeros(n, dtype=bool),
+                         np.zeros(n, dtype=bool), np.zeros((n, 5)), [None] * n,
+                         np.zeros(n, dtype=bool), reset_infos)
 
     # ------------------------------------------------------------------ stepping
-    def step(self, actions: np.ndarray) -> Any:
-        """One environment step of every sub-environment (next-step autoreset)."""
-        n, state, config, world = self.n, self.state, self.config, self.world
-        values = np.empty((n, N_VALUES))
-        stepping = ~self.autoreset
-        reset_infos, placements = [], []
-        for i in np.flatnonzero(self.autoreset).tolist():  # reset, not stepped, this call
+    def step(self, actions: np.ndarray) -> StepBatch:
+        """One environment step of every sub-environment (next-step autoreset: the rows
+        that ended at the last call are reset instead)."""
+        reset_rows = np.flatnonzero(self.autoreset).tolist()
+        reset_infos = []
+        for i in reset_rows:
             self._draws.rewind(i)
             _, info = self.envs[i].reset()
-            placements.append(self._load(i, self.envs[i]))
-            values[i] = self.envs[i].state_values()
+            self.restart(i)
             reset_infos.append((i, info))
-        hold(state, config, stepping, np.asarray(actions, dtype=np.float64))
-        running = stepping.copy()
+        batch = self.advance(actions, ~self.autoreset)
+        batch.reset_infos = reset_infos
+        self.autoreset = batch.terminations | batch.truncations
+        return batch
+
+    def advance(self, actions: np.ndarray, active: np.ndarray) -> StepBatch:
+        """One environment step of the ``active`` rows (the others idle and keep their
+        values): :meth:`ArmContactEnv.advance` for each, all arms in one world."""
+        n, state, config, world = self.n, self.state, self.config, self.world
+        ready = [i for i in self._pending if active[i]]
+        if ready:
+            world.set_arms([self._pending.pop(i) for i in ready])
+        values = self.values.copy()
+        hold(state, config, active, np.asarray(actions, dtype=np.float64))
+        running = active.copy()
         for _ in range(self.frame_skip):
             self._physics_step(running)
-        score(state, config, stepping, values, self.values)
-        # The reset arms stepped idle with the others; they start their episode now.
-        world.set_arms(placements)
-        terminated = state["terminated"] & stepping
-        truncated = state["truncated"] & stepping
+        score(state, config, active, values, self.values)
+        terminated = state["terminated"] & active
+        truncated = state["truncated"] & active
         failures: list[str | None] = [None] * n
         for i in np.flatnonzero(terminated).tolist():
             failures[i] = FAILURES[int(state["failure"][i])].format(gap=state["gap"][i])
@@ -529,12 +555,11 @@ class BatchedGroup:
         scalars[:, 2] = state["saturated"]
         scalars[:, 3] = state["reward_tracking"]
         scalars[:, 4] = state["reward_effort"]
-        scalars[~stepping] = 0.0
-        rewards = np.where(stepping, state["reward"], 0.0)
-        self.autoreset = terminated | truncated
+        scalars[~active] = 0.0
+        rewards = np.where(active, state["reward"], 0.0)
         self.values = values
-        return StepBatch(values, rewards, terminated, truncated, scalars, failures, stepping,
-                      reset_infos)
+        return StepBatch(values, rewards, terminated, truncated, scalars, failures,
+                         active.copy(), [])
 
     def _physics_step(self, running: np.ndarray) -> None:
         """Act, simulate, observe, for the ``running`` arms (the others idle with zero
