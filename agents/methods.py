@@ -71,7 +71,7 @@ def run_method(name: str, model: Path, config: dict[str, Any]) -> Method:
                              f"env kwargs an affenv-train run records)")
     return Method(name, partial(_model_policy, config["algo"], str(model)),
                   partial(_env_of, dict(config["env_kwargs"])),
-                  f"{config['algo'].upper()} in the residual env, {model}")
+                  f"{config['algo'].upper()} in the residual env, {model}", batched=True)
 
 
 def resolve_run(spec: str) -> Method | None:
@@ -95,7 +95,8 @@ def register() -> None:
     from agents import pretrained
 
     register_method(Method("ConstantGains", _zero_policy, _constant_gains_env,
-                           "the tuned constant-gain impedance correction on AFFTCFIC"))
+                           "the tuned constant-gain impedance correction on AFFTCFIC",
+                           batched=True))
     for name in pretrained.names():
         register_method(run_method(name, pretrained.PRETRAINED_DIR / name / "model.zip",
                                    pretrained.config(name)))

@@ -174,7 +174,7 @@ def _check_arguments(task: str, base: str | None, residual: str, constant_correc
 
 
 @dataclass
-class _Trace:
+class PhysicsTrace:
     """The physics-rate recording of an episode (``record=True``), one entry per physics
     step after the reset's: the inner env's step values (:mod:`affenv.record`), its time
     (s) and flags, and the base command and the correction (N) that led there."""
@@ -185,6 +185,18 @@ class _Trace:
     saturated: list[bool] = field(default_factory=list)
     base_command: list[np.ndarray] = field(default_factory=list)
     residual: list[np.ndarray] = field(default_factory=list)
+
+    def rollout(self, failure: str | None, dt: float) -> Rollout:
+        """The trace as an :class:`affenv.rollout.Rollout` (``diagnostics``: the base command
+        and the correction of each physics step)."""
+        values = np.array(self.values)  # (steps + 1, N_VALUES)
+        signals = {k: values[:, INFO_SLICES[k]].copy() for k in RECORDED_KEYS}
+        signals["in_contact"] = np.array(self.in_contact, dtype=bool)
+        signals["saturated"] = np.array(self.saturated, dtype=bool)
+        return Rollout(t=np.array(self.t), signals=signals,
+                       diagnostics={"base_command": np.array(self.base_command[1:]),
+                                    "residual": np.array(self.residual[1:])},
+                       failure=failure, dt=dt)
 
 
 @dataclass
@@ -372,7 +384,7 @@ class ArmResidualEnv(gym.Env):
         self._prev_effective = np.zeros(self.actions.effort_size)
         self._agent_steps = 0
         self._failure: str | None = None
-        self._trace = _Trace()
+        self._trace = PhysicsTrace()
         self._xdot_prev = np.zeros(2)
 
     @property
@@ -625,17 +637,7 @@ class ArmResidualEnv(gym.Env):
         (N, one row per physics step)."""
         if not self.record or not self._trace.t:
             raise RuntimeError("physics_rollout() needs record=True and a reset")
-        tr = self._trace
-        values = np.array(tr.values)  # (steps + 1, N_VALUES)
-        signals = {k: values[:, INFO_SLICES[k]].copy() for k in RECORDED_KEYS}
-        signals["in_contact"] = np.array(tr.in_contact, dtype=bool)
-        signals["saturated"] = np.array(tr.saturated, dtype=bool)
-        return Rollout(
-            t=np.array(tr.t), signals=signals,
-            diagnostics={"base_command": np.array(tr.base_command[1:]),
-                         "residual": np.array(tr.residual[1:])},
-            failure=self._failure, dt=self.inner.dt_physics,
-        )
+        return self._trace.rollout(self._failure, self.inner.dt_physics)
 
     # ------------------------------------------------------------------ rendering
     def render(self):

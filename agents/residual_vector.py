@@ -44,7 +44,8 @@ from affenv.envs.batched import BatchedGroup, batchable
 from affenv.impedance import backward_difference, step_cost
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import INFO_KEYS, INFO_SLICES, StepBatch
-from agents.residual_env import ArmResidualEnv
+from affenv.rollout import Rollout
+from agents.residual_env import ArmResidualEnv, PhysicsTrace
 from baselines import CONTROLLERS
 
 _V = {key: INFO_SLICES[key] for key in ("x", "xdot", "tau_e", "x_r", "x_d", "xdot_d",
@@ -83,6 +84,7 @@ class _Run:
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
         self.residual = np.zeros((n, 2))
+        self.base_failed = np.zeros(n, dtype=bool)  # whose base law diverged
         self.info: list[dict[str, Any] | None] = [None] * n
 
 
@@ -112,11 +114,12 @@ class ArmResidualVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, task: str = "wall", **kwargs: Any) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        for key in ("record", "render_mode"):
-            if kwargs.get(key):
-                raise ValueError(f"{key}={kwargs[key]!r}: the vectorised residual env does not "
-                                 f"record or render; use vectorization_mode='sync'")
+        if kwargs.get("render_mode"):
+            raise ValueError(f"render_mode={kwargs['render_mode']!r}: the vectorised residual "
+                             f"env does not render; use vectorization_mode='sync'")
         self.num_envs = n = int(num_envs)
+        #: keep each row's physics-rate trace of its current episode (:meth:`physics_rollout`)
+        self.record = bool(kwargs.pop("record", False))
         self.envs = [ArmResidualEnv(task=task, **kwargs) for _ in range(n)]
         first = self.envs[0]
         reason = batchable(first.inner)
@@ -146,6 +149,13 @@ class ArmResidualVectorEnv(VectorEnv):
         self.spec = None
         self._rows = _Rows(n, first.actions.size, first.actions.effort_size,
                            first.state_keys)
+        # the recording: each row's reset sample, and one entry per physics step for all rows
+        # (values, scalars, base command, correction, which rows ran), from which a row's
+        # trace is gathered when it is read; entries before every row's episode are dropped
+        self._reset_samples: list[tuple[Any, ...] | None] = [None] * n
+        self._log: list[tuple[np.ndarray, ...]] = []
+        self._log_offset = 0  # the log index of self._log[0]
+        self._log_start = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, *first.observation_space.shape), dtype=np.float32)
 
@@ -159,6 +169,10 @@ class ArmResidualVectorEnv(VectorEnv):
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
         values = self.group.restart(i)
+        if self.record:
+            self._reset_samples[i] = (values, float(info["t"]), bool(info["in_contact"]),
+                                      bool(info["saturated"]))
+            self._log_start[i] = self._log_offset + len(self._log)
         rows = self._rows
         rows.inner_obs[i] = values[:OBSERVATION_SIZE].astype(np.float32)
         rows.t[i] = float(info["t"])
@@ -196,6 +210,12 @@ class ArmResidualVectorEnv(VectorEnv):
                                  f"seeds, got {len(seeds)}")
         options = dict(options) if options else {}
         mask = options.pop("reset_mask", np.ones(n, dtype=bool))
+        task_seeds = options.pop("task_seed", None)
+        if task_seeds is not None and not isinstance(task_seeds, (list, tuple, np.ndarray)):
+            task_seeds = [task_seeds] * n
+        if task_seeds is not None and len(task_seeds) != n:
+            raise ValueError(f"options['task_seed'] must be one seed or num_envs = {n} seeds, "
+                             f"got {len(task_seeds)}")
         if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
                 and mask.shape == (n,) and mask.any()):
             raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},) "
@@ -203,7 +223,10 @@ class ArmResidualVectorEnv(VectorEnv):
         info: dict[str, Any] = {}
         placed = {}
         for i in np.flatnonzero(mask).tolist():
-            obs, reset_info, placed[i] = self._begin(i, seeds[i], options or None)
+            row_options = dict(options)
+            if task_seeds is not None:
+                row_options["task_seed"] = int(task_seeds[i])
+            obs, reset_info, placed[i] = self._begin(i, seeds[i], row_options or None)
             self._obs[i] = obs
             info = self._add_info(info, reset_info, i)
         self._place_controller_rows(placed)
@@ -300,6 +323,8 @@ class ArmResidualVectorEnv(VectorEnv):
             # without contact force adds nothing to its peak
             for i in np.flatnonzero(running & tau_e.any(axis=1)).tolist():
                 run.peak[i] = max(run.peak[i], math.hypot(tau_e[i, 0], tau_e[i, 1]))
+            if self.record:
+                self._record(batch, running, command)
             ends = running & (batch.truncations | (k == last))
             if ends.any():
                 for i in np.flatnonzero(ends).tolist():
@@ -309,7 +334,43 @@ class ArmResidualVectorEnv(VectorEnv):
             running &= ~batch.truncations
             if not running.any():
                 break
+        if self.controller is not None and rows.base_state:
+            # The adaptive state each row's observation shows: that of its last command (an
+            # idle row's controller row is held, so it is still there now)
+            state = self.controller.internal_state()
+            observed = stepping & ~run.base_failed
+            for key, values in rows.base_state.items():
+                values[observed] = state[key][observed]
         return run, step
+
+    def _record(self, batch: StepBatch, running: np.ndarray, command: np.ndarray) -> None:
+        """One physics step of the recording (the single env's ``_record`` for each running
+        row: its step values and flags, and the base command and correction applied)."""
+        base = self._rows.base.copy()
+        self._log.append((batch.values, batch.scalars, base, command - base, running.copy()))
+        drop = int(self._log_start.min()) - self._log_offset
+        if drop > 0:
+            del self._log[:drop]
+            self._log_offset += drop
+
+    def physics_rollout(self, i: int) -> Rollout:
+        """Row ``i``'s recorded episode at the physics rate (``record=True``), as the single
+        env's :meth:`ArmResidualEnv.physics_rollout`; read it before the row's autoreset."""
+        if not self.record or self._reset_samples[i] is None:
+            raise RuntimeError("physics_rollout() needs record=True and a reset")
+        values, t, in_contact, saturated = self._reset_samples[i]
+        zeros = np.zeros(2)
+        trace = PhysicsTrace([values], [t], [in_contact], [saturated], [zeros], [zeros])
+        for step_values, scalars, base, residual, ran in \
+                self._log[int(self._log_start[i]) - self._log_offset:]:
+            if ran[i]:
+                trace.values.append(step_values[i])
+                trace.t.append(float(scalars[i, 0]))
+                trace.in_contact.append(bool(scalars[i, 1]))
+                trace.saturated.append(bool(scalars[i, 2]))
+                trace.base_command.append(base[i])
+                trace.residual.append(residual[i])
+        return trace.rollout(self._rows.failure[i], self.group.dt)
 
     def _base_commands(self, obs: np.ndarray, running: np.ndarray, run: _Run,
                        batch: StepBatch) -> None:
@@ -332,9 +393,6 @@ class ArmResidualVectorEnv(VectorEnv):
             self.controller.set_row_state(np.arange(self.num_envs), before)
             command, _ = self.controller.predict(feed, episode_start=~running)
         rows.base[running] = command[running].astype(np.float64)
-        state = self.controller.internal_state()
-        for key, values in rows.base_state.items():
-            values[running] = state[key][running]
         idle_rows = np.flatnonzero(idle)
         if idle_rows.size:  # an idle row's law must not advance
             self.controller.set_row_state(idle_rows, tuple(a[idle_rows] for a in before))
@@ -355,6 +413,7 @@ class ArmResidualVectorEnv(VectorEnv):
                 for key, values in rows.base_state.items():
                     values[i] = state[key][0]
                 run.terminated[i] = True
+                run.base_failed[i] = True
                 run.info[i] = _inner_info(batch, i, None)
                 running[i] = False
 

@@ -294,6 +294,25 @@ def test_batched_and_one_episode_jobs_give_the_same_records():
     assert without_timing(batched) == without_timing(single)
 
 
+@pytest.mark.slow  # 12 whole episodes
+def test_batched_residual_env_jobs_give_the_same_records():
+    """Agents and the constant gains act in the residual env: their seeds run side by side
+    in its vectorised env (the policy asked row by row) give exactly the records of one
+    episode per job."""
+    from affenv.benchmark.scoring import protocol_jobs, score
+
+    episodes = V1.episodes((WALL,), ("nominal", "hard"), (10000, 10001))
+    methods = ["ConstantGains", "td3-scratch-60k-seed1"]
+    assert [j.fn.__name__ for j in protocol_jobs(methods, V1, episodes, 2)] == \
+        ["score_batch"] * 4
+    batched, single = (score(methods, V1, episodes, batch_size=b) for b in (2, 1))
+
+    def without_timing(records):
+        return [{k: v for k, v in r.as_dict().items() if k != "wall_seconds"} for r in records]
+
+    assert without_timing(batched) == without_timing(single)
+
+
 @pytest.mark.slow  # reads 5,614 records and bootstraps the headline
 def test_the_shipped_leaderboard_is_a_complete_v1_run_of_the_pinned_protocol():
     """The package's leaderboard records: every episode of v1 for every method on it, the

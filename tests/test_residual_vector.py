@@ -83,8 +83,8 @@ def test_vectorised_residual_env_failures_equal_sync():
 
 
 def test_vectorised_residual_env_scope():
-    with pytest.raises(ValueError, match="record"):
-        gym.make_vec("affenv/ArmWallResidual-v0", num_envs=2, record=True)
+    with pytest.raises(ValueError, match="render"):
+        gym.make_vec("affenv/ArmWallResidual-v0", num_envs=2, render_mode="rgb_array")
     with pytest.raises(ValueError, match="rigid.*vectorization_mode='sync'"):
         gym.make_vec("affenv/ArmWallResidual-v0", num_envs=2, wall="rigid")
     with pytest.raises(ValueError, match="compiled law"):

@@ -54,7 +54,9 @@ class Method:
         description: one line for the scorecard.
         batched: ``make`` also takes a vector env of the task (``gym.make_vec``), and the
             policy acts on a batch of observations with per-row ``episode_start``, as the
-            baselines do: the scorer then runs a preset's seeds as one batch.
+            baselines do: the scorer then runs a preset's seeds as one batch. With
+            ``env_for``: the method's env has a native vector env (the residual envs'), and
+            the scorer runs the seeds in it side by side, asking the policy row by row.
     """
 
     name: str

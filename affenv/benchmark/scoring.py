@@ -120,8 +120,10 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
 
     spec = get_protocol(protocol)
     resolved = resolve(method)
-    if not resolved.batched or resolved.env_for is not None:
-        raise ValueError(f"method {resolved.name!r} does not act on batches in the task env")
+    if not resolved.batched:
+        raise ValueError(f"method {resolved.name!r} does not act on batches")
+    if resolved.env_for is not None:
+        return _score_wrapped_batch(resolved, task, preset, seeds, spec)
     n = len(seeds)
     venv = gym.make_vec(task, num_envs=n, vectorization_mode="vector_entry_point",
                         **spec.env_kwargs(preset))
@@ -164,6 +166,53 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
     return records
 
 
+def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int],
+                         protocol: Protocol) -> list[dict[str, Any]]:
+    """:func:`score_batch` for a method acting in an env around the task env (a residual
+    env): its native vector env side by side (``gym.make_vec``, recording each row's
+    physics-rate trace), each row the task env's episode of its seed (``task_seed``). The
+    policy is asked row by row, as a single episode asks it: a torch policy's output for a
+    batch may differ in its last float32 bit from its output for one observation, and
+    the records must be :func:`score_episode`'s (tested). Falls back to one episode at a
+    time where the env has no batched path."""
+    env_id, kwargs = episode_environment(method, task, preset, protocol)
+    n = len(seeds)
+    try:
+        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                            **kwargs)
+    except ValueError:  # e.g. a base without per-row state: no batched path
+        return [score_episode(method.name, task, preset, int(s), protocol.version)
+                for s in seeds]
+    records: list[dict[str, Any] | None] = [None] * n
+    try:
+        policy = method.make(venv)
+        reset = getattr(policy, "reset", None)
+        if callable(reset):
+            reset()
+        obs, _ = venv.reset(seed=[int(s) for s in seeds],
+                            options={"task_seed": [int(s) for s in seeds]})
+        start = np.array([True])
+        t0 = time.perf_counter()
+        while any(r is None for r in records):
+            action = np.stack([policy.predict(row, state=None, episode_start=start,
+                                              deterministic=True)[0] for row in obs])
+            obs, _, terminated, truncated, _ = venv.step(action)
+            start = np.array([False])
+            for i in np.flatnonzero(terminated | truncated).tolist():
+                if records[i] is None:
+                    records[i] = {"physics": venv.unwrapped.physics_rollout(i)}
+        wall = (time.perf_counter() - t0) / n
+        impedance = venv.unwrapped.get_attr("target_impedance")[0]
+    except FloatingPointError:  # the policy's own state diverged: one episode at a time
+        return [score_episode(method.name, task, preset, int(s), protocol.version)
+                for s in seeds]
+    finally:
+        venv.close()
+    return [score_rollout(records[i]["physics"], impedance, method=method.name, task=task,
+                          preset=preset, seed=int(seed), protocol=protocol,
+                          wall_seconds=wall).as_dict() for i, seed in enumerate(seeds)]
+
+
 def _diverged(method: str, task: str, preset: str, seed: int, protocol: Protocol,
               err: Exception) -> dict[str, Any]:
     """The record of an episode whose policy raised ``FloatingPointError``: a failure at
@@ -195,7 +244,7 @@ def protocol_jobs(methods: list[str], protocol: Protocol,
     jobs = []
     for spec in methods:
         method = resolve(spec)
-        if not (method.batched and method.env_for is None) or batch_size < 2:
+        if not method.batched or batch_size < 2:
             jobs += [Job(job_name(spec, task, preset, seed), score_episode,
                          {"method": spec, "task": task, "preset": preset, "seed": seed,
                           "protocol": protocol.version})
