@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba import njit
 
 from affenv.envs.batched import BatchedGroup, batchable
-from affenv.impedance import backward_difference, step_cost
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import INFO_KEYS, INFO_SLICES, StepBatch
 from affenv.rollout import Rollout
@@ -50,6 +50,45 @@ from baselines import CONTROLLERS
 
 _V = {key: INFO_SLICES[key] for key in ("x", "xdot", "tau_e", "x_r", "x_d", "xdot_d",
                                          "xddot_d")}
+# the first column of each true value in a values row, for the compiled cost
+_XX, _VX, _TE = INFO_SLICES["x"].start, INFO_SLICES["xdot"].start, INFO_SLICES["tau_e"].start
+_XR, _XD = INFO_SLICES["x_r"].start, INFO_SLICES["x_d"].start
+_VD, _AD = INFO_SLICES["xdot_d"].start, INFO_SLICES["xddot_d"].start
+
+
+@njit(cache=True, error_model="numpy")
+def _add_costs(values, scalars, running, dt, impedance, scales, xdot_prev, track_sum,
+               force_sum, clipped_sum):  # pragma: no cover - compiled
+    """:func:`affenv.impedance.step_cost` of one physics step for each running row, added to
+    its sums: the tracking term ``|x - x_r|^2 / error_scale^2`` and, in contact, the
+    impedance residual's ``|M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) -
+    tau_e|^2 / force_scale^2`` (``xdd`` the backward difference of the true velocity, which
+    moves on), in the single env's float operations. ``impedance`` stacks ``M_d``, ``B_d``,
+    ``K_d``; ``scales`` is ``error_scale^2, force_scale^2, force_weight, cost_clip``. Equal
+    to numpy's for diagonal target impedances; numpy's 2x2 products may fuse a multiply-add
+    where this does not, so a non-diagonal one may differ in the last bit."""
+    m, b, k = impedance[0], impedance[1], impedance[2]
+    for i in range(values.shape[0]):
+        if not running[i]:
+            continue
+        v = values[i]
+        vx, vy = v[_VX], v[_VX + 1]
+        ax, ay = (vx - xdot_prev[i, 0]) / dt, (vy - xdot_prev[i, 1]) / dt
+        xdot_prev[i, 0], xdot_prev[i, 1] = vx, vy
+        e0, e1 = v[_XD] - v[_XX], v[_XD + 1] - v[_XX + 1]
+        de0, de1 = v[_VD] - vx, v[_VD + 1] - vy
+        dde0, dde1 = v[_AD] - ax, v[_AD + 1] - ay
+        r0 = ((dde0 * m[0, 0] + dde1 * m[0, 1]) + (de0 * b[0, 0] + de1 * b[0, 1])
+              + (e0 * k[0, 0] + e1 * k[0, 1])) - v[_TE]
+        r1 = ((dde0 * m[1, 0] + dde1 * m[1, 1]) + (de0 * b[1, 0] + de1 * b[1, 1])
+              + (e0 * k[1, 0] + e1 * k[1, 1])) - v[_TE + 1]
+        ex, ey = v[_XX] - v[_XR], v[_XX + 1] - v[_XR + 1]
+        track = (ex * ex + ey * ey) / scales[0]
+        force = ((r0 * r0 + r1 * r1) if scalars[i, 1] != 0.0 else 0.0) / scales[1]
+        total = track + scales[2] * force
+        track_sum[i] += track
+        force_sum[i] += force
+        clipped_sum[i] += total if (total < scales[3] or total != total) else scales[3]
 
 
 class _Rows:
@@ -149,6 +188,8 @@ class ArmResidualVectorEnv(VectorEnv):
         self.spec = None
         self._rows = _Rows(n, first.actions.size, first.actions.effort_size,
                            first.state_keys)
+        target = first.inner.target_impedance
+        self._impedance = np.stack([target.mass, target.damping, target.stiffness])
         # the recording: each row's reset sample, and one entry per physics step for all rows
         # (values, scalars, base command, correction, which rows ran), from which a row's
         # trace is gathered when it is read; entries before every row's episode are dropped
@@ -277,8 +318,9 @@ class ArmResidualVectorEnv(VectorEnv):
         ``_run_physics_steps``, row by row the same numbers)."""
         first, rows, group = self.envs[0], self._rows, self.group
         step = first.actions.begin(actions)
-        impedance = first.inner.target_impedance
         dt, bound, w = first.inner.dt_physics, first.max_force, first.settings
+        # error_scale ** 2 and force_scale ** 2 as step_cost takes them
+        scales = np.array([w.error_scale**2, w.force_scale**2, w.force_weight, w.cost_clip])
         run = _Run(self.num_envs)
         running = stepping.copy()
         last = first.n_inner - 1
@@ -295,28 +337,14 @@ class ArmResidualVectorEnv(VectorEnv):
                     run.info[i] = _inner_info(batch, i, batch.failures[i])
                 running &= ~batch.terminations
             values = batch.values
-            xdot = values[:, _V["xdot"]]
-            xddot = backward_difference(xdot, rows.xdot_prev, dt)
-            r = impedance.residual(values[:, _V["xddot_d"]], values[:, _V["xdot_d"]],
-                                   values[:, _V["x_d"]], xddot, xdot, values[:, _V["x"]],
-                                   values[:, _V["tau_e"]])
-            track, force = step_cost(values[:, _V["x"]] - values[:, _V["x_r"]], r,
-                                     batch.scalars[:, 1] != 0.0, w.error_scale, w.force_scale)
-            clipped = np.minimum(track + w.force_weight * force, w.cost_clip)
+            _add_costs(values, batch.scalars, running, dt, self._impedance, scales, rows.xdot_prev,
+                       run.track, run.force, run.clipped)
             tau_e = values[:, _V["tau_e"]]
             obs = values[:, :OBSERVATION_SIZE].astype(np.float32)
             if running.all():  # the common case: no masks
-                run.track += track
-                run.force += force
-                run.clipped += clipped
-                rows.xdot_prev[:] = xdot
                 rows.inner_obs[:] = obs
                 rows.t[:] = batch.scalars[:, 0]
             else:
-                run.track[running] += track[running]
-                run.force[running] += force[running]
-                run.clipped[running] += clipped[running]
-                rows.xdot_prev[running] = xdot[running]
                 rows.inner_obs[running] = obs[running]
                 rows.t[running] = batch.scalars[running, 0]
             # math.hypot, as the single env takes it (numpy's is the C library's); a row

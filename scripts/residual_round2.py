@@ -51,8 +51,9 @@ def references(config: dict[str, Any]) -> dict[str, float]:
     from agents.compare import base_reference
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
 
-    duration = {k: v for k, v in config["env_kwargs"].items() if k == "duration"}
-    constant = {**constant_gain_env_kwargs(), **duration}
+    # the episodes the runs were validated on: their scenario distribution and duration
+    episodes = {k: v for k, v in config["env_kwargs"].items() if k in ("scenario", "duration")}
+    constant = {**constant_gain_env_kwargs(), **episodes}
     out = {}
     for name, (kwargs, policy) in {"AFFTCFIC": base_reference(constant),
                                    "constant gains": (constant, constant_gain_policy())

@@ -867,6 +867,14 @@ def test_round2_summary_of_run_folders(tmp_path):
     data = json.loads((tmp_path / "out" / "round2.json").read_text())
     assert set(data["configurations"]) == {"prior", "jump"}
     assert data["references"]["AFFTCFIC"] > 0 and data["references"]["constant gains"] > 0
+    # the references are measured on the runs' own validation episodes (scenario included):
+    # both designs start at their prior, the constant-gain correction, exactly
+    from agents.learning_curves import validation_curve
+
+    for name in ("prior", "jump"):
+        steps, cost = validation_curve(tmp_path / "runs" / f"{name}_seed0")
+        assert steps[0] == 0 and cost[0] == pytest.approx(data["references"]["constant gains"],
+                                                          rel=1e-12)
     prior = data["configurations"]["prior"]
     assert prior["agent_steps"] == 80 and prior["training_episodes"] == 4
     table = (tmp_path / "out" / "round2.md").read_text()

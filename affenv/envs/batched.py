@@ -184,7 +184,9 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
     """After the world's step: the joint state (as :meth:`ArmWorld.joint_state`), the force
     the end-effector exerts, the encoders' kinematics, the sensors, the desired state, the
     impedance reference (:class:`ImpedanceReference`) and the divergence checks of
-    :meth:`ArmContactEnv._advance`; a failing arm gets its code in ``state["failure"]``."""
+    :meth:`ArmContactEnv._advance`; a failing arm gets its code in ``state["failure"]``.
+    Returns the number of arms that failed."""
+    failed = 0
     for i in range(state.shape[0]):
         if not active[i]:
             continue
@@ -230,6 +232,9 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
                  and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
             s.failure = _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, plant_l1[i])
+            if s.failure != 0:
+                failed += 1
+    return failed
 
 
 @_jit
@@ -541,8 +546,11 @@ class BatchedGroup:
         values = self.values.copy()
         hold(state, config, active, np.asarray(actions, dtype=np.float64))
         running = active.copy()
+        # fixed over the step: which arms draw sensor noise, which the human pushes
+        noisy = bool(config["noisy"].any())
+        pushed = np.flatnonzero(config["pushed"]).tolist()
         for _ in range(self.frame_skip):
-            self._physics_step(running)
+            self._physics_step(running, noisy, pushed)
         score(state, config, active, values, self.values)
         terminated = state["terminated"] & active
         truncated = state["truncated"] & active
@@ -561,22 +569,23 @@ class BatchedGroup:
         return StepBatch(values, rewards, terminated, truncated, scalars, failures,
                          active.copy(), [])
 
-    def _physics_step(self, running: np.ndarray) -> None:
+    def _physics_step(self, running: np.ndarray, noisy: bool, pushed: list[int]) -> None:
         """Act, simulate, observe, for the ``running`` arms (the others idle with zero
         torque); an arm that fails stops running and is parked."""
         state, config, world = self.state, self.config, self.world
         noise, external = self._noise, self._external
-        noisy = np.flatnonzero(running & config["noisy"])
-        if noisy.size:
-            self._draws.next(noisy, noise)
-        for i in np.flatnonzero(running & config["pushed"]).tolist():
-            external[i] = self._external_forces[i](int(state["steps"][i]) * self.dt)
+        if noisy:
+            rows = np.flatnonzero(running & config["noisy"])
+            if rows.size:
+                self._draws.next(rows, noise)
+        for i in pushed:
+            if running[i]:
+                external[i] = self._external_forces[i](int(state["steps"][i]) * self.dt)
         command(state, config, running, self.commands, self._torques, self._tip)
         world.step(self._torques, self._tip, external)
-        sense(state, config, running, world.bodies, world.contact_force, world.in_contact,
-              external, noise, self.samples, world.link1_lengths)
-        failed = np.flatnonzero(running & (state["failure"] != 0))
-        if failed.size:
+        if sense(state, config, running, world.bodies, world.contact_force, world.in_contact,
+                 external, noise, self.samples, world.link1_lengths):
+            failed = np.flatnonzero(running & (state["failure"] != 0))
             # A diverged arm could go non-finite, and a NaN impulse on the static body that
             # holds every arm's base pivot would reach the other arms: park it at rest.
             running[failed] = False
