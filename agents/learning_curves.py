@@ -88,9 +88,11 @@ def budget_to_reach(steps: np.ndarray, cost: np.ndarray, target: float) -> int |
 def plot_learning_curves(configurations: dict[str, list[tuple[np.ndarray, np.ndarray]]],
                          references: dict[str, float], path: Path,
                          title: str = "validation cost during training") -> Path:
-    """The mean validation cost per configuration against agent steps, a 95 % band over
-    its runs, the ``references`` (name -> cost per agent step) as horizontal lines; a log
-    cost axis (a failing policy costs orders of magnitude more than a good one)."""
+    """The validation cost per configuration against agent steps on a log axis (a failing
+    policy costs orders of magnitude more than a good one): the geometric mean over its
+    runs with a 95 % Student-t band of the log cost (the project's reading of heavy-tailed
+    costs; an arithmetic band of 2 or 3 heavy-tailed runs reaches below zero), and the
+    ``references`` (name -> cost per agent step) as horizontal lines."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,11 +100,11 @@ def plot_learning_curves(configurations: dict[str, list[tuple[np.ndarray, np.nda
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for name, curves in configurations.items():
-        steps, mean, half = mean_curve(curves)
-        line, = ax.plot(steps, mean, label=f"{name} ({len(curves)} seeds)")
-        low = np.clip(mean - np.nan_to_num(half), 1e-3, None)
-        ax.fill_between(steps, low, mean + np.nan_to_num(half), color=line.get_color(),
-                        alpha=0.2)
+        steps, log_mean, half = mean_curve([(st, np.log(c)) for st, c in curves])
+        line, = ax.plot(steps, np.exp(log_mean), label=f"{name} ({len(curves)} seeds)")
+        if len(curves) > 1:
+            ax.fill_between(steps, np.exp(log_mean - half), np.exp(log_mean + half),
+                            color=line.get_color(), alpha=0.15)
     for k, (name, cost) in enumerate(references.items()):
         ax.axhline(cost, color="k", linestyle=("--", ":", "-.")[k % 3], linewidth=1,
                    label=name)

@@ -42,6 +42,7 @@ from gymnasium.vector.utils import batch_space
 from numba import njit
 
 from affenv.envs.batched import BatchedGroup, batchable
+from affenv.envs.vector import call_each
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import INFO_KEYS, INFO_SLICES, StepBatch
 from affenv.rollout import Rollout
@@ -524,11 +525,7 @@ class ArmResidualVectorEnv(VectorEnv):
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """``getattr(env, name)(*args, **kwargs)`` (or the attribute) of every
         sub-environment; they hold each episode's start and configuration."""
-        out = []
-        for env in self.envs:
-            attr = getattr(env, name)
-            out.append(attr(*args, **kwargs) if callable(attr) else attr)
-        return tuple(out)
+        return call_each(self.envs, name, args, kwargs)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         return self.call(name)

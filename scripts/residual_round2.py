@@ -72,20 +72,28 @@ def summarise(runs: dict[str, list[Path]], refs: dict[str, float]) -> dict[str, 
     table: dict[str, Any] = {}
     for name, folders in runs.items():
         curves = [validation_curve(f) for f in folders]
-        reports = [json.loads((f / "report.json").read_text()) for f in folders]
+        # a round-1 run folder has its validation log only (no report, no safety log)
+        reports = [json.loads((f / "report.json").read_text())
+                   if (f / "report.json").is_file() else
+                   {"total_timesteps": int(c[0][-1]), "train_cpu_seconds": np.nan,
+                    "validation_cpu_seconds": np.nan, "training_safety": None}
+                   for f, c in zip(folders, curves, strict=True)]
         budget = min(int(r["total_timesteps"]) for r in reports)
         aucs = [area_under_curve(steps, cost, budget) for steps, cost in curves]
         reach = [budget_to_reach(steps, cost, refs["constant gains"]) for steps, cost in curves]
-        safety = [r.get("training_safety", {}) for r in reports]
+        logged = all(r.get("training_safety") is not None for r in reports)
+        safety = [r.get("training_safety") or {} for r in reports]
         table[name] = {
             "seeds": [configuration_of(f)[1] for f in folders],
             "agent_steps": budget,
-            "train_cpu_minutes": [r["train_cpu_seconds"] / 60 for r in reports],
-            "validation_cpu_minutes": [r["validation_cpu_seconds"] / 60 for r in reports],
+            "train_cpu_minutes": [r.get("train_cpu_seconds", np.nan) / 60 for r in reports],
+            "validation_cpu_minutes": [r.get("validation_cpu_seconds", np.nan) / 60
+                                       for r in reports],
             "area_under_curve": mean_ci(aucs), "area_under_curve_per_seed": aucs,
             "steps_to_constant_gains": reach,
             "final_validation_cost": mean_ci([cost[-1] for _, cost in curves]),
             "best_validation_cost": mean_ci([cost.min() for _, cost in curves]),
+            "safety_logged": logged,
             "training_episodes": sum(s.get("episodes", 0) for s in safety),
             "training_failures": sum(s.get("failures", 0) for s in safety),
             "peak_contact_force": max((s.get("peak_contact_force", np.nan) for s in safety),
@@ -115,6 +123,9 @@ def markdown(table: dict[str, Any], refs: dict[str, float]) -> str:
     lines += ["", "| configuration | training episodes | failures | peak contact force (N) | "
               "episodes above 100 N | total training cost per seed |", "|" + "---|" * 6]
     for name, t in table.items():
+        if not t["safety_logged"]:
+            lines.append(f"| {name} | not logged (trained before the safety log) |||||")
+            continue
         lines.append(f"| {name} | {t['training_episodes']} | {t['training_failures']} | "
                      f"{format_number(t['peak_contact_force'], spec='.0f')} | "
                      f"{t['episodes_over_100N']} | {est(t['total_training_cost'], '.3g')} |")
@@ -131,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, required=True,
                         help="folder of run folders named <configuration>_seed<N>")
     parser.add_argument("--out", type=Path, default=None, help="default: --runs")
+    parser.add_argument("--earlier", type=Path, nargs="*", default=[],
+                        help="earlier run folders with a validation log only (round 1's, "
+                             "docs/residual_runs/<config>_seed<N>): curves and table rows, "
+                             "no safety")
     args = parser.parse_args(argv)
     folders = sorted(f for f in args.runs.iterdir()
                      if f.is_dir() and (f / "report.json").is_file())
@@ -140,6 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for folder in folders:
             runs[configuration_of(folder)[0]].append(folder)
+        for folder in args.earlier:
+            if not (folder / "eval" / "evaluations.npz").is_file():
+                parser.error(f"--earlier {folder}: no eval/evaluations.npz")
+            runs[configuration_of(folder)[0] + " (round 1 code)"].append(folder)
     except ValueError as err:
         parser.error(f"--runs: {err}")
     from agents.learning_curves import plot_learning_curves, validation_curve

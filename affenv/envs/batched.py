@@ -598,12 +598,10 @@ class BatchedGroup:
         return tuple(env.render() for env in self.envs)
 
     def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
+        from affenv.envs.vector import call_each
+
         self._draws.rewind_all()  # a caller may read or use the generators
-        out = []
-        for env in self.envs:
-            attr = getattr(env, name)
-            out.append(attr(*args, **kwargs) if callable(attr) else attr)
-        return tuple(out)
+        return call_each(self.envs, name, args, kwargs)
 
     def set_attr(self, name: str, values: list[Any]) -> None:
         self._draws.rewind_all()

@@ -115,11 +115,7 @@ class _Group:
         return tuple(env.render() for env in self.envs)
 
     def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
-        out = []
-        for env in self.envs:
-            attr = getattr(env, name)
-            out.append(attr(*args, **kwargs) if callable(attr) else attr)
-        return tuple(out)
+        return call_each(self.envs, name, args, kwargs)
 
     def set_attr(self, name: str, values: list[Any]) -> None:
         for env, value in zip(self.envs, values, strict=True):
@@ -128,6 +124,17 @@ class _Group:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def call_each(envs: list[Any], name: str, args: tuple = (), kwargs: dict[str, Any] | None = None
+              ) -> tuple[Any, ...]:
+    """``getattr(env, name)(*args, **kwargs)`` for every env, or the attribute itself where it
+    is not callable: ``SyncVectorEnv.call``'s rule, for every vector env of the package."""
+    out = []
+    for env in envs:
+        attr = getattr(env, name)
+        out.append(attr(*args, **(kwargs or {})) if callable(attr) else attr)
+    return tuple(out)
 
 
 def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
