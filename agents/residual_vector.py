@@ -49,9 +49,7 @@ from affenv.rollout import Rollout
 from agents.residual_env import ArmResidualEnv, PhysicsTrace
 from baselines import CONTROLLERS
 
-_V = {key: INFO_SLICES[key] for key in ("x", "xdot", "tau_e", "x_r", "x_d", "xdot_d",
-                                         "xddot_d")}
-# the first column of each true value in a values row, for the compiled cost
+# the first column of each true value in a values row (the compiled cost, the peak force)
 _XX, _VX, _TE = INFO_SLICES["x"].start, INFO_SLICES["xdot"].start, INFO_SLICES["tau_e"].start
 _XR, _XD = INFO_SLICES["x_r"].start, INFO_SLICES["x_d"].start
 _VD, _AD = INFO_SLICES["xdot_d"].start, INFO_SLICES["xddot_d"].start
@@ -340,7 +338,7 @@ class ArmResidualVectorEnv(VectorEnv):
             values = batch.values
             _add_costs(values, batch.scalars, running, dt, self._impedance, scales, rows.xdot_prev,
                        run.track, run.force, run.clipped)
-            tau_e = values[:, _V["tau_e"]]
+            tau_e = values[:, _TE:_TE + 2]
             obs = values[:, :OBSERVATION_SIZE].astype(np.float32)
             if running.all():  # the common case: no masks
                 rows.inner_obs[:] = obs

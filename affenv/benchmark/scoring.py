@@ -148,7 +148,7 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
                     length[i] = steps + 1
                     failures[i] = info["failure"][i] if terminated[i] else None
         except FloatingPointError:  # a batch's state diverged: one episode at a time
-            return [score_episode(method, task, preset, int(s), protocol) for s in seeds]
+            return _one_at_a_time(method, task, preset, seeds, protocol)
         wall = (time.perf_counter() - t0) / n
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
     finally:
@@ -166,6 +166,12 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
     return records
 
 
+def _one_at_a_time(method: str, task: str, preset: str, seeds: list[int], protocol: str
+                   ) -> list[dict[str, Any]]:
+    """The fallback of a batch: :func:`score_episode` for each seed."""
+    return [score_episode(method, task, preset, int(s), protocol) for s in seeds]
+
+
 def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int],
                          protocol: Protocol) -> list[dict[str, Any]]:
     """:func:`score_batch` for a method acting in an env around the task env (a residual
@@ -181,8 +187,7 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
         venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                             **kwargs)
     except ValueError:  # e.g. a base without per-row state: no batched path
-        return [score_episode(method.name, task, preset, int(s), protocol.version)
-                for s in seeds]
+        return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
     records: list[dict[str, Any] | None] = [None] * n
     try:
         policy = method.make(venv)
@@ -204,8 +209,7 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
         wall = (time.perf_counter() - t0) / n
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
     except FloatingPointError:  # the policy's own state diverged: one episode at a time
-        return [score_episode(method.name, task, preset, int(s), protocol.version)
-                for s in seeds]
+        return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
     finally:
         venv.close()
     return [score_rollout(records[i]["physics"], impedance, method=method.name, task=task,
