@@ -19,6 +19,7 @@ import os
 import platform
 import resource
 import time
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -134,17 +135,19 @@ def training_env(kwargs: dict[str, Any], n_envs: int, seed: int) -> Any:
     return env
 
 
-def per_env_schedule(hyperparams: dict[str, Any], n_envs: int) -> dict[str, Any]:
-    """``hyperparams`` for ``n_envs`` parallel envs with the same learning per agent step:
-    the file's ``train_freq`` (vector steps between updates) and ``gradient_steps`` are set so
-    that the updates per collected transition and the transitions between two update
-    rounds stay those of one env (``train_freq`` f, ``gradient_steps`` g -> f' =
-    max(1, f // n_envs) vector steps, g' = g f' n_envs / f updates: TD3's 4 and 4 become 1 and
-    4 with 4 envs). Off-policy algorithms only (PPO's rollout is per env already)."""
+def per_env_schedule(hyperparams: dict[str, Any], n_envs: int,
+                     update_ratio: float | None = None) -> dict[str, Any]:
+    """``hyperparams`` for ``n_envs`` parallel envs, with ``update_ratio`` gradient updates
+    per collected transition (agent step; default: the file's ``gradient_steps`` /
+    ``train_freq``, one env's learning per agent step). ``train_freq`` (vector steps between
+    update rounds) becomes f' = max(1, f // n_envs), so that the transitions between two
+    rounds stay about one env's, and ``gradient_steps`` g' = ratio f' n_envs: TD3's 4 and 4
+    become 1 and 4 with 4 envs, or 1 and 2 with ``update_ratio=0.5``. Off-policy algorithms
+    only (PPO's rollout is per env already)."""
     hp = {**hyperparams, "run": dict(hyperparams.get("run", {}), n_envs=int(n_envs)),
           "algorithm": dict(hyperparams.get("algorithm", {}))}
     algorithm = hp["algorithm"]
-    if n_envs == 1 or "n_steps" in algorithm:
+    if "n_steps" in algorithm or (n_envs == 1 and update_ratio is None):
         return hp
     freq = algorithm.get("train_freq", 1)
     steps = algorithm.get("gradient_steps", 1)
@@ -152,13 +155,18 @@ def per_env_schedule(hyperparams: dict[str, Any], n_envs: int) -> dict[str, Any]
         raise ValueError(f"--n-envs rescales an integer train_freq and a positive integer "
                          f"gradient_steps; the file has train_freq={freq!r}, "
                          f"gradient_steps={steps!r}")
+    ratio = Fraction(steps, freq) if update_ratio is None else Fraction(update_ratio)
+    if ratio <= 0:
+        raise ValueError(f"update_ratio must be > 0 (gradient updates per agent step), "
+                         f"got {update_ratio!r}")
     new_freq = max(1, freq // n_envs)
-    updates = steps * new_freq * n_envs
-    if updates % freq:
-        raise ValueError(f"--n-envs {n_envs}: train_freq={freq} and gradient_steps={steps} "
-                         f"have no schedule with the same updates per transition; choose "
-                         f"n_envs dividing train_freq")
-    algorithm["train_freq"], algorithm["gradient_steps"] = new_freq, updates // freq
+    updates = ratio * new_freq * n_envs
+    if updates.denominator != 1:
+        raise ValueError(f"--n-envs {n_envs}: {float(ratio):g} updates per transition "
+                         f"need {float(updates):g} gradient steps per round of "
+                         f"train_freq={new_freq}; choose n_envs and --update-ratio whose "
+                         f"product with train_freq is a whole number")
+    algorithm["train_freq"], algorithm["gradient_steps"] = new_freq, int(updates)
     return hp
 
 
@@ -338,6 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parallel training envs in one vectorised residual env (one batched "
                         "world and base); train_freq and gradient_steps are rescaled to the "
                         "same updates per agent step (default: the file's run.n_envs)")
+    p.add_argument("--update-ratio", type=float, default=None,
+                   help="gradient updates per agent step (collected transition); default: "
+                        "the file's gradient_steps / train_freq (TD3: 1). With --n-envs 4, "
+                        "0.5 gives train_freq 1 and gradient_steps 2")
     p.add_argument("--verbose", type=int, default=0)
     ex.add_arguments(p)
     return p
@@ -434,7 +446,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.n_envs is not None:
             check_range("--n-envs", args.n_envs, 1, 64, integer=True,
                         why=" (parallel training envs)")
-            hp = per_env_schedule(hp, args.n_envs)
+        if args.n_envs is not None or args.update_ratio is not None:
+            hp = per_env_schedule(hp, int(hp.get("run", {}).get("n_envs", 1))
+                                  if args.n_envs is None else args.n_envs, args.update_ratio)
         # here too, not only in train(): a --seeds run would fail in its workers
         check_env_kwargs(run_env_kwargs(hp, args.env_kwargs, args.no_base))
         if args.seeds is not None:

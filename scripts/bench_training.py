@@ -4,11 +4,12 @@ Times ``model.learn`` of the round-1 impedance residual (``agents/hyperparams/
 td3_impedance.yaml``) for ``--steps`` agent steps after ``--warmup`` steps of the prior
 (the replay buffer's start), once on ``make_vec_env`` of one residual env (every shipped
 run) and once on the vectorised residual env with ``--n-envs`` envs and the rescaled
-schedule (:func:`agents.train.per_env_schedule`: the same gradient updates per agent step),
-alternating repeat by repeat; prints the median agent steps per second of each and their
-ratio, and writes them to ``--json``.
+schedule (:func:`agents.train.per_env_schedule`: the same gradient updates per agent step,
+or ``--update-ratio`` updates per agent step), alternating repeat by repeat; prints the
+median agent steps per second of each and their ratio, and writes them to ``--json``.
 
     python scripts/bench_training.py --n-envs 4 --steps 3000 --repeats 3
+    python scripts/bench_training.py --n-envs 4 --update-ratio 0.5   # half the updates
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 
-def _rate(n_envs: int, steps: int, warmup: int) -> float:
+def _rate(n_envs: int, steps: int, warmup: int, update_ratio: float | None = None) -> float:
     import torch
 
     from agents.train import (
@@ -36,7 +37,7 @@ def _rate(n_envs: int, steps: int, warmup: int) -> float:
 
     torch.set_num_threads(1)
     hp = per_env_schedule(load_hyperparams("td3", "agents/hyperparams/td3_impedance.yaml"),
-                          n_envs)
+                          n_envs, update_ratio)
     hp["algorithm"]["learning_starts"] = warmup
     kwargs = run_env_kwargs(hp, {}, False)
     env = training_env(kwargs, n_envs, seed=0)
@@ -55,6 +56,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--steps", type=int, default=3000, help="timed agent steps")
     parser.add_argument("--warmup", type=int, default=1000, help="agent steps before timing")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--update-ratio", type=float, default=None,
+                        help="gradient updates per agent step of the --n-envs arm (default: "
+                             "one env's, 1 for TD3; the one-env arm always keeps the file's)")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
     rates: dict[str, list[float]] = {"one_env": [], f"n_envs_{args.n_envs}": []}
@@ -62,11 +66,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         order = [1, args.n_envs] if k % 2 == 0 else [args.n_envs, 1]
         for n in order:
             key = "one_env" if n == 1 else f"n_envs_{args.n_envs}"
-            rates[key].append(_rate(n, args.steps, args.warmup))
+            rates[key].append(_rate(n, args.steps, args.warmup,
+                                     None if n == 1 else args.update_ratio))
             print(f"repeat {k}: {key} {rates[key][-1]:.1f} agent steps/s", flush=True)
     medians = {key: statistics.median(v) for key, v in rates.items()}
     out = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
            "load": os.getloadavg(), "steps": args.steps, "warmup": args.warmup,
+           "update_ratio": args.update_ratio,
            "rates": rates, "medians": medians,
            "ratio": medians[f"n_envs_{args.n_envs}"] / medians["one_env"]}
     print(json.dumps(out, indent=2))

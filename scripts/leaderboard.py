@@ -11,6 +11,14 @@ runs ``affenv-eval --protocol v1 --methods ... --out results/leaderboard_v1`` (r
 that last part, from the shipped records). ``--add`` keeps the shipped records of every
 method it does not run: a new method costs its own episodes (and AFFTCFIC's and the
 Oracle's, which every run scores and which must reproduce the shipped records exactly).
+
+    python scripts/leaderboard.py --import docs/residual_round2/protocol_v1_jump_start.json \
+        --rename runs/round2/td3_jump_start_seed0/best/best_model.zip=td3-jump-start-seed0
+
+adds records scored earlier under another name (a run folder's checkpoint, since shipped
+under ``agents/pretrained/``) without scoring them again: each renamed method's first seed
+of every task and preset is scored anew under its new name and must reproduce the imported
+record exactly (every field but the wall time).
 """
 
 from __future__ import annotations
@@ -50,6 +58,32 @@ def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecor
     return [r for r in old if r.method not in methods] + new
 
 
+def imported(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord], int]:
+    """The records of ``path`` whose method ``renames`` (``OLD=NEW``) names, renamed to NEW,
+    and the number of episodes checked: NEW's first seed of every task and preset, scored
+    now, must give the imported record (all but ``wall_seconds``)."""
+    import dataclasses
+
+    from affenv.benchmark.scoring import score_episode
+
+    mapping = dict(pair.split("=", 1) for pair in renames)
+    _, _, records = read_scores(path)
+    unknown = set(mapping) - {r.method for r in records}
+    if unknown:
+        raise SystemExit(f"--rename: {sorted(unknown)} not among {path}'s methods")
+    new = [dataclasses.replace(r, method=mapping[r.method]) for r in records
+           if r.method in mapping]
+    first: dict[tuple[str, str, str], EpisodeRecord] = {}
+    for r in sorted(new, key=lambda r: r.seed):
+        first.setdefault((r.method, r.task, r.preset), r)
+    for r in first.values():
+        again = EpisodeRecord.from_dict(score_episode(r.method, r.task, r.preset, r.seed))
+        if dataclasses.replace(again, wall_seconds=r.wall_seconds) != r:
+            raise SystemExit(f"{r.method} {r.task} {r.preset} seed {r.seed}: scored now "
+                             f"{again}, imported {r}; not the same method")
+    return new, len(first)
+
+
 def per_method_minutes(records: list[EpisodeRecord]) -> str:
     """What one method's full protocol costs: the sum of its episodes' wall times."""
     total: dict[str, float] = {}
@@ -70,7 +104,16 @@ def main() -> int:
                         help="keep the shipped records of the methods not run")
     parser.add_argument("--no-run", action="store_true",
                         help="rewrite the outputs from the shipped records")
+    parser.add_argument("--import", dest="import_path", type=Path, default=None,
+                        help="a scores.json of methods scored earlier under other names")
+    parser.add_argument("--rename", nargs="+", default=[], metavar="OLD=NEW",
+                        help="with --import: the methods to add and their shipped names")
     args = parser.parse_args()
+    if args.import_path is not None:
+        if not args.rename or args.methods or args.no_run:
+            parser.error("--import takes --rename OLD=NEW ... and neither --methods nor "
+                         "--no-run")
+        return import_records(args.protocol, args.import_path, args.rename, args.out)
     if args.add and not args.methods:
         parser.error("--add needs --methods: the methods to add or to score again")
     methods = args.methods or sorted(registered())
@@ -100,7 +143,36 @@ def main() -> int:
         RUNS.write_text(json.dumps(runs, indent=1) + "\n")
         write_scores(LEADERBOARD_FILES[args.protocol], get_protocol(args.protocol), records,
                      True)
-    for path in write_figures(args.out, records):  # drawn anew: --no-run redraws them
+    write_outputs(records, runs, args.out, args.protocol)
+    return 0
+
+
+def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> int:
+    """``--import``: the shipped records with ``path``'s renamed methods added, logged as a
+    run whose note says that its episodes were imported, not scored again."""
+    start = time.perf_counter()
+    new, checked = imported(path, renames)
+    records = add_to_shipped(protocol, new)
+    runs = json.loads(RUNS.read_text()) if RUNS.is_file() else []
+    names = sorted({r.method for r in new})
+    command = (f"python scripts/leaderboard.py --import "
+               f"{os.path.relpath(path.resolve(), ROOT)} --rename {' '.join(renames)}")
+    runs.append({"command": command, "methods": names, "episodes": len(new),
+                 "seconds": round(time.perf_counter() - start), "workers": 1,
+                 "machine": f"{platform.processor() or platform.machine()}, "
+                            f"{os.cpu_count()} cores", "date": time.strftime("%Y-%m-%d"),
+                 "note": f"imported, not scored again: {checked} of the episodes scored anew "
+                         f"under the shipped names reproduced the imported records"})
+    RUNS.write_text(json.dumps(runs, indent=1) + "\n")
+    write_scores(LEADERBOARD_FILES[protocol], get_protocol(protocol), records, True)
+    write_outputs(records, runs, out, protocol)
+    return 0
+
+
+def write_outputs(records: list[EpisodeRecord], runs: list[dict], out: Path,
+                  protocol: str) -> None:
+    """docs/leaderboard.md's block and figures from ``records`` and the run log."""
+    for path in write_figures(out, records):  # drawn anew: --no-run redraws them
         shutil.copyfile(path, ROOT / "docs" / f"leaderboard_{path.name}")
     made = "; then ".join(
         f"`{run['command']}`: {run['episodes']} episodes in {run['seconds'] / 60:.0f} min on "
@@ -115,8 +187,7 @@ def main() -> int:
         "![performance profile](leaderboard_performance_profile.png)", "",
         "![ratios to AFFTCFIC](leaderboard_ratios.png)"])
     write_marked_block(PAGE, block, "leaderboard")
-    print(f"wrote {PAGE}, {LEADERBOARD_FILES[args.protocol]}")
-    return 0
+    print(f"wrote {PAGE}, {LEADERBOARD_FILES[protocol]}")
 
 if __name__ == "__main__":
     raise SystemExit(main())

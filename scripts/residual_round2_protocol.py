@@ -1,14 +1,16 @@
-"""Residual round 2 on protocol v1: design B's three seeds (the validation-selected
-checkpoints, ``runs/round2/td3_jump_start_seed<N>/best/best_model.zip`` with the run's
+"""Residual round 2 on protocol v1: one configuration's three seeds (the validation-selected
+checkpoints, ``runs/round2/td3_<design>_seed<N>/best/best_model.zip`` with the run's
 ``config.json`` beside it) scored on every episode of v1, then compared with the shipped
 leaderboard's AFFTCFIC and ConstantGains records (the same episodes, identical by
 construction) and ranked with the leaderboard.
 
-    python scripts/residual_round2_protocol.py            # score (resumable), then report
-    python scripts/residual_round2_protocol.py --report   # the report of a finished run
+    python scripts/residual_round2_protocol.py                 # design B (jump_start)
+    python scripts/residual_round2_protocol.py --design prior_kept --workers 1
+    python scripts/residual_round2_protocol.py --report        # the report of a finished run
 
-Scores: ``docs/residual_round2/protocol_v1_jump_start.json``. About 16 min of wall time on
-the 2 cores (2 worker processes, the agents' batched path), 2,406 episodes.
+Scores: ``docs/residual_round2/protocol_v1_<design>.json``; the methods are named
+``<design with dashes>-seed<N>``. About 16 min of wall time per design on the 2 cores
+(2 worker processes, the agents' batched path), 2,406 episodes.
 """
 
 from __future__ import annotations
@@ -20,10 +22,13 @@ import shutil
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SCORES = ROOT / "docs" / "residual_round2" / "protocol_v1_jump_start.json"
 
 
-def run(store: Path) -> None:
+def scores_path(design: str) -> Path:
+    return ROOT / "docs" / "residual_round2" / f"protocol_v1_{design}.json"
+
+
+def run(design: str, store: Path, workers: int) -> None:
     from affenv.benchmark.protocol import get_protocol
     from affenv.benchmark.scoring import score, write_scores
     from affenv.execution import Execution
@@ -31,23 +36,25 @@ def run(store: Path) -> None:
     v1 = get_protocol("v1")
     methods = []
     for seed in range(3):
-        run_dir = ROOT / "runs" / "round2" / f"td3_jump_start_seed{seed}"
+        run_dir = ROOT / "runs" / "round2" / f"td3_{design}_seed{seed}"
         shutil.copy(run_dir / "config.json", run_dir / "best" / "config.json")
-        methods.append(f"runs/round2/td3_jump_start_seed{seed}/best/best_model.zip")
+        methods.append(f"runs/round2/td3_{design}_seed{seed}/best/best_model.zip")
     records = score(methods, v1, v1.episodes(),
-                    Execution(backend="processes", workers=2, resume=True, progress=False),
+                    Execution(backend="processes", workers=workers, resume=True,
+                              progress=False),
                     store=store)
-    write_scores(SCORES, v1, records, complete=False)
+    write_scores(scores_path(design), v1, records, complete=False)
 
 
-def report() -> str:
+def report(design: str) -> str:
     from affenv.benchmark.leaderboard import shipped, table
     from affenv.benchmark.protocol import EpisodeRecord
     from affenv.benchmark.scorecard import compare
 
-    data = json.loads(SCORES.read_text())
+    data = json.loads(scores_path(design).read_text())
     ours = [EpisodeRecord.from_dict(r) for r in data["records"]]
-    ours = [dataclasses.replace(r, method="jump-start-seed" + r.method.split("seed")[1][0])
+    stem = design.replace("_", "-")
+    ours = [dataclasses.replace(r, method=f"{stem}-seed" + r.method.split("seed")[1][0])
             for r in ours]
     records = shipped("v1") + ours
     names = sorted({r.method for r in ours})
@@ -84,13 +91,19 @@ def report() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--design", default="jump_start",
+                        help="the run folders' stem after td3_ (jump_start, prior_kept, "
+                             "impedance_60k, ...)")
     parser.add_argument("--report", action="store_true", help="report only (no episode)")
-    parser.add_argument("--store", type=Path, default=ROOT / "results" / "round2_protocol_B"
-                        / ".jobs", help="the job store (an interrupted run resumes from it)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes")
+    parser.add_argument("--store", type=Path, default=None,
+                        help="the job store (an interrupted run resumes from it; default "
+                             "results/round2_protocol_<design>/.jobs)")
     args = parser.parse_args(argv)
+    store = args.store or ROOT / "results" / f"round2_protocol_{args.design}" / ".jobs"
     if not args.report:
-        run(args.store)
-    print(report())
+        run(args.design, store, args.workers)
+    print(report(args.design))
     return 0
 
 

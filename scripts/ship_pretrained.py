@@ -8,8 +8,12 @@ weights and optimiser state; SB3 never saves the replay buffer into it) becomes
 ``agents/pretrained/<prefix>-seed<N>/model.zip``, beside a ``config.json`` with the
 algorithm, the resolved residual-env kwargs (what ``make_env`` rebuilds), the training
 command, its cost and the validation cost of the chosen model. ``index.json`` lists every
-shipped agent and names the recommended one: the lowest validation cost of all (validation
-seeds, never a test seed).
+shipped agent with its validation cost (validation seeds, never a test seed) and names the
+recommended one: the highest headline score of protocol v1 among the shipped agents on the
+shipped leaderboard (docs/leaderboard.md), whichever kind it is. A newly shipped agent
+joins the leaderboard with ``scripts/leaderboard.py --add`` (or ``--import``); then
+
+    python scripts/ship_pretrained.py          # no run: choose the recommended agent again
 """
 
 from __future__ import annotations
@@ -61,11 +65,32 @@ def ship(run: Path, name: str) -> dict:
     return entry
 
 
+def recommend(agents: list[str]) -> tuple[str, dict[str, float]]:
+    """The agent of ``agents`` with the highest headline score on the shipped v1
+    leaderboard, and that score; agents not on it are named and left out."""
+    from affenv.benchmark.leaderboard import shipped
+    from affenv.benchmark.scorecard import headline
+
+    records = shipped("v1")
+    scored = {r.method for r in records}
+    missing = [a for a in agents if a not in scored]
+    if missing:
+        print(f"not on the leaderboard (add them with scripts/leaderboard.py --add): "
+              f"{missing}")
+    scores = headline(records)
+    ranked = sorted((a for a in agents if a in scored), key=lambda a: -scores[a]["iqm"])
+    if not ranked:
+        raise SystemExit("no shipped agent is on the leaderboard: nothing to recommend")
+    return ranked[0], scores[ranked[0]]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("runs", nargs="+", type=Path)
-    p.add_argument("--prefix", required=True, help="agent names are <prefix>-seed<N>")
+    p.add_argument("runs", nargs="*", type=Path)
+    p.add_argument("--prefix", default=None, help="agent names are <prefix>-seed<N>")
     args = p.parse_args(argv)
+    if args.runs and not args.prefix:
+        p.error("shipping runs needs --prefix")
     shipped = []
     for run in args.runs:
         seed = json.loads((run / "config.json").read_text())["seed"]
@@ -73,9 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     index_path = PRETRAINED / "index.json"
     index = json.loads(index_path.read_text()) if index_path.is_file() else {"agents": {}}
     index["agents"].update({e["name"]: e["validation_cost"] for e in shipped})
-    best = min(index["agents"], key=index["agents"].get)
+    best, score = recommend(sorted(index["agents"]))
     index.update(recommended=best,
-                 why="the lowest validation cost (seeds 20000-20009) of all shipped agents")
+                 why=f"the highest headline score of protocol v1 among the shipped agents "
+                     f"on the shipped leaderboard: {score['iqm']:.1f} [{score['low']:.1f}, "
+                     f"{score['high']:.1f}]")
     index_path.write_text(json.dumps(index, indent=1) + "\n")
     for e in shipped:
         print(f"{e['name']}: validation cost {e['validation_cost']:.3f} at step "

@@ -639,9 +639,9 @@ def test_paired_comparison():
 LEARN_SEEDS = TEST_SEEDS[:10]
 
 
-def small_recommended(steps_scale=1.0):
-    """The recommended configuration, small: 4 s episodes, a shorter warm-up and burn-in,
-    a faster actor."""
+def small_impedance_residual():
+    """The shipped impedance-residual configuration (td3_impedance.yaml), small: 4 s
+    episodes, a shorter warm-up and burn-in, a faster actor."""
     from agents.train import load_hyperparams, resolve_env_kwargs
 
     hp = load_hyperparams("td3", Path(__file__).parents[1] / "agents" / "hyperparams"
@@ -666,7 +666,7 @@ def improves_on_base(policy, kwargs, base_results):
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_small_recommended_agent_improves_on_base_and_negative_control_fails():
+def test_small_impedance_residual_improves_on_base_and_negative_control_fails():
     """Residual TD3 on the impedance space (small) beats AFFTCFIC on held-out seeds; the
     same training with the reward's sign flipped (it learns to raise the cost) fails the
     same check, so the check measures what was learned."""
@@ -674,7 +674,7 @@ def test_small_recommended_agent_improves_on_base_and_negative_control_fails():
 
     from agents.train import make_model
 
-    hp, kwargs = small_recommended()
+    hp, kwargs = small_impedance_residual()
     base = evaluate_on_seeds(base_kwargs_of(kwargs), ZeroPolicy(6), LEARN_SEEDS)
     control_env = TransformReward(gym.make("affenv/ArmWallResidual-v0", **kwargs),
                                   lambda r: -r)
@@ -711,6 +711,26 @@ def test_shipped_agents_load_and_rebuild_their_env():
         folder = pretrained.PRETRAINED_DIR / name
         assert (folder / "model.zip").stat().st_size < 2_000_000
         assert not list(folder.glob("*replay*"))
+
+
+def test_shipped_agent_info_says_what_each_agent_is():
+    from agents import pretrained
+
+    infos = [pretrained.info(name) for name in pretrained.names()]
+    assert [i.name for i in infos if i.recommended] == [pretrained.recommended()]
+    for i in infos:
+        cfg = pretrained.config(i.name)
+        scratch = cfg["env_kwargs"].get("base", "AFFTCFIC") is None
+        assert (i.kind, i.base) == (("scratch", None) if scratch else ("residual", "AFFTCFIC"))
+        assert i.residual == cfg["env_kwargs"]["residual"]
+        assert i.action_space.startswith({"impedance": "ImpedanceGains",
+                                          "force": "Force"}[i.residual])
+        assert ("constant_correction" in cfg["env_kwargs"]) == i.action_space.startswith(
+            "ForceOnConstantGains")
+        assert i.training_seed == cfg["training_seed"]
+        assert 0 < i.selected_at_step <= i.agent_steps == cfg["total_timesteps"]
+    with pytest.raises(ValueError, match="no shipped agent"):
+        pretrained.info("no-such-agent")
 
 
 def test_constant_gain_file_is_tuned_and_is_the_zero_action_of_its_env():

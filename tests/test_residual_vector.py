@@ -97,6 +97,23 @@ def test_vectorised_residual_env_scope():
         envs.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
 
 
+def test_per_env_schedule_keeps_or_sets_the_updates_per_agent_step():
+    from agents.train import load_hyperparams, per_env_schedule
+
+    hp = load_hyperparams("td3", "agents/hyperparams/td3_impedance.yaml")  # 4 and 4
+    def schedule(n_envs, ratio=None):
+        algorithm = per_env_schedule(hp, n_envs, ratio)["algorithm"]
+        return algorithm["train_freq"], algorithm["gradient_steps"]
+
+    assert [schedule(1), schedule(2), schedule(4), schedule(8)] == [(4, 4), (2, 4), (1, 4),
+                                                                    (1, 8)]
+    assert [schedule(4, 0.5), schedule(1, 0.5), schedule(2, 0.25)] == [(1, 2), (4, 2), (2, 1)]
+    with pytest.raises(ValueError, match="whole number"):
+        schedule(3, 0.5)
+    with pytest.raises(ValueError, match="update_ratio must be > 0"):
+        schedule(4, 0.0)
+
+
 def test_training_on_the_vectorised_env_equals_training_on_make_vec_env():
     """TD3 on GymnasiumVecEnv(vectorised residual env) and on SB3's make_vec_env of the
     single envs (DummyVecEnv + Monitor), same seeds: the same transitions, so the same

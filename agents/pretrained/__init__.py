@@ -3,6 +3,7 @@
     from agents import pretrained
 
     pretrained.names()                       # the shipped agents
+    pretrained.info("td3-impedance-seed1")   # kind, base, action space, steps, seed
     model, make_env = pretrained.load()      # the recommended one
     env = make_env(scenario="hard")          # "train", "nominal", "easy", "medium", "hard"
     base = make_env(scenario="hard", base_only=True)   # the same env, the base alone
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +57,52 @@ def config(name: str) -> dict[str, Any]:
     if not (folder / "model.zip").is_file():
         raise ValueError(f"no shipped agent {name!r}; shipped: {names()}")
     return json.loads((folder / "config.json").read_text())
+
+
+@dataclass(frozen=True)
+class AgentInfo:
+    """What a shipped agent is (:func:`info`)."""
+
+    name: str
+    #: ``"residual"`` (a correction on top of ``base``) or ``"scratch"`` (no base: the
+    #: action is the whole command)
+    kind: str
+    #: the base controller (a :data:`baselines.CONTROLLERS` name), None from scratch
+    base: str | None
+    #: the residual env's ``residual=`` mode (``"force"`` or ``"impedance"``)
+    residual: str
+    #: the action space part, as its repr (its class, bounds and centre gains)
+    action_space: str
+    #: the SB3 algorithm (``agents.algorithms.ALGORITHMS`` key)
+    algo: str
+    #: agent steps trained (the run's budget, or where a stopped run ended)
+    agent_steps: int
+    #: the agent step of the validation-selected checkpoint that is shipped
+    selected_at_step: int
+    #: the training seed (``affenv-train --seed``)
+    training_seed: int
+    #: the mean cost per agent step on the validation seeds at ``selected_at_step``
+    validation_cost: float
+    #: whether :func:`recommended` names it
+    recommended: bool
+
+
+def info(name: str) -> AgentInfo:
+    """What the shipped agent ``name`` is, read from the env its configuration builds (the
+    base and the action space as the residual env resolves them) and its ``config.json``."""
+    cfg = config(name)
+    env = env_maker(cfg["env_kwargs"])(duration=0.1)
+    try:
+        env_cfg = env.unwrapped.config()
+    finally:
+        env.close()
+    return AgentInfo(
+        name=name, kind="scratch" if env_cfg["base"] is None else "residual",
+        base=env_cfg["base"], residual=env_cfg["residual"],
+        action_space=env_cfg["action_space"], algo=cfg["algo"],
+        agent_steps=int(cfg["total_timesteps"]), selected_at_step=int(cfg["selected_at_step"]),
+        training_seed=int(cfg["training_seed"]), validation_cost=float(cfg["validation_cost"]),
+        recommended=name == _index().get("recommended"))
 
 
 def env_maker(env_kwargs: dict[str, Any]) -> Callable[..., gym.Env]:
