@@ -42,6 +42,8 @@ INFO_RANGE = slice(OBSERVATION_SIZE, N_VALUES)
 INFO_SLICES = {key: slice(OBSERVATION_SIZE + 2 * i, OBSERVATION_SIZE + 2 * i + 2)
                for i, key in enumerate(INFO_KEYS)}
 assert 2 * len(OBSERVATION_KEYS) == OBSERVATION_SIZE
+#: the info entries' rows of ``values.reshape(-1, 2)``
+INFO_ROWS = slice(OBSERVATION_SIZE // 2, None)
 #: ``pack_values(buffer, offset, *values)`` writes the values as native float64 into a
 #: writable buffer (a numpy array) at byte ``offset``: the same doubles as ``np.fromiter``,
 #: at 0.4 of its cost (measured with callgrind, docs/performance.md).
@@ -76,6 +78,24 @@ class StepRecord(NamedTuple):
     in_contact: bool
     saturated: bool
     failure: str | None
+
+
+def step_info(values: np.ndarray, t: float, in_contact: bool, saturated: bool,
+              failure: str | None) -> dict[str, Any]:
+    """A step's ``info`` from its values (a float64 array of :data:`N_VALUES`): a ``(2,)``
+    row view per :data:`INFO_KEYS` entry (no copy), then the simulated time ``t`` (s),
+    whether the end-effector is in contact, whether an action or torque was clipped, and
+    why the episode failed (or ``None``). The single env's ``step`` and the vectorised
+    residual env's inner steps build their ``info`` here."""
+    # strict=False: the lengths match by construction, and zip's strict check on an array
+    # iterator costs 0.7 us per step.
+    info: dict[str, Any] = dict(zip(INFO_KEYS, values.reshape(-1, 2)[INFO_ROWS],
+                                    strict=False))
+    info["t"] = t
+    info["in_contact"] = in_contact
+    info["saturated"] = saturated
+    info["failure"] = failure
+    return info
 
 
 def info_value(values: tuple[float, ...], key: str) -> tuple[float, float]:

@@ -44,7 +44,7 @@ from numba import njit
 from affenv.envs.batched import BatchedGroup, batchable
 from affenv.envs.vector import call_each
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_KEYS, INFO_SLICES, StepBatch
+from affenv.record import INFO_SLICES, StepBatch, step_info
 from affenv.rollout import Rollout
 from agents.residual_env import ArmResidualEnv, PhysicsTrace
 from baselines import CONTROLLERS
@@ -129,11 +129,8 @@ class _Run:
 def _inner_info(batch: StepBatch, i: int, failure: str | None) -> dict[str, Any]:
     """Row ``i``'s inner-env ``info`` of the physics step just taken, as the inner env's
     ``step`` builds it (:meth:`ArmContactEnv.step_outputs`)."""
-    rows = batch.values[i].reshape(-1, 2)[OBSERVATION_SIZE // 2:]
-    info: dict[str, Any] = dict(zip(INFO_KEYS, rows, strict=True))
     t, in_contact, saturated, tracking, effort = batch.scalars[i].tolist()
-    info["t"], info["in_contact"], info["saturated"] = t, bool(in_contact), bool(saturated)
-    info["failure"] = failure
+    info = step_info(batch.values[i], t, bool(in_contact), bool(saturated), failure)
     info["reward_tracking"], info["reward_effort"] = tracking, effort
     return info
 

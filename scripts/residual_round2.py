@@ -65,6 +65,10 @@ def references(config: dict[str, Any]) -> dict[str, float]:
     return out
 
 
+#: the agent steps at which the table compares configurations at equal budgets
+AT_STEPS = (20_000, 40_000, 60_000)
+
+
 def summarise(runs: dict[str, list[Path]], refs: dict[str, float]) -> dict[str, Any]:
     """Per configuration: the table's numbers (see the module)."""
     from agents.learning_curves import area_under_curve, budget_to_reach, validation_curve
@@ -91,6 +95,9 @@ def summarise(runs: dict[str, list[Path]], refs: dict[str, float]) -> dict[str, 
                                        for r in reports],
             "area_under_curve": mean_ci(aucs), "area_under_curve_per_seed": aucs,
             "steps_to_constant_gains": reach,
+            "validation_cost_at": {
+                step: mean_ci([float(cost[list(steps).index(step)]) for steps, cost in curves])
+                for step in AT_STEPS if all(step in steps for steps, _ in curves)},
             "final_validation_cost": mean_ci([cost[-1] for _, cost in curves]),
             "best_validation_cost": mean_ci([cost.min() for _, cost in curves]),
             "safety_logged": logged,
@@ -111,14 +118,17 @@ def markdown(table: dict[str, Any], refs: dict[str, float]) -> str:
         return format_estimate(pair[0], pair[1], spec=spec)
 
     lines = ["| configuration | seeds | agent steps | CPU min (train + validation) | "
-             "area under the curve | steps to the constant gains | final validation cost | "
-             "best validation cost |", "|" + "---|" * 8]
+             "area under the curve | steps to the constant gains | validation cost at "
+             "20,000 / 40,000 / 60,000 steps | final validation cost | best validation cost |",
+             "|" + "---|" * 9]
     for name, t in table.items():
         cpu = np.mean(t["train_cpu_minutes"]) + np.mean(t["validation_cpu_minutes"])
         reach = ", ".join("never" if r is None else f"{r:,}" for r in t["steps_to_constant_gains"])
+        at = " / ".join(est(t["validation_cost_at"][k]) if k in t["validation_cost_at"]
+                        else "-" for k in AT_STEPS)
         lines.append(f"| {name} | {len(t['seeds'])} | {t['agent_steps']:,} | "
                      f"{format_number(cpu, spec='.0f')} | {est(t['area_under_curve'])} | "
-                     f"{reach} | {est(t['final_validation_cost'])} | "
+                     f"{reach} | {at} | {est(t['final_validation_cost'])} | "
                      f"{est(t['best_validation_cost'])} |")
     lines += ["", "| configuration | training episodes | failures | peak contact force (N) | "
               "episodes above 100 N | total training cost per seed |", "|" + "---|" * 6]

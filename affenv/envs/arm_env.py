@@ -36,7 +36,7 @@ from affenv.human import HumanProfile
 from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_KEYS, N_VALUES, ArmEpisode, ArmState, StepRecord, pack_values
+from affenv.record import N_VALUES, ArmEpisode, ArmState, StepRecord, pack_values, step_info
 from affenv.scenarios import (
     NOMINAL,
     Scenario,
@@ -53,7 +53,6 @@ from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
 # The info rows of the values, as pairs (see affenv.record).
-_INFO_ROWS = slice(OBSERVATION_SIZE // 2, None)
 #: The pivots open only when the integration blows up; checking them costs a few pymunk
 #: calls, so every this many physics steps (joint speeds are checked every step).
 PIVOT_CHECK_EVERY = 10
@@ -451,15 +450,8 @@ class ArmContactEnv(gym.Env):
         if values is None:
             values = np.empty(N_VALUES)
             pack_values(values, 0, *self.state_values())
-        # strict=False: the lengths match by construction, and zip's strict check on an
-        # array iterator costs 0.7 us per step.
-        info: dict[str, Any] = dict(zip(INFO_KEYS, values.reshape(-1, 2)[_INFO_ROWS],
-                                        strict=False))
-        info["t"] = self._step_count * self.dt_physics
-        info["in_contact"] = self._in_contact
-        info["saturated"] = self._actuators.saturated
-        info["failure"] = self._failure
-        return info
+        return step_info(values, self._step_count * self.dt_physics, self._in_contact,
+                         self._actuators.saturated, self._failure)
 
     def _validate_action(self, action: Any) -> tuple[float, float]:
         if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
