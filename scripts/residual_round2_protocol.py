@@ -35,10 +35,13 @@ def run(design: str, store: Path, workers: int) -> None:
 
     v1 = get_protocol("v1")
     methods = []
-    for seed in range(3):
-        run_dir = ROOT / "runs" / "round2" / f"td3_{design}_seed{seed}"
+    folders = sorted((ROOT / "runs" / "round2").glob(f"td3_{design}_seed*"),
+                     key=lambda f: int(f.name.rsplit("_seed", 1)[1]))
+    if not folders:
+        raise SystemExit(f"no run folder runs/round2/td3_{design}_seed<N>")
+    for run_dir in folders:
         shutil.copy(run_dir / "config.json", run_dir / "best" / "config.json")
-        methods.append(f"runs/round2/td3_{design}_seed{seed}/best/best_model.zip")
+        methods.append(f"runs/round2/{run_dir.name}/best/best_model.zip")
     records = score(methods, v1, v1.episodes(),
                     Execution(backend="processes", workers=workers, resume=True,
                               progress=False),
@@ -54,8 +57,8 @@ def report(design: str) -> str:
     data = json.loads(scores_path(design).read_text())
     ours = [EpisodeRecord.from_dict(r) for r in data["records"]]
     stem = design.replace("_", "-")
-    ours = [dataclasses.replace(r, method=f"{stem}-seed" + r.method.split("seed")[1][0])
-            for r in ours]
+    ours = [dataclasses.replace(r, method=f"{stem}-seed" + r.method.split("_seed")[1]
+                                .split("/")[0]) for r in ours]
     records = shipped("v1") + ours
     names = sorted({r.method for r in ours})
     vs_base, vs_const = compare(records, "AFFTCFIC"), compare(records, "ConstantGains")
