@@ -155,7 +155,8 @@ def per_env_schedule(hyperparams: dict[str, Any], n_envs: int,
         raise ValueError(f"--n-envs rescales an integer train_freq and a positive integer "
                          f"gradient_steps; the file has train_freq={freq!r}, "
                          f"gradient_steps={steps!r}")
-    ratio = Fraction(steps, freq) if update_ratio is None else Fraction(update_ratio)
+    # from the decimal text: Fraction(0.1) is the binary float's 3602879701896397/2**55
+    ratio = Fraction(steps, freq) if update_ratio is None else Fraction(str(update_ratio))
     if ratio <= 0:
         raise ValueError(f"update_ratio must be > 0 (gradient updates per agent step), "
                          f"got {update_ratio!r}")

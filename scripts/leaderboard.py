@@ -30,6 +30,7 @@ import platform
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 from affenv.benchmark import cli
 from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped, table
@@ -84,6 +85,17 @@ def imported(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord], int]:
     return new, len(first)
 
 
+def run_entry(command: str, methods: Any, episodes: int, start: float, workers: int,
+              note: str | None = None) -> dict[str, Any]:
+    """One entry of docs/leaderboard_runs.json: the command, its methods and episodes, the
+    seconds since ``start`` (``time.perf_counter``), the workers, the machine, the date."""
+    run = {"command": command, "methods": sorted(methods), "episodes": episodes,
+           "seconds": round(time.perf_counter() - start), "workers": workers,
+           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+           "date": time.strftime("%Y-%m-%d")}
+    return run if note is None else {**run, "note": note}
+
+
 def per_method_minutes(records: list[EpisodeRecord]) -> str:
     """What one method's full protocol costs: the sum of its episodes' wall times."""
     total: dict[str, float] = {}
@@ -134,11 +146,7 @@ def main() -> int:
         if not complete:
             raise SystemExit("the leaderboard needs the full protocol")
         records = add_to_shipped(protocol, scored) if args.add else scored
-        run = {"command": command, "methods": sorted(methods), "episodes": len(scored),
-               "seconds": round(time.perf_counter() - start),
-               "workers": args.workers or os.cpu_count(),
-               "machine": f"{platform.processor() or platform.machine()}, "
-                          f"{os.cpu_count()} cores", "date": time.strftime("%Y-%m-%d")}
+        run = run_entry(command, methods, len(scored), start, args.workers or os.cpu_count())
         runs = ([] if not args.add else runs) + [run]
         RUNS.write_text(json.dumps(runs, indent=1) + "\n")
         write_scores(LEADERBOARD_FILES[args.protocol], get_protocol(args.protocol), records,
@@ -154,15 +162,12 @@ def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> 
     new, checked = imported(path, renames)
     records = add_to_shipped(protocol, new)
     runs = json.loads(RUNS.read_text()) if RUNS.is_file() else []
-    names = sorted({r.method for r in new})
+    names = {r.method for r in new}
     command = (f"python scripts/leaderboard.py --import "
                f"{os.path.relpath(path.resolve(), ROOT)} --rename {' '.join(renames)}")
-    runs.append({"command": command, "methods": names, "episodes": len(new),
-                 "seconds": round(time.perf_counter() - start), "workers": 1,
-                 "machine": f"{platform.processor() or platform.machine()}, "
-                            f"{os.cpu_count()} cores", "date": time.strftime("%Y-%m-%d"),
-                 "note": f"imported, not scored again: {checked} of the episodes scored anew "
-                         f"under the shipped names reproduced the imported records"})
+    runs.append(run_entry(command, names, len(new), start, 1,
+                          note=f"imported, not scored again: {checked} of the episodes scored "
+                               f"anew under the shipped names reproduced the imported records"))
     RUNS.write_text(json.dumps(runs, indent=1) + "\n")
     write_scores(LEADERBOARD_FILES[protocol], get_protocol(protocol), records, True)
     write_outputs(records, runs, out, protocol)

@@ -108,6 +108,7 @@ def test_per_env_schedule_keeps_or_sets_the_updates_per_agent_step():
     assert [schedule(1), schedule(2), schedule(4), schedule(8)] == [(4, 4), (2, 4), (1, 4),
                                                                     (1, 8)]
     assert [schedule(4, 0.5), schedule(1, 0.5), schedule(2, 0.25)] == [(1, 2), (4, 2), (2, 1)]
+    assert schedule(10, 0.1) == (1, 1)  # a decimal ratio, not its binary float
     with pytest.raises(ValueError, match="whole number"):
         schedule(3, 0.5)
     with pytest.raises(ValueError, match="update_ratio must be > 0"):

@@ -52,7 +52,6 @@ from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
 
 __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
-# The info rows of the values, as pairs (see affenv.record).
 #: The pivots open only when the integration blows up; checking them costs a few pymunk
 #: calls, so every this many physics steps (joint speeds are checked every step).
 PIVOT_CHECK_EVERY = 10

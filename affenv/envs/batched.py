@@ -45,6 +45,7 @@ from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.envs.vector import call_each
 from affenv.model import kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import ArmEpisode, StepBatch
@@ -598,8 +599,6 @@ class BatchedGroup:
         return tuple(env.render() for env in self.envs)
 
     def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
-        from affenv.envs.vector import call_each
-
         self._draws.rewind_all()  # a caller may read or use the generators
         return call_each(self.envs, name, args, kwargs)
 
