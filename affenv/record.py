@@ -107,6 +107,63 @@ Pair = tuple[float, float]
 Quad = tuple[float, float, float, float]
 
 
+@dataclass(slots=True)
+class StepState:
+    """The single environment's state after its last physics step: one mutable record with
+    named fields, written by its step (act, simulate, observe, score) and by ``reset``, and
+    read by :meth:`values` (what ``step``, the vector env, the residual env and the
+    renderer build their outputs from) and :meth:`ArmContactEnv.arm_state`. The batched
+    vector env keeps the same quantities for N arms in ``affenv.envs.batched.STATE``. SI
+    units, base frame.
+
+    Attributes:
+        q, dq: the plant's joint angles (rad) and rates (rad/s).
+        x, xdot, jacobian: the end-effector's position (m), velocity (m/s) and Jacobian
+            ``(J11, J12, J21, J22)`` (m) from ``q`` with the nominal link lengths.
+        desired: ``(x_d, xdot_d, xddot_d)`` now; reference: ``(x_r, xdot_r, xddot_r)``.
+        tau_e: the force the end-effector exerts (N, true).
+        obs_q, obs_dq, obs_x, obs_xdot, tau_e_measured: what the sensors report.
+        tau, torque: the Cartesian force (N) and joint torques (N m) last applied.
+        in_contact: the end-effector touches the wall or is pushed.
+        steps: physics steps since reset.
+        reward_terms: the last step's ``(tracking, effort)`` reward terms.
+        failure: why the episode failed, or ``None``.
+        last_values: the last finite :meth:`values` (what a failed step reports).
+    """
+
+    q: Pair = (0.0, 0.0)
+    dq: Pair = (0.0, 0.0)
+    x: Pair = (0.0, 0.0)
+    xdot: Pair = (0.0, 0.0)
+    jacobian: Quad = (1.0, 0.0, 0.0, 1.0)
+    desired: tuple[Pair, Pair, Pair] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    reference: tuple[Pair, Pair, Pair] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    tau_e: Pair = (0.0, 0.0)
+    obs_q: Pair = (0.0, 0.0)
+    obs_dq: Pair = (0.0, 0.0)
+    obs_x: Pair = (0.0, 0.0)
+    obs_xdot: Pair = (0.0, 0.0)
+    tau_e_measured: Pair = (0.0, 0.0)
+    tau: Pair = (0.0, 0.0)
+    torque: Pair = (0.0, 0.0)
+    in_contact: bool = False
+    steps: int = 0
+    reward_terms: Pair = (0.0, 0.0)
+    failure: str | None = None
+    last_values: tuple[float, ...] = ()
+
+    def values(self) -> tuple[float, ...]:
+        """The values as plain floats, in the order of :data:`VALUE_KEYS`."""
+        x_d, xdot_d, xddot_d = self.desired
+        x_r, xdot_r, xddot_r = self.reference
+        tau_e_measured = self.tau_e_measured
+        return (*self.obs_x, *self.obs_xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d,
+                *xddot_d, *tau_e_measured, *self.obs_q, *self.obs_dq,
+                *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d, *tau_e_measured,
+                *self.tau, *self.torque, *self.x, *self.xdot, *self.tau_e,
+                *self.q, *self.dq)
+
+
 class ArmState(NamedTuple):
     """Everything an arm environment's next step depends on, by name: what
     :meth:`ArmContactEnv.arm_state` returns between steps (the batched vector env copies an

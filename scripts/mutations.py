@@ -28,7 +28,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- the list
     Mutation(
         "contact_force_sign", "affenv/envs/arm_env.py",
-        "self._tau_e = (-cx, -cy)", "self._tau_e = (cx, cy)",
+        "state.tau_e = (-cx, -cy)", "state.tau_e = (cx, cy)",
         "tau_e reported as the force on the arm instead of the force the arm exerts"),
     Mutation(
         "impedance_damping_stiffness_swapped", "affenv/impedance.py",

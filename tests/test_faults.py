@@ -322,7 +322,8 @@ def test_snapshot_before_any_reset_and_after_a_failure_is_exact():
     while not terminated:
         *_, terminated, _, info = env.step(np.array([1e6, -1e6], np.float32))
     clone = pickle.loads(pickle.dumps(env))
-    assert clone._failure == env._failure and clone._last_values == env._last_values
+    assert clone.arm_state().failure == env.arm_state().failure is not None
+    assert clone._state.last_values == env._state.last_values
     with pytest.raises(RuntimeError, match="reset"):
         clone.step(np.zeros(2, np.float32))
 

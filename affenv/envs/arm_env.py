@@ -36,7 +36,15 @@ from affenv.human import HumanProfile
 from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import N_VALUES, ArmEpisode, ArmState, StepRecord, pack_values, step_info
+from affenv.record import (
+    N_VALUES,
+    ArmEpisode,
+    ArmState,
+    StepRecord,
+    StepState,
+    pack_values,
+    step_info,
+)
 from affenv.scenarios import (
     NOMINAL,
     Scenario,
@@ -255,7 +263,7 @@ class ArmContactEnv(gym.Env):
     @property
     def time(self) -> float:
         """Simulated time since reset, in s."""
-        return self._step_count * self.dt_physics
+        return self._state.steps * self.dt_physics
 
     # ------------------------------------------------------------------ the parts' settings
     @property
@@ -351,36 +359,37 @@ class ArmContactEnv(gym.Env):
         self._task.reset()
         self._actuators.reset()
         self._sensors.reset()
-        self._step_count = 0
-        self._tau_e = (0.0, 0.0)
-        self._tau = (0.0, 0.0)
-        self._in_contact = False
-        self._failure: str | None = None
-        self._reward_terms = (0.0, 0.0)
-        self._read_state()
-        self._ref = self._task.reference_state(self._desired)
-        self._measure()
-        # The last finite values: what a failed step reports as its observation.
-        self._last_values = self.state_values()
+        # The one record of the per-step state (affenv.record.StepState), made afresh.
+        state = self._state = StepState()
+        self._read_state(state)
+        state.reference = self._task.reference_state(state.desired)
+        self._measure(state)
+        state.last_values = state.values()
 
-    def _read_state(self) -> None:
+    def _read_state(self, state: StepState) -> None:
         """The plant's true joint state, end-effector state and Jacobian, and the desired
-        state at the current time."""
+        state at the current time, into ``state``."""
         q1, q2, dq1, dq2 = self._world.joint_state()
         l1, l2 = self._link_lengths
-        self._q = (q1, q2)
-        self._dq = (dq1, dq2)
+        state.q = (q1, q2)
+        state.dq = (dq1, dq2)
         x, y, vx, vy, j11, j12, j21, j22 = kinematics_scalar(q1, q2, dq1, dq2, l1, l2)
-        self._x = (x, y)
-        self._xdot = (vx, vy)
-        self._jac = (j11, j12, j21, j22)
-        self._desired = self._task.trajectory(self._step_count * self.dt_physics)
+        state.x = (x, y)
+        state.xdot = (vx, vy)
+        state.jacobian = (j11, j12, j21, j22)
+        state.desired = self._task.trajectory(state.steps * self.dt_physics)
 
-    def _measure(self) -> None:
-        """What the sensors report now (:class:`affenv.sensors.Sensors`)."""
-        (self._obs_q, self._obs_dq, self._obs_x, self._obs_xdot,
-         self._tau_e_measured) = self._sensors.read(self._q, self._dq, self._x, self._xdot,
-                                                    self._tau_e, self)
+    def _measure(self, state: StepState) -> None:
+        """What the sensors report now (:class:`affenv.sensors.Sensors`), into ``state``;
+        the true values when the scenario leaves the sensors unperturbed."""
+        if not self._sensors.perturbed:
+            state.obs_q, state.obs_dq = state.q, state.dq
+            state.obs_x, state.obs_xdot = state.x, state.xdot
+            state.tau_e_measured = state.tau_e
+            return
+        (state.obs_q, state.obs_dq, state.obs_x, state.obs_xdot,
+         state.tau_e_measured) = self._sensors.read(state.q, state.dq, state.x, state.xdot,
+                                                    state.tau_e, self)
 
     def _apply_scenario(self, scenario: Scenario) -> None:
         """Make ``scenario`` the plant, sensors, actuators and contact of the next episode."""
@@ -406,27 +415,26 @@ class ArmContactEnv(gym.Env):
 
     def state_values(self) -> tuple[float, ...]:
         """The current values as plain floats, in the order of
-        :data:`affenv.record.VALUE_KEYS`: the 22 observed entries, then the reference,
-        the force reading, tau, torque and the true x, xdot, tau_e, q, qdot."""
-        x_d, xdot_d, xddot_d = self._desired
-        x_r, xdot_r, xddot_r = self._ref
-        tau_e_measured = self._tau_e_measured
-        return (*self._obs_x, *self._obs_xdot, *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d,
-                *xddot_d, *tau_e_measured, *self._obs_q, *self._obs_dq,
-                *x_r, *xdot_r, *xddot_r, *x_d, *xdot_d, *xddot_d, *tau_e_measured,
-                *self._tau, *self._actuators.torque, *self._x, *self._xdot, *self._tau_e,
-                *self._q, *self._dq)
+        :data:`affenv.record.VALUE_KEYS` (:meth:`affenv.record.StepState.values`): the 22
+        observed entries, then the reference, the force reading, tau, torque and the true
+        x, xdot, tau_e, q, qdot."""
+        return self._state.values()
 
     def arm_state(self) -> ArmState:
-        """The state the next step starts from, by name (:class:`affenv.record.ArmState`)."""
-        actuators = self._actuators
+        """The state the next step starts from, by name (:class:`affenv.record.ArmState`):
+        the step record's fields with the actuators' and sensors' delay lines."""
+        state, actuators = self._state, self._actuators
         return ArmState(
-            self._q, self._dq, self._x, self._xdot, self._jac, self._obs_q, self._obs_dq,
-            self._obs_x, self._obs_xdot, self._tau_e, self._tau_e_measured, self._desired,
-            self._task.reference.offset, self._ref, self._tau, actuators.torque,
-            actuators.command_jacobian, actuators.unclipped, actuators.saturated,
-            self._in_contact, self._step_count, self._reward_terms, self._failure,
-            actuators.pending, self._sensors.pending, self.start_joint_state)
+            q=state.q, dq=state.dq, x=state.x, xdot=state.xdot, jacobian=state.jacobian,
+            obs_q=state.obs_q, obs_dq=state.obs_dq, obs_x=state.obs_x,
+            obs_xdot=state.obs_xdot, tau_e=state.tau_e, tau_e_measured=state.tau_e_measured,
+            desired=state.desired, offset=self._task.reference.offset,
+            reference=state.reference, tau=state.tau, torque=state.torque,
+            command_jacobian=actuators.command_jacobian, unclipped=actuators.unclipped,
+            saturated=actuators.saturated, in_contact=state.in_contact, steps=state.steps,
+            reward_terms=state.reward_terms, failure=state.failure,
+            commands=actuators.pending, samples=self._sensors.pending,
+            start_joint_state=self.start_joint_state)
 
     def episode(self) -> ArmEpisode:
         """The current episode's configuration (:class:`affenv.record.ArmEpisode`)."""
@@ -442,15 +450,16 @@ class ArmContactEnv(gym.Env):
 
     def _last_observation(self) -> np.ndarray:
         """The observation (float32) of the last finite values."""
-        return np.array(self._last_values[:OBSERVATION_SIZE], dtype=np.float32)
+        return np.array(self._state.last_values[:OBSERVATION_SIZE], dtype=np.float32)
 
     def _info(self, values: np.ndarray | None = None) -> dict[str, Any]:
         """Named float64 quantities: row views of one array (one allocation per step)."""
         if values is None:
             values = np.empty(N_VALUES)
             pack_values(values, 0, *self.state_values())
-        return step_info(values, self._step_count * self.dt_physics, self._in_contact,
-                         self._actuators.saturated, self._failure)
+        state = self._state
+        return step_info(values, state.steps * self.dt_physics, state.in_contact,
+                         self._actuators.saturated, state.failure)
 
     def _validate_action(self, action: Any) -> tuple[float, float]:
         if type(action) is np.ndarray and action.shape == (2,):  # the common case, inline
@@ -558,10 +567,11 @@ class ArmContactEnv(gym.Env):
         """One environment step, the public step contract: hold the action for
         ``frame_skip`` physics steps, then score it (see :class:`StepRecord`)."""
         values, reward, terminated, truncated = self._advance(action)
+        state = self._state
         # self.time inline: the property call costs 0.5 % of a vector env step
-        return StepRecord(values, reward, terminated, truncated, *self._reward_terms,
-                          self._step_count * self.dt_physics, self._in_contact,
-                          self._actuators.saturated, self._failure)
+        return StepRecord(values, reward, terminated, truncated, *state.reward_terms,
+                          state.steps * self.dt_physics, state.in_contact,
+                          self._actuators.saturated, state.failure)
 
     def step_outputs(self, record: StepRecord) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation and ``info`` that :meth:`step` returns, for the ``record`` of the
@@ -578,7 +588,7 @@ class ArmContactEnv(gym.Env):
         else:
             obs = self._last_observation()  # the last finite observation
             info = self._failure_info()
-        info["reward_tracking"], info["reward_effort"] = self._reward_terms
+        info["reward_tracking"], info["reward_effort"] = self._state.reward_terms
         return obs, info
 
     def _advance(self, action: Any) -> tuple[tuple[float, ...] | None, float, bool, bool]:
@@ -595,8 +605,9 @@ class ArmContactEnv(gym.Env):
                 a0, a1 = self._validate_action(action)
         else:
             a0, a1 = self._validate_action(action)
-        if self._failure is not None:
-            raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
+        state = self._state
+        if state.failure is not None:
+            raise RuntimeError(f"step() called after the episode failed ({state.failure}); "
                                f"call reset()")
         log = self._action_log  # for exact snapshots (__setstate__ replays it)
         log.append(a0)
@@ -604,71 +615,78 @@ class ArmContactEnv(gym.Env):
         actuators = self._actuators
         held = actuators.hold(a0, a1)
         world = self._world
-        joint_torques = actuators.joint_torques
-        sensors = self._sensors
-        follow = self._task.follow
         dt = self.dt_physics
         external = None
         for _ in range(self.frame_skip):
-            applied = joint_torques(held[0], held[1], self._jac)
+            # act
+            applied = actuators.joint_torques(held[0], held[1], state.jacobian)
             if self._pushed:
-                external = self._external_force(self._step_count * dt)
-            world.step(applied[0], applied[1], external, (*self._x, *self._xdot))
-            self._step_count += 1
-            cx, cy = world.contact_force
-            # tau_e: force the end-effector exerts on its surroundings (reaction to what
-            # the wall and the human apply to it), the sign of the paper's eq. (1).
-            if external is None:
-                self._tau_e = (-cx, -cy)
-                self._in_contact = world.in_contact
-            else:
-                self._tau_e = (-(cx + external[0]), -(cy + external[1]))
-                self._in_contact = world.in_contact or external != (0.0, 0.0)
-            self._read_state()
-            if sensors.perturbed:
-                self._measure()
-            else:  # the sensors pass the true values through
-                self._obs_q, self._obs_dq = self._q, self._dq
-                self._obs_x, self._obs_xdot = self._x, self._xdot
-                self._tau_e_measured = self._tau_e
-            self._ref = follow(self._tau_e_measured, dt, self._desired)
-            dq1, dq2 = self._dq
-            # Only the joint speeds every step (NaN fails the test too); the rest of the
-            # state is checked for finiteness in _score and the pivots every few steps.
-            pivots = self._step_count % PIVOT_CHECK_EVERY == 0
-            if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
-                     and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
-                self._failure = world.diverged(*self._q, dq1, dq2, check_pivots=pivots)
-                if self._failure is not None:
-                    break
-        self._tau = actuators.cartesian_force(held)
-        return self._score()
+                external = self._external_force(state.steps * dt)
+            # simulate
+            world.step(applied[0], applied[1], external, (*state.x, *state.xdot))
+            state.steps += 1
+            # observe
+            self._sense_contact(state, world.contact_force, world.in_contact, external)
+            self._read_state(state)
+            self._measure(state)
+            state.reference = self._task.follow(state.tau_e_measured, dt, state.desired)
+            if self._diverged(state):
+                break
+        state.tau = actuators.cartesian_force(held)
+        state.torque = actuators.torque
+        return self._score(state)
 
-    def _score(self) -> tuple[tuple[float, ...] | None, float, bool, bool]:
+    @staticmethod
+    def _sense_contact(state: StepState, contact_force: tuple[float, float],
+                       wall_contact: bool, external: tuple[float, float] | None) -> None:
+        """``tau_e``, the force the end-effector exerts on its surroundings (the reaction to
+        what the wall and the human apply to it: the sign of the paper's eq. (1)), and the
+        contact flag."""
+        cx, cy = contact_force
+        if external is None:
+            state.tau_e = (-cx, -cy)
+            state.in_contact = wall_contact
+        else:
+            state.tau_e = (-(cx + external[0]), -(cy + external[1]))
+            state.in_contact = wall_contact or external != (0.0, 0.0)
+
+    def _diverged(self, state: StepState) -> bool:
+        """Whether the plant diverged at this physics step (the reason into ``state``). Only
+        the joint speeds every step (NaN fails the test too); the rest of the state is
+        checked for finiteness in :meth:`_score` and the pivots every few steps."""
+        dq1, dq2 = state.dq
+        pivots = state.steps % PIVOT_CHECK_EVERY == 0
+        if (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
+                and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED and not pivots):
+            return False
+        state.failure = self._world.diverged(*state.q, dq1, dq2, check_pivots=pivots)
+        return state.failure is not None
+
+    def _score(self, state: StepState) -> tuple[tuple[float, ...] | None, float, bool, bool]:
         """The values, reward, termination and truncation after a step."""
-        values: tuple[float, ...] | None = self.state_values()
-        terminated = self._failure is not None
+        values: tuple[float, ...] | None = state.values()
+        terminated = state.failure is not None
         # A sum of floats is finite only if every term is (or it overflowed: also bad).
         if not terminated and not math.isfinite(sum(values)):
-            self._failure = "non-finite observation"
+            state.failure = "non-finite observation"
             terminated = True
         if terminated:
             values = None  # diverged or not finite: the caller reports the last observation
         else:
-            self._last_values = values
+            state.last_values = values
         task = self._task
-        tracking, effort = task.reward_terms(self._x, self._ref[0], self._tau)
+        tracking, effort = task.reward_terms(state.x, state.reference[0], state.tau)
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
-            self._failure = "non-finite reward"
+            state.failure = "non-finite reward"
             terminated = True
         if terminated:
             reward = task.failure_reward
-        self._reward_terms = (tracking if math.isfinite(tracking) else task.failure_reward,
+        state.reward_terms = (tracking if math.isfinite(tracking) else task.failure_reward,
                               effort if math.isfinite(effort) else 0.0)
-        t = self._step_count * self.dt_physics
+        t = state.steps * self.dt_physics
         truncated = (not terminated) and task.truncated(t, self.dt_physics)
-        if self.render_mode is not None and self._step_count % self._trace_every == 0:
+        if self.render_mode is not None and state.steps % self._trace_every == 0:
             self._record_traces()
         return values, float(reward), terminated, truncated
 
@@ -682,8 +700,8 @@ class ArmContactEnv(gym.Env):
     # ------------------------------------------------------------------ rendering
     def _record_traces(self) -> None:
         if self.render_mode is not None:
-            self.traces[0].append(self._desired[0])
-            self.traces[1].append(self._ref[0])
+            self.traces[0].append(self._state.desired[0])
+            self.traces[1].append(self._state.reference[0])
 
     def render(self):
         if self.render_mode is None:
@@ -783,5 +801,6 @@ def _same_episode_state(env: ArmContactEnv, state: dict[str, Any]) -> bool:
     if (rng is None) != (pickled_rng is None) or (
             rng is not None and rng.bit_generator.state != pickled_rng.bit_generator.state):
         return False
-    return (env._step_count == state["_step_count"] and env._failure == state["_failure"]
-            and _same_floats(env._last_values, state["_last_values"]))
+    mine, theirs = env._state, state["_state"]
+    return (mine.steps == theirs.steps and mine.failure == theirs.failure
+            and _same_floats(mine.last_values, theirs.last_values))
