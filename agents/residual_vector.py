@@ -324,8 +324,9 @@ class ArmResidualVectorEnv(VectorEnv):
             residual = step.correction(rows.inner_obs, running)
             command = np.clip(rows.base + residual, -bound, bound)
             batch = group.advance(command, running)
-            run.residual[running] = residual[running]
-            run.n[running] += 1
+            # copyto with a mask: one pass, where a boolean gather and scatter are two
+            np.copyto(run.residual, residual, where=running[:, None])
+            run.n += running
             if batch.terminations.any():
                 for i in np.flatnonzero(running & batch.terminations).tolist():
                     run.terminated[i] = True
@@ -337,12 +338,8 @@ class ArmResidualVectorEnv(VectorEnv):
                        run.track, run.force, run.clipped)
             tau_e = values[:, _TE:_TE + 2]
             obs = values[:, :OBSERVATION_SIZE].astype(np.float32)
-            if running.all():  # the common case: no masks
-                rows.inner_obs[:] = obs
-                rows.t[:] = batch.scalars[:, 0]
-            else:
-                rows.inner_obs[running] = obs[running]
-                rows.t[running] = batch.scalars[running, 0]
+            np.copyto(rows.inner_obs, obs, where=running[:, None])
+            np.copyto(rows.t, batch.scalars[:, 0], where=running)
             # math.hypot, as the single env takes it (numpy's is the C library's); a row
             # without contact force adds nothing to its peak
             for i in np.flatnonzero(running & tau_e.any(axis=1)).tolist():
@@ -416,7 +413,7 @@ class ArmResidualVectorEnv(VectorEnv):
             self._base_failures(feed, running, run, before, batch)
             self.controller.set_row_state(np.arange(self.num_envs), before)
             command, _ = self.controller.predict(feed, episode_start=~running)
-        rows.base[running] = command[running].astype(np.float64)
+        np.copyto(rows.base, command, where=running[:, None])
         idle_rows = np.flatnonzero(idle)
         if idle_rows.size:  # an idle row's law must not advance
             self.controller.set_row_state(idle_rows, tuple(a[idle_rows] for a in before))

@@ -17,8 +17,9 @@ slow (about 50x: some 40 s per case).
 Cases (``--cases``): ``random`` (ArmWall-v0 through ``gym.make``, uniform actions of +-1000
 N), ``small`` (the same at +-20 N, as ``affenv-bench``'s cases), ``pd`` (PD in closed loop,
 ``predict`` included), ``human`` (ArmHuman-v0, +-1000 N), ``vector64`` (the native vector
-env, 64 envs, per env step) and ``residual`` (ArmWallResidual-v0 with AFFTCFIC inside, zero
-action, per physics step).
+env, 64 envs, per env step), ``residual`` (ArmWallResidual-v0 with AFFTCFIC inside, zero action, per
+physics step) and ``residual16`` (its vectorised env, ``gym.make_vec`` with 16 envs, zero
+action, per physics step of one env: the bench table's residual-vector row).
 """
 
 from __future__ import annotations
@@ -31,10 +32,11 @@ import tempfile
 import zlib
 from pathlib import Path
 
-CASES = ("random", "small", "pd", "human", "vector64", "residual")
+CASES = ("random", "small", "pd", "human", "vector64", "residual", "residual16")
 #: (steps counted, steps per unit reported) of each case
 _STEPS = {"random": (2000, 2000), "small": (2000, 2000), "pd": (2000, 2000),
-          "human": (2000, 2000), "vector64": (40, 40 * 64), "residual": (20, 20 * 20)}
+          "human": (2000, 2000), "vector64": (40, 40 * 64), "residual": (20, 20 * 20),
+          "residual16": (10, 10 * 20 * 16)}
 
 
 def _workload(case: str) -> None:
@@ -57,6 +59,17 @@ def _workload(case: str) -> None:
         zlib.crc32(b"start")
         for k in range(n):
             venv.step(actions[k + 5])
+        zlib.crc32(b"end")
+        return
+    if case == "residual16":
+        venv = gym.make_vec("affenv/ArmWallResidual-v0", num_envs=16)
+        zeros = np.zeros(venv.action_space.shape, np.float32)
+        venv.reset(seed=0)
+        for _ in range(3):
+            venv.step(zeros)
+        zlib.crc32(b"start")
+        for _ in range(n):
+            venv.step(zeros)
         zlib.crc32(b"end")
         return
     if case == "residual":
@@ -89,7 +102,8 @@ def _workload(case: str) -> None:
 
 
 def count(case: str, pythonpath: str | None) -> float:
-    """Instructions per step (per env step; per physics step for ``residual``)."""
+    """Instructions per step (per env step; per physics step of one env for the residual
+    cases)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         env = {**os.environ, "PYTHONHASHSEED": "0"}

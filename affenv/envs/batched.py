@@ -307,12 +307,17 @@ def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
 
 
 @_jit
-def score(state, config, active, values, previous):
+def score(state, config, active, values, previous, scalars, rewards):
     """The end of an environment step (:meth:`ArmContactEnv._score`): the Cartesian force
     the applied torques are worth, each arm's values row (the last finite observation and
-    finite info after a failure), the reward and its terms, termination and truncation."""
+    finite info after a failure), the reward and its terms, termination and truncation;
+    into ``scalars`` (n, 5) each row's ``t, in_contact, saturated, reward_tracking,
+    reward_effort`` and into ``rewards`` its reward (zeros for the idle rows)."""
     for i in range(state.shape[0]):
         if not active[i]:
+            rewards[i] = 0.0
+            for k in range(5):
+                scalars[i, k] = 0.0
             continue
         s, c = state[i], config[i]
         _cartesian_force(s, c)
@@ -346,6 +351,12 @@ def score(state, config, active, values, previous):
         s.reward_effort = effort if math.isfinite(effort) else 0.0
         s.terminated = terminated
         s.truncated = (not terminated) and s.steps * c.dt >= c.duration - 0.5 * c.dt
+        rewards[i] = s.reward
+        scalars[i, 0] = s.steps * c.dt
+        scalars[i, 1] = s.in_contact
+        scalars[i, 2] = s.saturated
+        scalars[i, 3] = s.reward_tracking
+        scalars[i, 4] = s.reward_effort
 
 
 @_jit
@@ -552,20 +563,13 @@ class BatchedGroup:
         pushed = np.flatnonzero(config["pushed"]).tolist()
         for _ in range(self.frame_skip):
             self._physics_step(running, noisy, pushed)
-        score(state, config, active, values, self.values)
+        scalars, rewards = np.empty((n, 5)), np.empty(n)
+        score(state, config, active, values, self.values, scalars, rewards)
         terminated = state["terminated"] & active
         truncated = state["truncated"] & active
         failures: list[str | None] = [None] * n
         for i in np.flatnonzero(terminated).tolist():
             failures[i] = FAILURES[int(state["failure"][i])].format(gap=state["gap"][i])
-        scalars = np.zeros((n, 5))
-        scalars[:, 0] = state["steps"] * self.dt
-        scalars[:, 1] = state["in_contact"]
-        scalars[:, 2] = state["saturated"]
-        scalars[:, 3] = state["reward_tracking"]
-        scalars[:, 4] = state["reward_effort"]
-        scalars[~active] = 0.0
-        rewards = np.where(active, state["reward"], 0.0)
         self.values = values
         return StepBatch(values, rewards, terminated, truncated, scalars, failures,
                          active.copy(), [])
