@@ -9,7 +9,9 @@
 - the task :class:`affenv.task.ImpedanceTask` (trajectory, impedance reference, reward and
   its terms, truncation).
 
-One step is :meth:`ArmContactEnv.advance`, which returns the public
+The state after each physics step is one record, :class:`affenv.record.StepState`, made
+by ``reset`` and written by the step's act, simulate, observe and score. One step is
+:meth:`ArmContactEnv.advance`, which returns the public
 :class:`affenv.record.StepRecord`; ``step``, the native vector env and the renderer
 read the environment through it and :meth:`ArmContactEnv.state_values`. The registered
 environments are thin subclasses, one per file: :mod:`affenv.envs.arm_wall`,
@@ -422,7 +424,9 @@ class ArmContactEnv(gym.Env):
 
     def arm_state(self) -> ArmState:
         """The state the next step starts from, by name (:class:`affenv.record.ArmState`):
-        the step record's fields with the actuators' and sensors' delay lines."""
+        the step record's fields, the actuators' last command Jacobian, clipping flags and
+        delay line, the sensors' delay line, the impedance reference's offset and the
+        joint state the episode started from."""
         state, actuators = self._state, self._actuators
         return ArmState(
             q=state.q, dq=state.dq, x=state.x, xdot=state.xdot, jacobian=state.jacobian,
