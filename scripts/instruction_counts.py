@@ -61,19 +61,9 @@ def _workload(case: str) -> None:
             venv.step(actions[k + 5])
         zlib.crc32(b"end")
         return
-    if case == "residual16":
-        venv = gym.make_vec("affenv/ArmWallResidual-v0", num_envs=16)
-        zeros = np.zeros(venv.action_space.shape, np.float32)
-        venv.reset(seed=0)
-        for _ in range(3):
-            venv.step(zeros)
-        zlib.crc32(b"start")
-        for _ in range(n):
-            venv.step(zeros)
-        zlib.crc32(b"end")
-        return
-    if case == "residual":
-        env = gym.make("affenv/ArmWallResidual-v0").unwrapped
+    if case in ("residual", "residual16"):  # zero actions; the vector env's are a batch
+        env = (gym.make_vec("affenv/ArmWallResidual-v0", num_envs=16) if case == "residual16"
+               else gym.make("affenv/ArmWallResidual-v0").unwrapped)
         env.reset(seed=0)
         zero = np.zeros(env.action_space.shape, np.float32)
         for _ in range(3):
