@@ -17,9 +17,9 @@ slow (about 50x: some 40 s per case).
 Cases (``--cases``): ``random`` (ArmWall-v0 through ``gym.make``, uniform actions of +-1000
 N), ``small`` (the same at +-20 N, as ``affenv-bench``'s cases), ``pd`` (PD in closed loop,
 ``predict`` included), ``human`` (ArmHuman-v0, +-1000 N), ``vector64`` (the native vector
-env, 64 envs, per env step), ``residual`` (ArmWallResidual-v0 with AFFTCFIC inside, zero action, per
-physics step) and ``residual16`` (its vectorised env, ``gym.make_vec`` with 16 envs, zero
-action, per physics step of one env: the bench table's residual-vector row).
+env, 64 envs, per env step), ``residual`` (ArmWallResidual-v0 with AFFTCFIC inside, zero
+action, per physics step) and ``residual16`` (its vectorised env, ``gym.make_vec`` with 16
+envs, zero action, per physics step of one env: the bench table's residual-vector row).
 """
 
 from __future__ import annotations

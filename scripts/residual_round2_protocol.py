@@ -28,6 +28,12 @@ def scores_path(design: str) -> Path:
     return ROOT / "docs" / "residual_round2" / f"protocol_v1_{design}.json"
 
 
+def seed_of(path: str) -> str:
+    """The training seed of a run folder's name or of a path inside it
+    (``..._seed<N>`` or ``..._seed<N>/...``)."""
+    return path.rsplit("_seed", 1)[1].split("/")[0]
+
+
 def run(design: str, store: Path, workers: int) -> None:
     from affenv.benchmark.protocol import get_protocol
     from affenv.benchmark.scoring import score, write_scores
@@ -36,7 +42,7 @@ def run(design: str, store: Path, workers: int) -> None:
     v1 = get_protocol("v1")
     methods = []
     folders = sorted((ROOT / "runs" / "round2").glob(f"td3_{design}_seed*"),
-                     key=lambda f: int(f.name.rsplit("_seed", 1)[1]))
+                     key=lambda f: int(seed_of(f.name)))
     if not folders:
         raise SystemExit(f"no run folder runs/round2/td3_{design}_seed<N>")
     for run_dir in folders:
@@ -57,8 +63,7 @@ def report(design: str) -> str:
     data = json.loads(scores_path(design).read_text())
     ours = [EpisodeRecord.from_dict(r) for r in data["records"]]
     stem = design.replace("_", "-")
-    ours = [dataclasses.replace(r, method=f"{stem}-seed" + r.method.split("_seed")[1]
-                                .split("/")[0]) for r in ours]
+    ours = [dataclasses.replace(r, method=f"{stem}-seed{seed_of(r.method)}") for r in ours]
     records = shipped("v1") + ours
     names = sorted({r.method for r in ours})
     vs_base, vs_const = compare(records, "AFFTCFIC"), compare(records, "ConstantGains")
