@@ -67,6 +67,12 @@ class Rollout:
         return float(self.t[-1] - self.t[0])
 
 
+class PolicyDiverged(FloatingPointError):
+    """The policy's ``predict`` raised ``FloatingPointError`` (its own state diverged): the
+    one floating-point error a scorer turns into a failed episode. The same error from the
+    environment's ``step`` is not this: it propagates as what it is, a bug."""
+
+
 def _diagnostics(policy: Any) -> dict[str, np.ndarray] | None:
     last = getattr(policy, "last", None)
     if not isinstance(last, dict):
@@ -88,7 +94,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
 
     The policy's ``predict`` receives each observation with ``episode_start`` set on the
     first step, as in stable-baselines3's ``evaluate_policy``. The ``info`` entries named in
-    ``sum_info`` are summed over the steps (``Rollout.info_sums``).
+    ``sum_info`` are summed over the steps (``Rollout.info_sums``). A
+    ``FloatingPointError`` of ``predict`` is raised as :class:`PolicyDiverged`.
     """
     obs, info = env.reset(seed=seed, options=options)
     reset_info = info
@@ -104,8 +111,11 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
     failure = None
     while True:
         t0 = time.perf_counter()
-        action, state = policy.predict(obs, state=state, episode_start=episode_start,
-                                       deterministic=True)
+        try:
+            action, state = policy.predict(obs, state=state, episode_start=episode_start,
+                                           deterministic=True)
+        except FloatingPointError as err:
+            raise PolicyDiverged(f"at step {steps + 1}: {err}") from err
         obs, reward, terminated, truncated, info = env.step(action)
         wall += time.perf_counter() - t0
         episode_start = np.array([False])

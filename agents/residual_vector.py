@@ -41,7 +41,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numba import njit
 
-from affenv.envs.batched import BatchedGroup, batchable
+from affenv.envs.batched import BatchedGroup, NotBatchable, batchable
 from affenv.envs.vector import call_each
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, StepBatch, step_info
@@ -159,7 +159,7 @@ class ArmResidualVectorEnv(VectorEnv):
         first = self.envs[0]
         reason = batchable(first.inner)
         if reason is not None:
-            raise ValueError(f"the vectorised residual env cannot batch these environments: "
+            raise NotBatchable(f"the vectorised residual env cannot batch these environments: "
                              f"{reason}; use vectorization_mode='sync'")
         self.group = BatchedGroup([env.inner for env in self.envs])
         self.controller = None
@@ -169,7 +169,7 @@ class ArmResidualVectorEnv(VectorEnv):
             try:
                 first.controller.row_state([0])
             except NotImplementedError as err:
-                raise ValueError(f"base={first.base_name!r}: {err}; the vectorised residual "
+                raise NotBatchable(f"base={first.base_name!r}: {err}; the vectorised residual "
                                  f"env needs a base with a compiled law (AFFTCFIC) or none; "
                                  f"use vectorization_mode='sync'") from None
             except IndexError:

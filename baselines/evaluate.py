@@ -43,7 +43,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
     parse_seeds,
     write_marked_block,
 )
-from affenv.rollout import Rollout
+from affenv.rollout import PolicyDiverged, Rollout
 from affenv.statistics import aggregate, cvar, paired_difference
 from baselines import CONTROLLERS, AFFTCFICConfig, Controller
 
@@ -193,7 +193,7 @@ def episode_job(controller: str, env_id: str, env_kwargs: dict[str, Any], seed: 
     method = Method(controller, partial(build_controller, controller))
     try:
         run = run_method_episode(method, env_id, env_kwargs, seed)
-    except FloatingPointError as err:  # the controller's own state diverged
+    except PolicyDiverged as err:  # the controller's own state diverged
         return {"metrics": {"failure": f"controller diverged: {err}", "seed": seed},
                 "rollout": None}
     rollout = run.episode

@@ -37,7 +37,7 @@ from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped, table
 from affenv.benchmark.methods import registered
 from affenv.benchmark.protocol import EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import BASE, TOP, write_figures
-from affenv.benchmark.scoring import read_scores, write_scores
+from affenv.benchmark.scores import read_scores, write_scores
 from affenv.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]

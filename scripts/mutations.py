@@ -248,4 +248,65 @@ MUTATIONS: tuple[Mutation, ...] = (
         "run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))",
         "run.peak_force = math.hypot(tau_e[0], tau_e[1])",
         "an agent step's peak contact force taken from its last physics step only"),
+    # ---------------------------------------------------------------- added: reliability (issue 32)
+    Mutation(
+        "failure_charges_failing_step", "affenv/benchmark/scoring.py",
+        "cut = slice(0, len(rollout.t) - 1)", "cut = slice(0, len(rollout.t))",
+        "a failed task-env episode charged the failing step's own (last finite) values"),
+    Mutation(
+        "failure_missing_one_step_short", "affenv/benchmark/protocol.py",
+        "missing = steps - completed if rollout.failure is not None else 0",
+        "missing = steps - completed - 1 if rollout.failure is not None else 0",
+        "the failure cost charged for one physics step fewer than the steps not completed"),
+    Mutation(
+        "batch_row_one_sample_short", "affenv/benchmark/scoring.py",
+        "length[i] = steps + 1", "length[i] = steps",
+        "a batch row's trace cut one sample before its end (a completed step lost)"),
+    Mutation(
+        "diverged_policy_charged_nothing", "affenv/benchmark/scoring.py",
+        "cost=protocol.failure_cost, cost_tracking=float(\"nan\")",
+        "cost=0.0, cost_tracking=float(\"nan\")",
+        "a policy that diverged charged nothing instead of the whole episode's failure cost"),
+    Mutation(
+        "single_episode_env_error_as_divergence", "affenv/benchmark/scoring.py",
+        "except PolicyDiverged as err:  # the policy's own state diverged",
+        "except FloatingPointError as err:  # the policy's own state diverged",
+        "a floating-point error of the environment (a bug) scored as the policy's failure"),
+    Mutation(
+        "batch_reruns_on_env_floating_point_error", "affenv/benchmark/scoring.py",
+        "            obs, _, terminated, truncated, info = venv.step(action)\n",
+        "            try:\n"
+        "                obs, _, terminated, truncated, info = venv.step(action)\n"
+        "            except FloatingPointError:\n"
+        "                return _one_at_a_time(method, task, preset, seeds, protocol)\n",
+        "a bug of the batched env hidden by a rerun one episode at a time"),
+    Mutation(
+        "residual_batch_falls_back_on_any_value_error", "affenv/benchmark/scoring.py",
+        "except NotBatchable:  # e.g. a base without per-row state",
+        "except ValueError:  # e.g. a base without per-row state",
+        "any error of the vectorised residual env's constructor hidden by the fallback"),
+    Mutation(
+        "scores_negative_cost_accepted", "affenv/benchmark/scores.py",
+        "if not (math.isfinite(r.cost) and r.cost >= 0):", "if not math.isfinite(r.cost):",
+        "a scores file with a negative cost ranked"),
+    Mutation(
+        "scores_duplicates_accepted", "affenv/benchmark/scores.py",
+        "if episode in seen:", "if episode in ():",
+        "a scores file with the same episode twice ranked"),
+    Mutation(
+        "scores_any_protocol_seed_for_nominal", "affenv/benchmark/scores.py",
+        "if r.seed not in seeds:", "if r.seed not in protocol.seeds:",
+        "the deterministic preset's other seeds accepted"),
+    Mutation(
+        "scores_failure_below_its_charge_accepted", "affenv/benchmark/scores.py",
+        "if r.cost < charge * (1 - 1e-12):", "if r.cost < 0:",
+        "a failed episode cheaper than the failure charge of its steps not completed ranked"),
+    Mutation(
+        "shipped_name_clash_dropped", "affenv/benchmark/leaderboard.py",
+        "if key not in ours_cost or not _same_cost(r.cost, ours_cost[key]):", "if False:",
+        "a user's method named as a shipped one silently replaced by the shipped records"),
+    Mutation(
+        "snapshot_layout_unchecked", "affenv/envs/arm_env.py",
+        "if layout != SNAPSHOT_LAYOUT:", "if False:",
+        "a snapshot of another layout loaded (and failing at the next step)"),
 )

@@ -27,7 +27,7 @@ import affenv  # noqa: F401
 from affenv.metrics import episode_metrics
 from affenv.observation import FIELD_SLICES
 from affenv.reporting import format_number, write_marked_block
-from affenv.rollout import run_episode
+from affenv.rollout import PolicyDiverged, run_episode
 from baselines import AFFTCFIC, AFIC, PD, AFFTCFICConfig, AFICConfig, Oracle
 
 WALLS: dict[str, dict[str, Any]] = {
@@ -86,7 +86,7 @@ def run(env_kwargs: dict[str, Any], factory: Callable[[gym.Env], Any]) -> dict[s
     controller = factory(env)
     try:
         rollout = run_episode(env, controller, seed=0)
-    except FloatingPointError as err:
+    except PolicyDiverged as err:
         return {"failure": f"controller state diverged: {err}"}
     m = episode_metrics(rollout, env.unwrapped.target_impedance)
     if "x_1c" in rollout.diagnostics:

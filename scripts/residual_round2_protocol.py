@@ -36,7 +36,8 @@ def seed_of(path: str) -> str:
 
 def run(design: str, store: Path, workers: int) -> None:
     from affenv.benchmark.protocol import get_protocol
-    from affenv.benchmark.scoring import score, write_scores
+    from affenv.benchmark.scores import write_scores
+    from affenv.benchmark.scoring import score
     from affenv.execution import Execution
 
     v1 = get_protocol("v1")

@@ -26,7 +26,7 @@ from affenv import execution as ex
 from affenv.execution import Job, run_jobs
 from affenv.metrics import episode_metrics
 from affenv.reporting import jsonable, parse_seeds, write_marked_block
-from affenv.rollout import run_episode
+from affenv.rollout import PolicyDiverged, run_episode
 from baselines import CONTROLLERS
 from baselines.evaluate import collect_evaluation, evaluation_jobs, write_table
 
@@ -48,7 +48,7 @@ def payload_job(controller: str, payload: float) -> dict[str, Any]:
         m = episode_metrics(rollout, impedance)
         return {"rms_error_after_2s": m["rms_error_after_2s"],
                 "peak_contact_force": m["peak_contact_force"], "failure": m["failure"]}
-    except FloatingPointError as err:
+    except PolicyDiverged as err:
         return {"rms_error_after_2s": float("nan"), "peak_contact_force": float("nan"),
                 "failure": f"controller diverged: {err}"}
     finally:

@@ -10,6 +10,7 @@ import pytest
 from baselines import bench
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_bench_tiny_run_writes_expected_json(tmp_path):
     cases = ["pymunk_floor", "armwall", "paired", "closed_loop", "residual"]
     if importlib.util.find_spec("mujoco") is not None:
@@ -35,6 +36,7 @@ def test_bench_tiny_run_writes_expected_json(tmp_path):
         assert report["summary"]["armwall_vs_reacher"] > 0
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 @pytest.mark.parametrize("n_envs", [4])
 def test_bench_batched_case_all_modes(n_envs):
     result = bench.run_case_in_subprocess("batched", steps=20, repeats=1, n_envs=n_envs)

@@ -71,6 +71,7 @@ def _python(code: str, **env: str) -> subprocess.CompletedProcess:
                           timeout=600, check=False)
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_compiled_code_is_cached_on_disk():
     """A fresh process loads the kernels from numba's cache instead of compiling them (the
     first call of a newcomer's first run compiles; later runs only load)."""

@@ -47,6 +47,7 @@ def test_import_affenv_and_baselines_does_not_load_ray():
     assert out.strip() == "[]"
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_processes_give_the_serial_results_whatever_the_order(tmp_path):
     jobs = sweep_jobs.episode_jobs()
     serial = sweep_jobs.comparable(run_jobs(jobs, Execution(progress=False)))
@@ -103,6 +104,7 @@ def test_resume_runs_only_the_unfinished_jobs(tmp_path, monkeypatch):
     assert sweep_jobs.runs(markers, "square0") == before[0] + 1
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_a_dead_worker_process_is_retried_and_nothing_is_lost(tmp_path):
     markers = tmp_path / "markers"
     jobs = [*_squares(markers, range(4)),
@@ -116,6 +118,7 @@ def test_a_dead_worker_process_is_retried_and_nothing_is_lost(tmp_path):
     assert all(sweep_jobs.runs(markers, f"square{x}") >= 2 for x in range(8))
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_a_worker_that_always_dies_fails_by_name_after_the_retries(tmp_path):
     jobs = [Job("doomed", sweep_jobs.die_always), *_squares(tmp_path / "m", range(3))]
     with pytest.raises(SweepError) as info:
@@ -125,6 +128,7 @@ def test_a_worker_that_always_dies_fails_by_name_after_the_retries(tmp_path):
     assert set(info.value.results) == {"square0", "square1", "square2"}
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_a_worker_killed_from_outside_is_retried(tmp_path):
     markers = tmp_path / "markers"
     jobs = [Job("killed", sweep_jobs.wait_to_be_killed, {"x": 6, "marker_dir": str(markers)}),
@@ -197,6 +201,7 @@ def test_affenv_train_refuses_execution_options_without_seeds(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_affenv_eval_interrupted_then_resumed_equals_an_uninterrupted_run(tmp_path,
                                                                         monkeypatch):
     from baselines.evaluate import JOBS_FOLDER, main

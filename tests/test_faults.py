@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import pickle
 import time
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -328,6 +329,28 @@ def test_snapshot_before_any_reset_and_after_a_failure_is_exact():
         clone.step(np.zeros(2, np.float32))
 
 
+def test_a_snapshot_of_another_layout_is_refused_at_load():
+    """A pickle made by affenv before the per-step record (layout 1, commit 95712e2: an
+    ArmWall-v0 five steps into seed 3) is refused when loaded, naming its layout and ours,
+    instead of warning and failing at the next step; a snapshot of today's layout says so."""
+    from affenv.envs.arm_env import SNAPSHOT_LAYOUT
+
+    old = (Path(__file__).parent / "data" / "snapshot_layout1_armwall.pkl").read_bytes()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused, not warned about
+        with pytest.raises(pickle.UnpicklingError,
+                           match=f"layout 1 .* reads layout {SNAPSHOT_LAYOUT} only"):
+            pickle.loads(old)
+    env = gym.make("affenv/ArmWall-v0").unwrapped
+    env.reset(seed=3)
+    state = env.__getstate__()
+    assert state["_snapshot_layout"] == SNAPSHOT_LAYOUT
+    state["_snapshot_layout"] = SNAPSHOT_LAYOUT + 1
+    clone = type(env).__new__(type(env))
+    with pytest.raises(pickle.UnpicklingError, match=f"layout {SNAPSHOT_LAYOUT + 1}"):
+        clone.__setstate__(state)
+
+
 def test_snapshot_of_a_modified_env_falls_back_with_a_warning():
     env = gym.make("affenv/ArmWall-v0").unwrapped
     env.reset(seed=0)
@@ -474,6 +497,7 @@ def test_readme_shows_a_figure_and_an_episode_gif():
         assert 20 <= image.info["duration"] <= 100
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_figures_drawn_in_parallel_equal_the_serial_ones(short_rollouts, tmp_path):
     """The main job draws Figs. 4-8 in forked processes: the same files, byte for byte."""
     from baselines.evaluate import write_figures
@@ -489,6 +513,7 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(short_rollouts, tmp_pat
         assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_the_main_job_runs_its_episodes_on_every_core(monkeypatch, tmp_path):
     """Without --backend/--workers affenv-eval runs one process per core (at most one per
     episode), serially for one episode or on one core; --workers 1 is serial."""

@@ -164,6 +164,7 @@ def test_pymunk_free_swing_matches_rk4():
     assert gap < 5e-5
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_pymunk_swing_error_is_first_order_in_dt():
     """For a lighter arm with a payload the gap is larger (3.2e-2 rad at 1e-3 s) but halves
     with dt (1.6e-2 rad at 5e-4 s): pymunk's semi-implicit Euler, not a modelling error."""

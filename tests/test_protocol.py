@@ -15,7 +15,8 @@ import pytest
 from affenv.benchmark import V1
 from affenv.benchmark.methods import resolve
 from affenv.benchmark.protocol import episode_cost
-from affenv.benchmark.scoring import read_scores, score_episode
+from affenv.benchmark.scores import read_scores
+from affenv.benchmark.scoring import score_episode
 
 ROOT = Path(__file__).resolve().parents[1]
 WALL, HUMAN = "affenv/ArmWall-v0", "affenv/ArmHuman-v0"
@@ -253,13 +254,12 @@ def test_headline_is_zero_for_afftcfic_and_hundred_for_the_oracle_and_robust_to_
 def test_leaderboard_ranks_a_users_scores_among_the_shipped_ones(tmp_path, monkeypatch, capsys):
     from affenv.benchmark import leaderboard
     from affenv.benchmark.protocol import V1
-    from affenv.benchmark.scoring import write_scores
+    from affenv.benchmark.scores import write_scores
 
     base = np.linspace(2.0, 6.0, 10)
     ours = _records("AFFTCFIC", base) + _records("Oracle", base / 4) + _records("PD", base * 2)
-    shipped = tmp_path / "leaderboard_v1.json"
-    write_scores(shipped, V1, ours, complete=True)
-    monkeypatch.setitem(leaderboard.LEADERBOARD_FILES, "v1", shipped)
+    # a subset stands for the shipped records (a file claiming to be complete is refused)
+    monkeypatch.setattr(leaderboard, "shipped", lambda protocol: ours)
     theirs = tmp_path / "mine.json"
     # the user's file holds their method and their own copies of the references
     write_scores(theirs, V1, _records("Mine", base / 3) + _records("AFFTCFIC", base)
@@ -285,7 +285,7 @@ def test_imported_records_are_renamed_only_if_the_new_name_reproduces_them(tmp_p
 
     import affenv.benchmark.scoring as scoring
     from affenv.benchmark.protocol import V1
-    from affenv.benchmark.scoring import write_scores
+    from affenv.benchmark.scores import write_scores
 
     spec = importlib.util.spec_from_file_location("leaderboard_script",
                                                   ROOT / "scripts" / "leaderboard.py")

@@ -127,6 +127,7 @@ def test_vector_env_bad_arguments():
         ArmVectorEnv(2, env_class=ArmWallResidualEnv)
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_vector_env_workers_match_one_process():
     """Two worker processes give the same results as one process (same seeds per env)."""
     kwargs = {"duration": 0.03, "scenario": "medium"}
@@ -198,6 +199,7 @@ def test_vector_env_call_get_set_attr():
         envs.close()
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_vector_env_errors_keep_workers_in_step():
     """A bad action is refused before any env steps; a worker's error reaches the caller and
     the next step still gets its own results."""
@@ -250,6 +252,7 @@ class _FailsInWorkers(affenv.envs.ArmWallEnv):
         super().__init__(**kwargs)
 
 
+@pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
 def test_vector_env_worker_errors_at_construction_and_after_close():
     with pytest.raises(KeyError, match="boom in worker"):
         ArmVectorEnv(2, env_class=_FailsInWorkers, num_workers=2)

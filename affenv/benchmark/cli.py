@@ -25,7 +25,8 @@ from affenv.benchmark.leaderboard import rank_user_scores
 from affenv.benchmark.methods import check, registered, resolve
 from affenv.benchmark.protocol import PROTOCOLS, get_protocol
 from affenv.benchmark.scorecard import BASE, TOP, write_figures, write_scorecard
-from affenv.benchmark.scoring import BATCH_SIZE, make_env, score, write_scores
+from affenv.benchmark.scores import write_scores
+from affenv.benchmark.scoring import BATCH_SIZE, make_env, score
 from affenv.reporting import parse_seeds
 
 

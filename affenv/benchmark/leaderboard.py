@@ -10,12 +10,13 @@ the same AFFTCFIC and Oracle records for every method.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 from affenv.benchmark.protocol import EpisodeRecord
 from affenv.benchmark.scorecard import BASE, TOP, compare, headline
-from affenv.benchmark.scoring import read_scores
+from affenv.benchmark.scores import read_scores
 from affenv.reporting import format_number as num
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -34,16 +35,40 @@ def shipped(protocol: str) -> list[EpisodeRecord]:
     return records
 
 
+#: a user's record of a shipped method's name is that method if its cost is ours within this
+#: (relative): the pinned costs' tolerance
+SAME_COST = 1e-9
+
+
+def _same_cost(a: float, b: float) -> bool:
+    return abs(a - b) <= SAME_COST * max(abs(a), abs(b))
+
+
 def merge(ours: list[EpisodeRecord], theirs: list[EpisodeRecord]
-          ) -> tuple[list[EpisodeRecord], int]:
-    """Our records and the user's methods on the user's episodes: ``(records, episodes)``.
-    The user's own AFFTCFIC, Oracle or other shipped method records are dropped for ours
-    (the same episodes give the same costs; ours are the reference)."""
+          ) -> tuple[list[EpisodeRecord], int, dict[str, str]]:
+    """Our records and the user's methods on the user's episodes: ``(records, episodes,
+    renamed)``. A user's method named as one of ours (the AFFTCFIC and Oracle records that
+    every run scores) whose costs are ours (:data:`SAME_COST`) is ours and is dropped for
+    our records; one whose costs differ on any episode is another method under a shipped
+    name: it stays, as ``"NAME (yours)"``, listed in ``renamed``."""
+    ours_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in ours}
     ours_names = {r.method for r in ours}
+    taken = ours_names | {r.method for r in theirs}
+    renamed: dict[str, str] = {}
+    for r in theirs:
+        if r.method in ours_names and r.method not in renamed:
+            key = (r.method, r.task, r.preset, r.seed)
+            if key not in ours_cost or not _same_cost(r.cost, ours_cost[key]):
+                new = f"{r.method} (yours)"
+                while new in taken:
+                    new += "'"
+                renamed[r.method] = new
+                taken.add(new)
     episodes = {(r.task, r.preset, r.seed) for r in theirs}
     kept = [r for r in ours if (r.task, r.preset, r.seed) in episodes]
-    added = [r for r in theirs if r.method not in ours_names]
-    return kept + added, len(episodes)
+    added = [dataclasses.replace(r, method=renamed[r.method]) if r.method in renamed else r
+             for r in theirs if r.method not in ours_names or r.method in renamed]
+    return kept + added, len(episodes), renamed
 
 
 def table(records: list[EpisodeRecord], highlight: set[str] = frozenset()) -> str:
@@ -77,13 +102,17 @@ def table(records: list[EpisodeRecord], highlight: set[str] = frozenset()) -> st
 
 
 def rank_user_scores(path: Path, protocol: str) -> str:
-    """The leaderboard with the methods of the user's ``scores.json`` ranked in."""
+    """The leaderboard with the methods of the user's ``scores.json`` ranked in (the file
+    checked first: :func:`affenv.benchmark.scores.read_scores`)."""
     version, complete, theirs = read_scores(path)
     if version != protocol:
         raise ValueError(f"{path} holds protocol {version!r} scores, not {protocol!r}")
     ours = shipped(protocol)
-    records, episodes = merge(ours, theirs)
-    mine = {r.method for r in theirs} - {r.method for r in ours}
+    records, episodes, renamed = merge(ours, theirs)
+    mine = ({r.method for r in theirs} - {r.method for r in ours}) | set(renamed.values())
     note = ("" if complete else f"On the {episodes} episodes of {path}, a subset: not the "
                                 f"full protocol {protocol}.\n\n")
+    for name, new in renamed.items():
+        note += (f"Your method {name!r} is not the shipped {name} (its costs differ on the "
+                 f"same episodes): ranked as {new!r}.\n\n")
     return note + table(records, highlight=mine)

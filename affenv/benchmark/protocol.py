@@ -132,8 +132,11 @@ class EpisodeCost:
 
 def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protocol = V1
                  ) -> EpisodeCost:
-    """The protocol's cost of one episode from its physics-rate ``rollout`` (the reset sample
-    first, then one sample per physics step; see the module docstring)."""
+    """The protocol's cost of one episode from its physics-rate ``rollout``: the reset sample
+    first, then one sample per physics step the episode **completed** (see the module
+    docstring). A failed episode's trace ends before the step that failed (the task env's
+    episode without its failing step, :func:`affenv.benchmark.scoring.without_failing_step`, or a
+    residual env's recording, which never holds it); ``rollout.failure`` says it failed."""
     if not math.isclose(rollout.dt, protocol.dt, rel_tol=1e-9):
         raise ValueError(f"the protocol's cost needs a physics-rate trace (dt = {protocol.dt} "
                          f"s), got samples every {rollout.dt} s")
@@ -141,12 +144,14 @@ def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protoco
                              impedance_residual(rollout, impedance),
                              rollout["in_contact"][1:], protocol.error_scale,
                              protocol.force_scale)
-    if rollout.failure is not None:  # the failing step's values are not charged
-        track, force = track[:-1], force[:-1]
     completed = int(track.size)
     steps = protocol.physics_steps
+    if completed > steps:
+        raise ValueError(f"the trace has {completed} physics steps, more than the "
+                         f"protocol's {steps}")
     tracking, force_sum = float(np.sum(track)), float(np.sum(force))
-    missing = max(steps - completed, 0) if rollout.failure is not None else 0
+    # the step that failed is among the steps not completed
+    missing = steps - completed if rollout.failure is not None else 0
     total = tracking + protocol.force_weight * force_sum + protocol.failure_cost * missing
     return EpisodeCost(cost=total / steps, tracking=tracking / steps, force=force_sum / steps,
                        completed_steps=completed)

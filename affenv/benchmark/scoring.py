@@ -12,7 +12,6 @@ scoring command (the protocol, ``affenv-eval``'s tables, the residual comparison
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -22,8 +21,9 @@ import numpy as np
 
 from affenv.benchmark.methods import Method, resolve
 from affenv.benchmark.protocol import EpisodeRecord, Protocol, get_protocol, score_rollout
+from affenv.envs.batched import NotBatchable
 from affenv.execution import Execution, Job, run_jobs
-from affenv.rollout import Rollout, run_episode
+from affenv.rollout import PolicyDiverged, Rollout, run_episode
 
 
 def make_env(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
@@ -33,7 +33,7 @@ def make_env(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
     return gym.make(env_id, **kwargs)
 
 
-def _completed(rollout: Rollout) -> Rollout:
+def without_failing_step(rollout: Rollout) -> Rollout:
     """The trace without the step that failed (a task env records it, with its last finite
     values; the protocol charges it as not completed, as a residual env's trace leaves it)."""
     if rollout.failure is None:
@@ -70,14 +70,14 @@ def run_policy_episode(env: gym.Env, policy: Any, seed: int | None,
                        sum_info: tuple[str, ...] = ()) -> MethodEpisode:
     """The one episode runner of every scoring command: ``policy`` in ``env`` from
     ``reset(seed, options)`` (the policy's own ``reset()`` first, if it has one). Raises
-    ``FloatingPointError`` if the policy's own state diverged."""
+    :class:`~affenv.rollout.PolicyDiverged` if the policy's own state diverged."""
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
     episode = run_episode(env, policy, seed=seed, options=options, sum_info=sum_info)
     unwrapped = env.unwrapped
     recorded = getattr(unwrapped, "record", False)
-    physics = unwrapped.physics_rollout() if recorded else _completed(episode)
+    physics = unwrapped.physics_rollout() if recorded else without_failing_step(episode)
     return MethodEpisode(episode, physics, unwrapped.target_impedance)
 
 
@@ -103,7 +103,7 @@ def score_episode(method: str, task: str, preset: str, seed: int, protocol: str 
     options = None if env_id == task else {"task_seed": seed}
     try:
         run = run_method_episode(resolved, env_id, kwargs, seed, options)
-    except FloatingPointError as err:  # the policy's own state diverged
+    except PolicyDiverged as err:  # the policy's own state diverged
         return _diverged(resolved.name, task, preset, seed, spec, err)
     return score_rollout(run.physics, run.impedance, method=resolved.name, task=task,
                          preset=preset, seed=seed, protocol=spec,
@@ -136,19 +136,21 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
         failures: list[str | None] = [None] * n
         start, steps = np.ones(n, dtype=bool), 0
         t0 = time.perf_counter()
-        try:
-            while (length < 0).any():
+        while (length < 0).any():
+            try:
                 action, _ = policy.predict(obs, episode_start=start, deterministic=True)
-                obs, _, terminated, truncated, info = venv.step(action)
-                start[:] = False
-                steps += 1
-                for k in keys:
-                    trace[k].append(np.array(info[k]))
-                for i in np.flatnonzero((terminated | truncated) & (length < 0)):
-                    length[i] = steps + 1
-                    failures[i] = info["failure"][i] if terminated[i] else None
-        except FloatingPointError:  # a batch's state diverged: one episode at a time
-            return _one_at_a_time(method, task, preset, seeds, protocol)
+            except FloatingPointError:
+                # the policy's own state diverged on some row of the batch: which one, and
+                # the others' records, come from one episode at a time
+                return _one_at_a_time(method, task, preset, seeds, protocol)
+            obs, _, terminated, truncated, info = venv.step(action)
+            start[:] = False
+            steps += 1
+            for k in keys:
+                trace[k].append(np.array(info[k]))
+            for i in np.flatnonzero((terminated | truncated) & (length < 0)):
+                length[i] = steps + 1
+                failures[i] = info["failure"][i] if terminated[i] else None
         wall = (time.perf_counter() - t0) / n
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
     finally:
@@ -160,7 +162,7 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
         rollout = Rollout(t=stacked["t"][i, rows],
                           signals={k: stacked[k][i, rows] for k in keys if k != "t"},
                           failure=failures[i], dt=spec.dt)
-        records.append(score_rollout(_completed(rollout), impedance, method=resolved.name,
+        records.append(score_rollout(without_failing_step(rollout), impedance, method=resolved.name,
                                      task=task, preset=preset, seed=int(seed), protocol=spec,
                                      wall_seconds=wall).as_dict())
     return records
@@ -186,7 +188,7 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
     try:
         venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                             **kwargs)
-    except ValueError:  # e.g. a base without per-row state: no batched path
+    except NotBatchable:  # e.g. a base without per-row state: no batched path
         return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
     records: list[dict[str, Any] | None] = [None] * n
     try:
@@ -199,8 +201,11 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
         start = np.array([True])
         t0 = time.perf_counter()
         while any(r is None for r in records):
-            action = np.stack([policy.predict(row, state=None, episode_start=start,
-                                              deterministic=True)[0] for row in obs])
+            try:
+                action = np.stack([policy.predict(row, state=None, episode_start=start,
+                                                  deterministic=True)[0] for row in obs])
+            except FloatingPointError:  # the policy's own state diverged: one at a time
+                return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
             obs, _, terminated, truncated, _ = venv.step(action)
             start = np.array([False])
             for i in np.flatnonzero(terminated | truncated).tolist():
@@ -208,8 +213,6 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
                     records[i] = {"physics": venv.unwrapped.physics_rollout(i)}
         wall = (time.perf_counter() - t0) / n
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
-    except FloatingPointError:  # the policy's own state diverged: one episode at a time
-        return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
     finally:
         venv.close()
     return [score_rollout(records[i]["physics"], impedance, method=method.name, task=task,
@@ -282,28 +285,3 @@ def score(methods: list[str], protocol: Protocol, episodes: list[tuple[str, str,
                 values
     return [EpisodeRecord.from_dict(found[(m, *episode)]) for m in methods
             for episode in episodes]
-
-
-def write_scores(path: Path, protocol: Protocol, records: list[EpisodeRecord],
-                 complete: bool) -> None:
-    """``scores.json``: ``{"protocol", "seeds_complete", "records": [...]}`` (NaN as null)."""
-    def clean(value: Any) -> Any:
-        if isinstance(value, float) and not np.isfinite(value):
-            return None
-        return value
-
-    payload = {"protocol": protocol.version, "seeds_complete": bool(complete),
-               "records": [{k: clean(v) for k, v in r.as_dict().items()} for r in records]}
-    path.write_text(json.dumps(payload, indent=1) + "\n")
-
-
-def read_scores(path: Path) -> tuple[str, bool, list[EpisodeRecord]]:
-    """``(protocol, seeds_complete, records)`` of a ``scores.json`` (null as NaN)."""
-    data = json.loads(Path(path).read_text())
-    if not isinstance(data, dict) or "records" not in data or "protocol" not in data:
-        raise ValueError(f"{path}: not a scores.json (needs 'protocol' and 'records')")
-    float_fields = {f.name for f in dataclasses.fields(EpisodeRecord) if f.type == "float"}
-    records = [EpisodeRecord.from_dict({k: (float("nan") if v is None and k in float_fields
-                                            else v) for k, v in r.items()})
-               for r in data["records"]]
-    return data["protocol"], bool(data.get("seeds_complete")), records

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import math
+import pickle
 import warnings
 from array import array
 from collections import deque
@@ -66,6 +67,10 @@ __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 #: calls, so every this many physics steps (joint speeds are checked every step).
 PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
+#: The layout of a pickled environment (its private attributes); a snapshot of another
+#: layout is refused at load. 1: before the per-step record ``StepState`` (affenv before
+#: commit 8177970, untagged, without ``_state``); 2: with it (tagged from this layout on).
+SNAPSHOT_LAYOUT = 2
 #: Largest physics step (s) accepted. Measured (docs/environments.md, "The time step"): at
 #: 4 ms zero action, PD and AFFTCFIC all hold a full 10 s episode on the default wall with
 #: the pivots closed within 0.6 mm; AFFTCFIC opens a pivot at 4.5 ms, zero action at 10 ms.
@@ -149,7 +154,9 @@ class ArmContactEnv(gym.Env):
     Snapshots: ``pickle`` and ``copy.deepcopy`` are exact. pymunk does not pickle its
     solver's warm-start state, so a copy rebuilds the episode from its start (the random
     state and options of the last ``reset``) and replays the actions taken since; this costs
-    16 bytes per step of memory (the action log) and the replay's time at unpickling.
+    16 bytes per step of memory (the action log) and the replay's time at unpickling. A
+    snapshot carries its layout (:data:`SNAPSHOT_LAYOUT`): one pickled by an affenv of
+    another layout is refused at load (``pickle.UnpicklingError`` naming both).
     """
 
     # render_fps is set per instance to round(1 / dt); 1000 is that of the defaults.
@@ -727,6 +734,7 @@ class ArmContactEnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle; a new one draws on demand
+        state["_snapshot_layout"] = SNAPSHOT_LAYOUT
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -735,7 +743,20 @@ class ArmContactEnv(gym.Env):
         steps differently. The episode is therefore rebuilt from its start and the logged
         actions replayed; the result is checked bit for bit against the pickled bodies and
         random state. If they differ (the environment was changed behind its back during
-        the episode), the pickled state is used as it is, with a warning."""
+        the episode), the pickled state is used as it is, with a warning. A snapshot of
+        another layout than :data:`SNAPSHOT_LAYOUT` is refused."""
+        state = dict(state)
+        # untagged snapshots: layout 2 if they hold the step record, else layout 1
+        layout = state.pop("_snapshot_layout", 2 if "_state" in state else 1)
+        if layout != SNAPSHOT_LAYOUT:
+            from affenv import __version__
+
+            raise pickle.UnpicklingError(
+                f"{type(self).__name__}: this snapshot has layout {layout} (see "
+                f"affenv.envs.arm_env.SNAPSHOT_LAYOUT; layout 1 is affenv before the step "
+                f"record StepState, commit 8177970), this affenv {__version__} reads layout "
+                f"{SNAPSHOT_LAYOUT} only: make the environment anew and reset it (a snapshot "
+                f"does not carry across layouts)")
         if not state.get("_action_log"):  # no step since the world was built: nothing lost
             self.__dict__.update(state)
             return

@@ -101,6 +101,11 @@ _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
 
 
+class NotBatchable(ValueError):
+    """These environments have no batched path (the reason is the message): a caller with
+    a one-environment-at-a-time fallback catches this, and only this."""
+
+
 def batchable(env: ArmContactEnv) -> str | None:
     """Why ``env`` cannot be stepped by :class:`BatchedGroup`, or ``None`` if it can."""
     if type(env) not in _BATCHABLE_CLASSES:

@@ -1,0 +1,187 @@
+"""``scores.json``: the one file format of scored episodes, written and read (and checked).
+
+Every scores file a command reads (``affenv-eval --leaderboard``, the shipped leaderboard,
+``scripts/leaderboard.py --import``) passes :func:`check_scores` first: a leaderboard that
+people compare themselves on ranks nothing it has not checked. The rules, each error
+naming the record (its index and its method, task, preset and seed) and the rule:
+
+- the file is ``{"protocol", "seeds_complete", "records": [...]}``, its protocol a known
+  version, every record of that protocol;
+- every record has exactly the fields of :class:`~affenv.benchmark.protocol.EpisodeRecord`
+  (``wall_seconds`` may be left out), each of its type (a float field may be ``null``: NaN);
+- its task, preset and seed are among the protocol's (a deterministic preset: its one seed);
+- the cost is finite and non-negative (the protocol charges every episode, failed ones too),
+  and so are ``cost_tracking`` and ``cost_force`` (NaN only for a failed episode whose
+  policy diverged, which has no trace);
+- ``completed_steps`` lies in ``0 .. N``; an episode that did not fail completed all ``N``
+  steps and has no ``failure_reason``; a failed one names its reason and costs at least
+  the failure charge of the steps it did not complete, ``failure_cost * (N - n) / N``;
+- no (method, task, preset, seed) twice;
+- ``seeds_complete`` true only if every method holds every episode of the protocol.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from affenv.benchmark.protocol import EpisodeRecord, Protocol, get_protocol
+
+_FIELDS = {f.name: f.type for f in dataclasses.fields(EpisodeRecord)}
+_OPTIONAL = {"wall_seconds"}
+_FLOAT_FIELDS = {name for name, kind in _FIELDS.items() if kind == "float"}
+
+
+class ScoresFileError(ValueError):
+    """A scores file breaks a rule of :func:`check_scores` (the message says which)."""
+
+
+def write_scores(path: Path, protocol: Protocol, records: list[EpisodeRecord],
+                 complete: bool) -> None:
+    """``scores.json``: ``{"protocol", "seeds_complete", "records": [...]}`` (NaN as null)."""
+    def clean(value: Any) -> Any:
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        return value
+
+    payload = {"protocol": protocol.version, "seeds_complete": bool(complete),
+               "records": [{k: clean(v) for k, v in r.as_dict().items()} for r in records]}
+    Path(path).write_text(json.dumps(payload, indent=1) + "\n")
+
+
+def read_scores(path: Path) -> tuple[str, bool, list[EpisodeRecord]]:
+    """``(protocol, seeds_complete, records)`` of a ``scores.json`` (null as NaN), after
+    :func:`check_scores`; a :class:`ScoresFileError` names what is wrong."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as err:
+        raise ScoresFileError(f"{path}: not JSON ({err})") from None
+    return check_scores(data, str(path))
+
+
+def _is_type(value: Any, kind: str) -> bool:
+    if kind == "str":
+        return isinstance(value, str)
+    if kind == "str | None":
+        return value is None or isinstance(value, str)
+    if kind == "bool":
+        return isinstance(value, bool)
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "float":  # JSON null is NaN; an integer is a float here
+        return value is None or (isinstance(value, (int, float)) and not isinstance(value, bool))
+    raise AssertionError(f"EpisodeRecord field of unhandled type {kind!r}")
+
+
+def _record(values: Any, where: str) -> EpisodeRecord:
+    if not isinstance(values, dict):
+        raise ScoresFileError(f"{where}: a record must be a JSON object, got "
+                              f"{type(values).__name__}")
+    unknown = sorted(set(values) - set(_FIELDS))
+    missing = sorted(set(_FIELDS) - set(values) - _OPTIONAL)
+    if unknown or missing:
+        raise ScoresFileError(f"{where}: fields {'unknown ' + str(unknown) if unknown else ''}"
+                              f"{' and ' if unknown and missing else ''}"
+                              f"{'missing ' + str(missing) if missing else ''}; a record has "
+                              f"exactly {sorted(_FIELDS)}")
+    for name, value in values.items():
+        if not _is_type(value, _FIELDS[name]):
+            raise ScoresFileError(f"{where}: field {name!r} must be {_FIELDS[name]}, got "
+                                  f"{value!r}")
+    return EpisodeRecord(**{k: (math.nan if v is None and k in _FLOAT_FIELDS else
+                                float(v) if k in _FLOAT_FIELDS else v)
+                            for k, v in values.items()})
+
+
+def _check_record(r: EpisodeRecord, protocol: Protocol, where: str) -> None:
+    def refuse(rule: str) -> None:
+        raise ScoresFileError(f"{where}: {rule}")
+
+    if r.protocol != protocol.version:
+        refuse(f"protocol {r.protocol!r} in a protocol {protocol.version} file")
+    if r.task not in protocol.tasks:
+        refuse(f"task {r.task!r} is not one of protocol {protocol.version}'s "
+               f"{list(protocol.tasks)}")
+    if r.preset not in protocol.presets:
+        refuse(f"preset {r.preset!r} is not one of protocol {protocol.version}'s "
+               f"{list(protocol.presets)}")
+    seeds = protocol.seeds_of(r.preset)
+    if r.seed not in seeds:
+        refuse(f"seed {r.seed} is not one of protocol {protocol.version}'s seeds of "
+               f"{r.preset!r} ({seeds[0]}-{seeds[-1]})" if len(seeds) > 1 else
+               f"seed {r.seed}: the deterministic preset {r.preset!r} has the one seed "
+               f"{seeds[0]}")
+    if not (math.isfinite(r.cost) and r.cost >= 0):
+        refuse(f"cost {r.cost!r} must be finite and >= 0 (protocol {protocol.version} "
+               f"charges every episode, a failed one too, a finite cost)")
+    for name in ("cost_tracking", "cost_force"):
+        value = getattr(r, name)
+        if math.isnan(value) and r.failure and r.completed_steps == 0:
+            continue  # a diverged policy: no trace to split the cost into terms
+        if not (math.isfinite(value) and value >= 0):
+            refuse(f"{name} {value!r} must be finite and >= 0 (NaN only for a failed "
+                   f"episode with no completed step)")
+    steps = protocol.physics_steps
+    if not 0 <= r.completed_steps <= steps:
+        refuse(f"completed_steps {r.completed_steps} must lie in 0 .. {steps}")
+    if not r.failure:
+        if r.completed_steps != steps:
+            refuse(f"an episode that did not fail completes all {steps} physics steps, "
+                   f"this one says {r.completed_steps}")
+        if r.failure_reason is not None:
+            refuse(f"failure_reason {r.failure_reason!r} on an episode that did not fail")
+    else:
+        if not r.failure_reason:
+            refuse("a failed episode must name its failure_reason")
+        charge = protocol.failure_cost * (steps - r.completed_steps) / steps
+        if r.cost < charge * (1 - 1e-12):
+            refuse(f"cost {r.cost!r} is below the failure charge {charge!r} of the "
+                   f"{steps - r.completed_steps} physics steps it did not complete")
+
+
+def check_scores(data: Any, source: str = "scores") -> tuple[str, bool, list[EpisodeRecord]]:
+    """``(protocol, seeds_complete, records)`` of a parsed scores file, or a
+    :class:`ScoresFileError` naming ``source``, the record and the rule it breaks (see the
+    module docstring)."""
+    if not isinstance(data, dict) or "records" not in data or "protocol" not in data:
+        raise ScoresFileError(f"{source}: not a scores.json (an object with 'protocol' and "
+                              f"'records')")
+    unknown = sorted(set(data) - {"protocol", "seeds_complete", "records"})
+    if unknown:
+        raise ScoresFileError(f"{source}: unknown top-level keys {unknown}")
+    try:
+        protocol = get_protocol(data["protocol"])
+    except (ValueError, TypeError) as err:
+        raise ScoresFileError(f"{source}: {err}") from None
+    complete = data.get("seeds_complete", False)
+    if not isinstance(complete, bool):
+        raise ScoresFileError(f"{source}: 'seeds_complete' must be true or false, got "
+                              f"{complete!r}")
+    if not isinstance(data["records"], list) or not data["records"]:
+        raise ScoresFileError(f"{source}: 'records' must be a non-empty list")
+    records, seen = [], {}
+    for i, values in enumerate(data["records"]):
+        key = tuple(values.get(k) for k in ("method", "task", "preset", "seed")) \
+            if isinstance(values, dict) else ()
+        where = f"{source}: record {i}" + (f" {key}" if key else "")
+        record = _record(values, where)
+        _check_record(record, protocol, where)
+        episode = (record.method, record.task, record.preset, record.seed)
+        if episode in seen:
+            raise ScoresFileError(f"{where}: the same (method, task, preset, seed) as record "
+                                  f"{seen[episode]}")
+        seen[episode] = i
+        records.append(record)
+    if complete:
+        every = set(protocol.episodes())
+        for method in dict.fromkeys(r.method for r in records):
+            held = {(r.task, r.preset, r.seed) for r in records if r.method == method}
+            if held != every:
+                raise ScoresFileError(
+                    f"{source}: 'seeds_complete' is true, but method {method!r} holds "
+                    f"{len(held & every)} of protocol {protocol.version}'s {len(every)} "
+                    f"episodes")
+    return protocol.version, complete, records
