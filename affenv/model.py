@@ -141,6 +141,34 @@ class ArmParameters:
         return self.link_masses[0] + self.link_masses[1] + self.payload_mass
 
 
+@dataclass(frozen=True)
+class ArmParameterColumns:
+    """The parameters of several arms as columns ``(n,)``: what the per-axis functions
+    (:func:`cartesian_inverse_dynamics`) read of an :class:`ArmParameters`, so that a batch
+    of arms with different plants runs the same elementwise arithmetic."""
+
+    link_lengths: tuple[np.ndarray, np.ndarray]
+    link_masses: tuple[np.ndarray, np.ndarray]
+    link_centroids: tuple[np.ndarray, np.ndarray]
+    link_inertias: tuple[np.ndarray, np.ndarray]
+    link2_effective: tuple[np.ndarray, np.ndarray, np.ndarray]
+    joint_viscous_friction: tuple[np.ndarray, np.ndarray]
+    gravity: np.ndarray
+
+    @classmethod
+    def stack(cls, arms: list[ArmParameters] | tuple[ArmParameters, ...]
+              ) -> ArmParameterColumns:
+        """The columns of ``arms`` (one row per arm, in order)."""
+        def pair(name: str, size: int = 2) -> tuple[np.ndarray, ...]:
+            return tuple(np.array([getattr(a, name)[i] for a in arms]) for i in range(size))
+
+        return cls(link_lengths=pair("link_lengths"), link_masses=pair("link_masses"),
+                   link_centroids=pair("link_centroids"), link_inertias=pair("link_inertias"),
+                   link2_effective=pair("link2_effective", 3),
+                   joint_viscous_friction=pair("joint_viscous_friction"),
+                   gravity=np.array([a.gravity for a in arms]))
+
+
 # --------------------------------------------------------------------------------------
 # Kinematics
 # --------------------------------------------------------------------------------------

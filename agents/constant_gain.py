@@ -23,6 +23,8 @@ from agents.action_spaces import ImpedanceCorrection
 from agents.algorithms import ZeroPolicy
 
 GAINS_FILE = Path(__file__).resolve().parent / "pretrained" / "constant_gains.json"
+#: the gains retuned under protocol v2's start and actuation (``ConstantGains-v2``)
+GAINS_FILE_V2 = GAINS_FILE.with_name("constant_gains_v2.json")
 #: the untuned prior: the feedback law of the issue that motivated the impedance space
 PRIOR = {"kp": (1000.0, 1000.0), "kd": (50.0, 50.0), "feedforward": (0.0, 0.0)}
 #: the search space of the tuning, per axis: K_p (N/m), K_d (N s/m), f_ff (N)
@@ -54,8 +56,11 @@ def load_constant_gains(path: str | Path | None = None) -> dict[str, Any]:
 
 
 def tune(seeds: list[int], n_trials: int = 40, sampler_seed: int = 0,
-         scenario: str = "train", progress: bool = False) -> dict[str, Any]:
-    """Tune the constant gains on ``seeds`` of ``scenario`` with optuna's TPE sampler.
+         scenario: str = "train", progress: bool = False,
+         task_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Tune the constant gains on ``seeds`` of ``scenario`` with optuna's TPE sampler
+    (``task_kwargs``: the task env's kwargs besides the scenario, e.g. a protocol's start
+    and torque limit).
 
     Search space (:data:`SEARCH_SPACE`, per axis): ``K_p`` in [0, 2000] N/m, ``K_d`` in
     [0, 100] N s/m, ``f_ff`` in [-30, 30] N. The first trial is :data:`PRIOR`. Objective:
@@ -75,7 +80,8 @@ def tune(seeds: list[int], n_trials: int = 40, sampler_seed: int = 0,
         params = {f"{key}_{a}": trial.suggest_float(f"{key}_{a}", *SEARCH_SPACE[name])
                   for key, name in (("kp", "kp"), ("kd", "kd"), ("ff", "feedforward"))
                   for a in "xy"}
-        res = evaluate_on_seeds(constant_gain_env_kwargs(gains_of(params)),
+        res = evaluate_on_seeds({**constant_gain_env_kwargs(gains_of(params)),
+                                 **(task_kwargs or {})},
                                 constant_gain_policy(), seeds, scenario=scenario)
         return float(np.mean([r["cost"] for r in res["per_seed"]]))
 
@@ -90,6 +96,7 @@ def tune(seeds: list[int], n_trials: int = 40, sampler_seed: int = 0,
     return {
         **best, "objective": study.best_value, "prior_objective": study.trials[0].value,
         "seeds": list(seeds), "scenario": scenario, "n_trials": n_trials,
+        "task_kwargs": dict(task_kwargs or {}),
         "sampler": f"optuna TPESampler(seed={sampler_seed})",
         "tune_seconds": time.perf_counter() - start,
         "trials": [{"params": t.params, "value": t.value} for t in study.trials],

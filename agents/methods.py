@@ -53,10 +53,11 @@ def _zero_policy(env: Any) -> Any:
     return constant_gain_policy()
 
 
-def _constant_gains_env(task: str) -> tuple[str, dict[str, Any]]:
-    from agents.constant_gain import constant_gain_env_kwargs
+def _constant_gains_env(task: str, gains_file: Path | None = None
+                        ) -> tuple[str, dict[str, Any]]:
+    from agents.constant_gain import constant_gain_env_kwargs, load_constant_gains
 
-    return _residual_env(constant_gain_env_kwargs(), task)
+    return _residual_env(constant_gain_env_kwargs(load_constant_gains(gains_file)), task)
 
 
 def _env_of(env_kwargs: dict[str, Any], task: str) -> tuple[str, dict[str, Any]]:
@@ -93,10 +94,16 @@ def resolve_run(spec: str) -> Method | None:
 def register() -> None:
     """Register the constant gains, the shipped agents and the run-folder resolver."""
     from agents import pretrained
+    from agents.constant_gain import GAINS_FILE_V2
 
     register_method(Method("ConstantGains", _zero_policy, _constant_gains_env,
                            "the tuned constant-gain impedance correction on AFFTCFIC",
                            batched=True))
+    if GAINS_FILE_V2.is_file():
+        register_method(Method("ConstantGains-v2", _zero_policy,
+                               partial(_constant_gains_env, gains_file=GAINS_FILE_V2),
+                               "the constant-gain correction retuned under protocol v2's "
+                               "start and actuation", batched=True))
     for name in pretrained.names():
         register_method(run_method(name, pretrained.PRETRAINED_DIR / name / "model.zip",
                                    pretrained.config(name)))

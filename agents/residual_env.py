@@ -51,6 +51,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from affenv.benchmark.protocol import V1
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
@@ -103,13 +104,14 @@ class ResidualSettings:
     state over :meth:`state_scale`.
     """
 
-    error_scale: float = 0.02
-    force_scale: float = 40.0
-    force_weight: float = 1.0
+    # the cost's scales are the benchmark protocol's (v1 and v2 share them): one home
+    error_scale: float = V1.error_scale
+    force_scale: float = V1.force_scale
+    force_weight: float = V1.force_weight
     residual_weight: float = 0.01
     change_weight: float = 0.01
     deviation_weight: float = 0.0
-    failure_cost: float = 100.0
+    failure_cost: float = V1.failure_cost
     cost_clip: float = 50.0
     velocity_error_factor: float = 10.0
     workspace_centre: tuple[float, float] = (0.7, 0.7)
@@ -295,13 +297,13 @@ class ArmResidualEnv(gym.Env):
         observe_base_command: bool = True,
         observe_base_state: bool = True,
         observe_phase: bool = True,
-        error_scale: float = 0.02,
-        force_scale: float = 40.0,
-        force_weight: float = 1.0,
+        error_scale: float = V1.error_scale,
+        force_scale: float = V1.force_scale,
+        force_weight: float = V1.force_weight,
         residual_weight: float = 0.01,
         change_weight: float = 0.01,
         deviation_weight: float = 0.0,
-        failure_cost: float = 100.0,
+        failure_cost: float = V1.failure_cost,
         cost_clip: float = 50.0,
         record: bool = False,
         render_mode: str | None = None,

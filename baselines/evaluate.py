@@ -45,7 +45,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
 )
 from affenv.rollout import PolicyDiverged, Rollout
 from affenv.statistics import aggregate, cvar, paired_difference
-from baselines import CONTROLLERS, AFFTCFICConfig, Controller
+from baselines import CONTROLLERS, AFFTCFICConfig, Controller, OracleConfig, PDConfig
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,8 @@ class Variant:
     config: Any
     note: str
     note_without_base: str
+    #: the variant acts on batches (a preset's seeds run side by side); False: one env each
+    batched: bool = True
 
 
 #: named variants that affenv-eval runs like controllers
@@ -76,6 +78,30 @@ VARIANTS: dict[str, Variant] = {
         "paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
         "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
         "alpha through the contact transients and the arm bounces off the wall."),
+    # The tuned variants: `python scripts/tune_baselines.py` (40 optuna trials each on
+    # seeds 0-11 of both tasks' train preset under protocol v2; every trial in
+    # baselines/data/tuning_v2*.json), gains rounded to three significant digits.
+    "PD-tuned": Variant(
+        "PD", PDConfig(k1=(1870.0, 2590.0), k2=(171.0, 87.4), gravity_compensation=True,
+                       force_feedforward=True),
+        "PD-tuned is the paper's PD law with the nominal model's gravity compensated and the "
+        "contact force fed forward, its gains tuned on training seeds under protocol v2.",
+        "PD-tuned is the paper's PD law with the nominal model's gravity compensated and the "
+        "contact force fed forward, its gains tuned on training seeds under protocol v2."),
+    "CT-tuned": Variant(
+        "Oracle", OracleConfig(wn=78.0, zeta=0.787),
+        "CT-tuned is the Oracle's computed-torque law on the nominal arm model with its gains "
+        "tuned on training seeds under protocol v2 (wn = 78 rad/s, zeta = 0.787).",
+        "CT-tuned is the Oracle's computed-torque law on the nominal arm model with its gains "
+        "tuned on training seeds under protocol v2."),
+    "Oracle-true-plant": Variant(
+        "Oracle", OracleConfig(wn=50.1, zeta=0.633, model="true"),
+        "Oracle-true-plant is the Oracle's computed-torque law on the episode's true plant "
+        "(payload, masses, inertias and viscous friction as the scenario drew them), where "
+        "the Oracle knows the nominal arm only, with gains tuned as CT-tuned's (wn = 50.1 "
+        "rad/s, zeta = 0.633): a privileged reference, the top of protocol v2's headline.",
+        "Oracle-true-plant is the Oracle's computed-torque law on the episode's true plant: "
+        "a privileged reference, the top of protocol v2's headline."),
 }
 DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle")
 #: the environments affenv-eval runs: those whose action is the Cartesian force (N) the

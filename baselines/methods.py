@@ -20,6 +20,11 @@ DESCRIPTIONS = {
     "AFFTCFIC": "the paper's adaptive fuzzy finite-time command-filtered impedance control",
     "AFFTCFIC-tuned": "AFFTCFIC with the faster command filter (R1 = 50, R2 = 5)",
     "Oracle": "computed torque with the nominal arm model (knows no scenario)",
+    "Oracle-true-plant": "computed torque with the episode's true plant (privileged: the "
+                         "top of protocol v2)",
+    "PD-tuned": "PD on x_r with nominal gravity compensation and the contact force fed "
+                "forward, gains tuned on training seeds",
+    "CT-tuned": "computed torque with the nominal arm model, gains tuned on training seeds",
 }
 
 
@@ -31,8 +36,9 @@ def _build(name: str, env: Any) -> Any:
 
 def register() -> None:
     """Register every controller and variant of ``affenv-eval``."""
-    from baselines.evaluate import controller_names
+    from baselines.evaluate import VARIANTS, controller_names
 
     for name in controller_names():
+        batched = VARIANTS[name].batched if name in VARIANTS else True
         register_method(Method(name, partial(_build, name), None, DESCRIPTIONS.get(name, ""),
-                               batched=True))
+                               batched=batched))

@@ -1,12 +1,22 @@
-"""Oracle: computed-torque impedance tracking with the *true* arm model (not in the paper).
+"""Oracle: computed-torque impedance tracking with a known arm model (not in the paper).
 
     tau = D (xddot_r - Kv (xdot - xdot_r) - Kp (x - x_r)) + C xdot + G + tau_e + J^-T b qdot,
 
 with ``D, C, G`` of :func:`affenv.model.cartesian_dynamics` at the measured ``q, qdot`` and
 ``b`` the true viscous joint friction (zero by default; Coulomb friction is not compensated).
 With an exact model the tracking error obeys ``e'' + Kv e' + Kp e = 0``; the defaults put both
-poles at ``-wn = -30`` rad/s (``Kp = wn^2``, ``Kv = 2 wn``). It is the upper reference for what
-model knowledge buys; it is the only controller that reads ``env.unwrapped.arm_params``.
+poles at ``-wn = -30`` rad/s (``Kp = wn^2``, ``Kv = 2 wn``).
+
+What it knows (``OracleConfig.model``):
+
+- ``"nominal"`` (``Oracle``, ``CT-tuned``): the environment's nominal arm
+  (``env.unwrapped.arm_params``), not the scenario's perturbations: what a control engineer
+  with a good CAD model has;
+- ``"true"`` (``Oracle-true-plant``, the top of protocol v2's headline): the episode's true
+  plant (``env.unwrapped.plant_params``: payload, link masses and inertias, viscous friction
+  as the scenario drew them), read at every episode start (in a vector env, each row's:
+  :class:`affenv.model.ArmParameterColumns`). It still sees the noisy, delayed sensors and
+  does not compensate Coulomb friction: it is a privileged reference, not a bound.
 """
 
 from __future__ import annotations
@@ -14,9 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
-from affenv.model import ArmParameters, cartesian_inverse_dynamics
+from affenv.model import ArmParameterColumns, ArmParameters, cartesian_inverse_dynamics
 from affenv.observation import Observation
 from baselines.common import (
     AxisValue,
@@ -34,6 +45,8 @@ class OracleConfig:
     wn: float = 30.0
     zeta: float = 1.0
     compensate_friction: bool = True
+    #: ``"nominal"``: the env's nominal arm model; ``"true"``: the episode's true plant
+    model: str = "nominal"
 
 
 class Oracle(Controller):
@@ -48,17 +61,50 @@ class Oracle(Controller):
         self.config = config or OracleConfig()
         if not (self.config.wn > 0 and self.config.zeta >= 0):
             raise ValueError(f"need wn > 0 and zeta >= 0, got {self.config!r}")
-        self.params = params if params is not None else ArmParameters()
+        if self.config.model not in ("nominal", "true"):
+            raise ValueError(f"OracleConfig.model must be 'nominal' or 'true', got "
+                             f"{self.config.model!r}")
         self.kp = self.config.wn**2
         self.kv = 2.0 * self.config.zeta * self.config.wn
-        self._compensate_friction = bool(self.config.compensate_friction
-                                         and any(self.params.joint_viscous_friction))
+        self._set_params(params if params is not None else ArmParameters())
+        #: the environment whose true plant a ``model="true"`` oracle reads at episode starts
+        self._plant_env: Any = None
+
+    def _set_params(self, params: ArmParameters | ArmParameterColumns) -> None:
+        self.params = params
+        self._compensate_friction = bool(
+            self.config.compensate_friction
+            and any(np.any(b) for b in self.params.joint_viscous_friction))
 
     @classmethod
     def from_env(cls, env: Any, config: OracleConfig | None = None) -> Oracle:
-        """Controller with ``dt``, the force bound and the true arm parameters of ``env``."""
-        return cls(config, dt=dt_from_env(env), action_bound=action_bound_from_env(env),
-                   params=env_attribute(env, "arm_params"))
+        """Controller with ``dt``, the force bound and the arm model of ``env`` that
+        ``config.model`` names (``"true"``: a single env, whose plant is read anew at every
+        episode start)."""
+        oracle = cls(config, dt=dt_from_env(env), action_bound=action_bound_from_env(env),
+                     params=env_attribute(env, "arm_params"))
+        if oracle.config.model == "true":
+            unwrapped = getattr(env, "unwrapped", None)
+            if not (hasattr(unwrapped, "plant_params") or hasattr(unwrapped, "get_attr")):
+                raise ValueError("OracleConfig(model='true') reads the true plant of an "
+                                 "affenv environment or of each row of its vector env, got "
+                                 f"{type(env).__name__}")
+            oracle._plant_env = unwrapped
+        return oracle
+
+    def _plants(self) -> ArmParameters | ArmParameterColumns:
+        """The current episode's true plant (one env) or each row's (a vector env)."""
+        env = self._plant_env
+        if hasattr(env, "plant_params"):
+            return env.plant_params
+        return ArmParameterColumns.stack(env.get_attr("plant_params"))
+
+    def predict(self, observation: ArrayLike, state: Any = None,
+                episode_start: ArrayLike | None = None, deterministic: bool = True):
+        if self._plant_env is not None and (episode_start is None
+                                            or bool(np.any(episode_start))):
+            self._set_params(self._plants())  # this episode's plant (each row's)
+        return super().predict(observation, state, episode_start, deterministic)
 
     def _act(self, axes: tuple[Observation, Observation]) -> list[AxisValue]:
         # per axis, plain floats for one env and columns for a batch: the same arithmetic

@@ -35,14 +35,26 @@ from typing import Any
 from affenv.benchmark import cli
 from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped, table
 from affenv.benchmark.methods import registered
-from affenv.benchmark.protocol import EpisodeRecord, get_protocol
-from affenv.benchmark.scorecard import BASE, TOP, write_figures
+from affenv.benchmark.protocol import DEFAULT_PROTOCOL, EpisodeRecord, get_protocol
+from affenv.benchmark.scorecard import write_figures
 from affenv.benchmark.scores import read_scores, write_scores
 from affenv.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGE = ROOT / "docs" / "leaderboard.md"
-RUNS = ROOT / "docs" / "leaderboard_runs.json"
+
+def _suffix(protocol: str) -> str:
+    """v1's files keep their names; a later protocol's carry its version."""
+    return "" if protocol == "v1" else f"_{protocol}"
+
+
+def page(protocol: str) -> Path:
+    """The protocol's leaderboard page (``docs/leaderboard.md`` for v1)."""
+    return ROOT / "docs" / f"leaderboard{_suffix(protocol)}.md"
+
+
+def runs_log(protocol: str) -> Path:
+    """The protocol's run log (``docs/leaderboard_runs.json`` for v1)."""
+    return ROOT / "docs" / f"leaderboard_runs{_suffix(protocol)}.json"
 
 
 def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecord]:
@@ -52,7 +64,8 @@ def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecor
     old_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in old}
     for r in new:
         key = (r.method, r.task, r.preset, r.seed)
-        if r.method in (BASE, TOP) and old_cost.get(key, r.cost) != r.cost:
+        spec = get_protocol(protocol)
+        if r.method in (spec.base, spec.top) and old_cost.get(key, r.cost) != r.cost:
             raise SystemExit(f"{key}: cost {r.cost!r} differs from the shipped "
                              f"{old_cost[key]!r}")
     methods = {r.method for r in new}
@@ -108,8 +121,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--methods", nargs="+", default=None,
                         help="default: every registered method")
-    parser.add_argument("--protocol", default="v1")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "leaderboard_v1")
+    parser.add_argument("--protocol", default=DEFAULT_PROTOCOL)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="default: results/leaderboard_<protocol>")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--add", action="store_true",
@@ -121,6 +135,8 @@ def main() -> int:
     parser.add_argument("--rename", nargs="+", default=[], metavar="OLD=NEW",
                         help="with --import: the methods to add and their shipped names")
     args = parser.parse_args()
+    args.out = args.out or ROOT / "results" / f"leaderboard_{args.protocol}"
+    runs_path = runs_log(args.protocol)
     if args.import_path is not None:
         if not args.rename or args.methods or args.no_run:
             parser.error("--import takes --rename OLD=NEW ... and neither --methods nor "
@@ -132,10 +148,11 @@ def main() -> int:
     argv = ["--protocol", args.protocol, "--methods", *methods, "--out", str(args.out)]
     argv += ["--workers", str(args.workers)] if args.workers else []
     argv += ["--resume"] if args.resume else []
-    command = " ".join(["python scripts/leaderboard.py", *(["--add"] if args.add else []),
+    command = " ".join(["python scripts/leaderboard.py", f"--protocol {args.protocol}",
+                        *(["--add"] if args.add else []),
                         *(["--methods", *args.methods] if args.methods else []),
                         *([f"--workers {args.workers}"] if args.workers else [])])
-    runs = json.loads(RUNS.read_text()) if RUNS.is_file() else []
+    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
     if args.no_run:
         records = shipped(args.protocol)
     else:
@@ -148,7 +165,7 @@ def main() -> int:
         records = add_to_shipped(protocol, scored) if args.add else scored
         run = run_entry(command, methods, len(scored), start, args.workers or os.cpu_count())
         runs = ([] if not args.add else runs) + [run]
-        RUNS.write_text(json.dumps(runs, indent=1) + "\n")
+        runs_path.write_text(json.dumps(runs, indent=1) + "\n")
         write_scores(LEADERBOARD_FILES[args.protocol], get_protocol(args.protocol), records,
                      True)
     write_outputs(records, runs, args.out, args.protocol)
@@ -161,14 +178,15 @@ def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> 
     start = time.perf_counter()
     new, checked = imported(path, renames)
     records = add_to_shipped(protocol, new)
-    runs = json.loads(RUNS.read_text()) if RUNS.is_file() else []
+    runs_path = runs_log(protocol)
+    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
     names = {r.method for r in new}
     command = (f"python scripts/leaderboard.py --import "
                f"{os.path.relpath(path.resolve(), ROOT)} --rename {' '.join(renames)}")
     runs.append(run_entry(command, names, len(new), start, 1,
                           note=f"imported, not scored again: {checked} of the episodes scored "
                                f"anew under the shipped names reproduced the imported records"))
-    RUNS.write_text(json.dumps(runs, indent=1) + "\n")
+    runs_path.write_text(json.dumps(runs, indent=1) + "\n")
     write_scores(LEADERBOARD_FILES[protocol], get_protocol(protocol), records, True)
     write_outputs(records, runs, out, protocol)
     return 0
@@ -177,8 +195,9 @@ def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> 
 def write_outputs(records: list[EpisodeRecord], runs: list[dict], out: Path,
                   protocol: str) -> None:
     """docs/leaderboard.md's block and figures from ``records`` and the run log."""
+    prefix = f"leaderboard{_suffix(protocol)}_"
     for path in write_figures(out, records):  # drawn anew: --no-run redraws them
-        shutil.copyfile(path, ROOT / "docs" / f"leaderboard_{path.name}")
+        shutil.copyfile(path, ROOT / "docs" / f"{prefix}{path.name}")
     made = "; then ".join(
         f"`{run['command']}`: {run['episodes']} episodes in {run['seconds'] / 60:.0f} min on "
         f"{run['workers']} local processes ({run['machine']}, {run['date']})"
@@ -189,10 +208,12 @@ def write_outputs(records: list[EpisodeRecord], runs: list[dict], out: Path,
         f"{made}.", "",
         "One method's full protocol in minutes of one process (the sum of its episodes' "
         f"wall times): {per_method_minutes(records)}.", "",
-        "![performance profile](leaderboard_performance_profile.png)", "",
-        "![ratios to AFFTCFIC](leaderboard_ratios.png)"])
-    write_marked_block(PAGE, block, "leaderboard")
-    print(f"wrote {PAGE}, {LEADERBOARD_FILES[protocol]}")
+        f"![performance profile]({prefix}performance_profile.png)", "",
+        f"![ratios to AFFTCFIC]({prefix}ratios.png)",
+        *([] if not get_protocol(protocol).has_components else
+          ["", f"![component shares]({prefix}components.png)"])])
+    write_marked_block(page(protocol), block, "leaderboard")
+    print(f"wrote {page(protocol)}, {LEADERBOARD_FILES[protocol]}")
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -63,8 +63,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the updating laws (17)-(19) with the opposite sign"),
     Mutation(
         "pd_without_derivative", "baselines/pd.py",
-        "return [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)",
-        "return [-k1 * (a.x - a.x_r)",
+        "force = [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)",
+        "force = [-k1 * (a.x - a.x_r)",
         "PD without its damping term"),
     Mutation(
         "reward_without_effort", "affenv/envs/arm_env.py",
@@ -264,8 +264,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "a batch row's trace cut one sample before its end (a completed step lost)"),
     Mutation(
         "diverged_policy_charged_nothing", "affenv/benchmark/scoring.py",
-        "cost=protocol.failure_cost, cost_tracking=float(\"nan\")",
-        "cost=0.0, cost_tracking=float(\"nan\")",
+        "cost=protocol.failure_cost + protocol.cost_floor, cost_tracking=nan",
+        "cost=protocol.cost_floor, cost_tracking=nan",
         "a policy that diverged charged nothing instead of the whole episode's failure cost"),
     Mutation(
         "single_episode_env_error_as_divergence", "affenv/benchmark/scoring.py",

@@ -1,15 +1,17 @@
-"""``affenv-eval --protocol v1``: score any method under a frozen protocol.
+"""``affenv-eval --protocol [v2 | v1]``: score any method under a frozen protocol.
 
-    affenv-eval --protocol v1 --methods PD AFFTCFIC my_ctrl.py:MyController \\
-        td3-scratch-60k-seed1 --out scores/
-    affenv-eval --protocol v1 --methods PD --tasks affenv/ArmWall-v0 --presets hard \\
+    affenv-eval --protocol --methods PD-tuned AFFTCFIC my_ctrl.py:MyController \\
+        td3-jump-start-seed1 --out scores/        # v2, the default
+    affenv-eval --protocol v2 --methods PD --tasks affenv/ArmWall-v0 --presets hard \\
         --seeds 10000-10019 --out quick/          # a quick look, marked as not the protocol
+    affenv-eval --protocol v1 --methods ...       # the frozen v1 (its leaderboard stands)
 
 writes ``scores/scores.json`` (one record per method, task, preset and seed),
-``scores/scorecard.md`` and two figures (``performance_profile.png``, ``ratios.png``).
-AFFTCFIC and the Oracle are always scored too: every method is compared with AFFTCFIC,
-and the headline score runs from AFFTCFIC (0) to the Oracle (100). Finished episodes are
-kept in ``scores/.jobs`` until the run ends, so ``--resume`` finishes an interrupted run.
+``scores/scorecard.md`` and the figures (``performance_profile.png``, ``ratios.png``; v2
+also ``components.png``). AFFTCFIC and the protocol's top reference (v2:
+Oracle-true-plant; v1: Oracle) are always scored too: every method is compared with
+AFFTCFIC, and the headline score runs from AFFTCFIC (0) to the top (100). Finished episodes
+are kept in ``scores/.jobs`` until the run ends, so ``--resume`` finishes an interrupted run.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ from pathlib import Path
 from affenv import execution as ex
 from affenv.benchmark.leaderboard import rank_user_scores
 from affenv.benchmark.methods import check, registered, resolve
-from affenv.benchmark.protocol import PROTOCOLS, get_protocol
-from affenv.benchmark.scorecard import BASE, TOP, write_figures, write_scorecard
+from affenv.benchmark.protocol import DEFAULT_PROTOCOL, PROTOCOLS, get_protocol
+from affenv.benchmark.scorecard import BASE, write_figures, write_scorecard
 from affenv.benchmark.scores import write_scores
 from affenv.benchmark.scoring import BATCH_SIZE, make_env, score
 from affenv.reporting import parse_seeds
@@ -34,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="affenv-eval --protocol",
                                      description=__doc__.split("\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--protocol", required=True, help=f"one of {sorted(PROTOCOLS)}")
+    parser.add_argument("--protocol", nargs="?", const=DEFAULT_PROTOCOL, default=DEFAULT_PROTOCOL,
+                        help=f"one of {sorted(PROTOCOLS)} (v1 is frozen and kept: its "
+                             f"leaderboard stands)")
     parser.add_argument("--methods", nargs="+", default=None,
                         help="registered names, module:attr, path/to/file.py:attr, or an "
                              "affenv-train run folder or model.zip")
@@ -94,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     specs = list(dict.fromkeys(args.methods))
     try:
         methods = {spec: resolve(spec) for spec in specs}
-        for name in (BASE, TOP):  # the comparisons and the headline need both
+        for name in (protocol.base, protocol.top):  # the comparisons and the headline
             if all(m.name != name for m in methods.values()):
                 methods[name] = resolve(name)
         for method in methods.values():

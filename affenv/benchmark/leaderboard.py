@@ -15,13 +15,13 @@ import math
 from pathlib import Path
 
 from affenv.benchmark.protocol import EpisodeRecord
-from affenv.benchmark.scorecard import BASE, TOP, compare, headline
+from affenv.benchmark.scorecard import BASE, compare, headline, headline_references
 from affenv.benchmark.scores import read_scores
 from affenv.reporting import format_number as num
 
 DATA = Path(__file__).resolve().parent / "data"
 #: the shipped leaderboard records of each protocol
-LEADERBOARD_FILES = {"v1": DATA / "leaderboard_v1.json"}
+LEADERBOARD_FILES = {"v1": DATA / "leaderboard_v1.json", "v2": DATA / "leaderboard_v2.json"}
 
 
 def shipped(protocol: str) -> list[EpisodeRecord]:
@@ -94,9 +94,10 @@ def table(records: list[EpisodeRecord], highlight: set[str] = frozenset()) -> st
         lines.append(f"| {rank} | {name} | {num(h['iqm'], spec='.1f')} "
                      f"[{num(h['low'], spec='.1f')}, {num(h['high'], spec='.1f')}] | "
                      + " | ".join(cells) + " |")
+    _, top = headline_references(records)
     return "\n".join(lines) + (
         f"\n\nHeadline: interquartile mean of the per-episode normalised score (0 = {BASE}, "
-        f"100 = the {TOP}'s typical improvement), stratified bootstrap interval; cells: "
+        f"100 = {top}'s typical improvement), stratified bootstrap interval; cells: "
         f"geometric-mean cost ratio to {BASE} on the same seeds [95 % interval], below 1 "
         f"is better.\n")
 

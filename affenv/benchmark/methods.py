@@ -17,7 +17,9 @@ Where methods come from (:func:`resolve`):
   ``affenv.methods`` entry-point group (``baselines``: PD, AFIC, AFFTCFIC, AFFTCFIC-tuned,
   Oracle, ConstantGains; ``agents``: the shipped agents), so that ``affenv`` imports neither;
 - **``module:attr``** (an importable module) or **``path/to/file.py:attr``**: ``attr`` is a
-  :class:`Method`, a class with ``from_env(env)``, or a factory ``make(env) -> policy``;
+  :class:`Method`, a class with ``from_env(env)``, or a factory ``make(env) -> policy``; a
+  class or factory with ``acts_on_batches = True`` is scored on the fast path
+  (:attr:`Method.batched`: ``make`` takes the task's vector env, ``predict`` a batch);
 - **paths** handled by a registered resolver (``agents``: an SB3 run folder or ``.zip``).
 
 Every problem is a ``ValueError`` naming the spec and what is wrong, raised by
@@ -157,7 +159,11 @@ def _from_attribute(spec: str) -> Method:
             raise ValueError(f"method {spec!r}: {attr} must be a class with from_env(env), "
                              f"a factory make(env) -> policy, or an affenv Method")
         make = target
-    return Method(spec, make, None, f"user method {spec}")
+    batched = getattr(target, "acts_on_batches", False)
+    if not isinstance(batched, bool):
+        raise ValueError(f"method {spec!r}: {attr}.acts_on_batches must be True or False, "
+                         f"got {batched!r}")
+    return Method(spec, make, None, f"user method {spec}", batched=batched)
 
 
 def check(method: Method, task: str, make_env: Callable[[str, dict[str, Any]], Any]) -> None:

@@ -25,6 +25,29 @@ seed is pinned by ``tests/test_protocol.py``; a change that must move one is a n
   These are the tracking and force terms of the residual environment's evaluation cost
   (``info["cost"]``, the same scales and weight), without its correction-effort term: with a
   zero correction and no failure, the two agree (tested).
+
+**v2** (:data:`V2`, the default; ``docs/protocol.md`` has the measurements behind each
+choice): the same tasks, presets, seeds, episodes, scales and per-step cost as v1, and
+
+- **the start on the trajectory**: at rest at ``x_d(0) = (0.5, 0.7)`` m, perturbed by a
+  seeded uniform offset of at most 5 mm per axis (v1 starts 32 cm away, and its cost was
+  mostly that reach);
+- **actuation**: 200 N m per joint unless the preset draws its own limit (v1: 1,000 N m);
+- **a resolution floor**: ``J_v2 = J + (1 mm / 2 cm)^2 = J + 0.0025``, so that tracking
+  differences below 1 mm rms are not ranked (the log ratios of two near-perfect methods
+  would otherwise rank numerical noise);
+- **the start-up is not charged**: the steps of the first 0.5 s (the controller's own
+  start-up transient: on the trajectory it still cost AFFTCFIC up to 35 % of its episode)
+  are reported as ``cost_startup`` beside the cost; ``J = (sum_{k dt > 0.5 s} c_k
+  + P (N - n)) / N + floor``;
+- **components** that add up to the cost (:data:`COMPONENTS`): ``impact`` (tracking and
+  force in the 100 ms from each contact onset), ``contact`` (tracking and force in the rest
+  of contact), ``free`` (tracking elsewhere), ``failure`` (the failure charge) and
+  ``resolution`` (the floor);
+- **safety**: the time with the contact force ``|tau_e|`` above 100 N, per episode (the
+  start-up included);
+- **the top of the headline**: ``Oracle-true-plant`` (computed torque on the episode's true
+  plant), not the nominal-model ``Oracle``.
 """
 
 from __future__ import annotations
@@ -42,10 +65,10 @@ from affenv.rollout import Rollout
 
 @dataclass(frozen=True)
 class Protocol:
-    """A frozen benchmark definition (see the module docstring for v1's values).
+    """A frozen benchmark definition (see the module docstring for v1's and v2's values).
 
     Attributes:
-        version: the name every output carries (``"v1"``).
+        version: the name every output carries (``"v1"``, ``"v2"``).
         tasks: environment IDs the methods are scored on.
         presets: scenario presets (``affenv.scenarios.DISTRIBUTIONS``).
         seeds: held-out reset seeds of every preset but the deterministic ones.
@@ -66,6 +89,34 @@ class Protocol:
     force_scale: float
     force_weight: float
     failure_cost: float
+    #: the reference of every comparison (0 on the headline) and the top of its scale (100)
+    base: str = "AFFTCFIC"
+    top: str = "Oracle"
+    #: the task env's start (m; None: its default, (0.4, 1.0)), the half-width (m) of a
+    #: seeded uniform perturbation of it, and the actuator limit per joint (N m; None: the
+    #: env's default, 1000 N m; a preset that draws a torque limit uses its own)
+    start_position: tuple[float, float] | None = None
+    start_noise: float = 0.0
+    torque_limit: float | None = None
+    #: m: the tracking resolution; every episode's cost includes the floor
+    #: (resolution / error_scale)^2, so that differences below it are not ranked
+    resolution: float = 0.0
+    #: s: the start-up (its steps are reported as ``startup``, not charged; 0: no
+    #: components) and the time after each contact onset that is ``impact``
+    startup_window: float = 0.0
+    impact_window: float = 0.0
+    #: N: the safety limit on the contact force |tau_e|
+    force_limit: float = math.inf
+
+    @property
+    def has_components(self) -> bool:
+        """Whether the records carry the cost's components (v2 on)."""
+        return self.startup_window > 0
+
+    @property
+    def cost_floor(self) -> float:
+        """The resolution floor every episode's cost includes."""
+        return (self.resolution / self.error_scale) ** 2
 
     @property
     def physics_steps(self) -> int:
@@ -92,7 +143,14 @@ class Protocol:
 
     def env_kwargs(self, preset: str) -> dict[str, Any]:
         """The task environment's kwargs for ``preset`` (every other kwarg at its default)."""
-        return {"scenario": preset, "duration": self.duration, "dt": self.dt}
+        kwargs: dict[str, Any] = {"scenario": preset, "duration": self.duration, "dt": self.dt}
+        if self.start_position is not None:
+            kwargs["start_position"] = self.start_position
+        if self.start_noise > 0:
+            kwargs["start_noise"] = self.start_noise
+        if self.torque_limit is not None:
+            kwargs["torque_limit"] = self.torque_limit
+        return kwargs
 
 
 V1 = Protocol(
@@ -108,8 +166,31 @@ V1 = Protocol(
     force_weight=1.0,
     failure_cost=100.0,
 )
+V2 = Protocol(
+    version="v2",
+    tasks=V1.tasks,
+    presets=V1.presets,
+    seeds=V1.seeds,
+    deterministic_presets=V1.deterministic_presets,
+    duration=10.0,
+    dt=1e-3,
+    error_scale=0.02,
+    force_scale=40.0,
+    force_weight=1.0,
+    failure_cost=100.0,
+    top="Oracle-true-plant",
+    start_position=(0.5, 0.7),
+    start_noise=0.005,
+    torque_limit=200.0,
+    resolution=0.001,
+    startup_window=0.5,
+    impact_window=0.1,
+    force_limit=100.0,
+)
 #: every protocol by version
-PROTOCOLS: dict[str, Protocol] = {V1.version: V1}
+PROTOCOLS: dict[str, Protocol] = {V1.version: V1, V2.version: V2}
+#: the protocol of every command that is not told another
+DEFAULT_PROTOCOL = V2.version
 
 
 def get_protocol(version: str) -> Protocol:
@@ -120,14 +201,26 @@ def get_protocol(version: str) -> Protocol:
         raise ValueError(f"unknown protocol {version!r}; known: {sorted(PROTOCOLS)}") from None
 
 
+#: the components of a v2 cost, in the order of the records' ``cost_<name>`` fields; they
+#: add up to the cost (the start-up, ``cost_startup``, is reported beside it, not in it)
+COMPONENTS = ("free", "impact", "contact", "failure", "resolution")
+
+
 @dataclass(frozen=True)
 class EpisodeCost:
-    """The cost of one episode and its terms (means over the ``N`` steps of a full one)."""
+    """The cost of one episode and its terms (means over the ``N`` steps of a full one);
+    ``components`` (protocols with components): :data:`COMPONENTS`, which add up to
+    ``cost``; ``startup``: the start-up window's steps (tracking and force, not charged);
+    ``time_above_force_limit``: s with ``|tau_e|`` above the protocol's limit (the whole
+    episode, the start-up included)."""
 
     cost: float
     tracking: float
     force: float
     completed_steps: int
+    components: dict[str, float] | None = None
+    startup: float = math.nan
+    time_above_force_limit: float = math.nan
 
 
 def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protocol = V1
@@ -135,8 +228,9 @@ def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protoco
     """The protocol's cost of one episode from its physics-rate ``rollout``: the reset sample
     first, then one sample per physics step the episode **completed** (see the module
     docstring). A failed episode's trace ends before the step that failed (the task env's
-    episode without its failing step, :func:`affenv.benchmark.scoring.without_failing_step`, or a
-    residual env's recording, which never holds it); ``rollout.failure`` says it failed."""
+    episode without its failing step, :func:`affenv.benchmark.scoring.without_failing_step`,
+    or a residual env's recording, which never holds it); ``rollout.failure`` says it
+    failed."""
     if not math.isclose(rollout.dt, protocol.dt, rel_tol=1e-9):
         raise ValueError(f"the protocol's cost needs a physics-rate trace (dt = {protocol.dt} "
                          f"s), got samples every {rollout.dt} s")
@@ -149,12 +243,46 @@ def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protoco
     if completed > steps:
         raise ValueError(f"the trace has {completed} physics steps, more than the "
                          f"protocol's {steps}")
+    components, startup, above = None, math.nan, math.nan
+    if protocol.has_components:
+        charged = np.arange(1, completed + 1) * protocol.dt > protocol.startup_window + 1e-12
+        startup = float(np.sum((track + protocol.force_weight * force)[~charged])) / steps
+        components = _components(track, protocol.force_weight * force,
+                                 rollout["in_contact"][1:], charged, protocol)
+        track, force = track[charged], force[charged]
+        tau_e = rollout["tau_e"][1:]
+        above = float(np.count_nonzero(np.hypot(tau_e[:, 0], tau_e[:, 1])
+                                       > protocol.force_limit) * protocol.dt)
     tracking, force_sum = float(np.sum(track)), float(np.sum(force))
     # the step that failed is among the steps not completed
     missing = steps - completed if rollout.failure is not None else 0
     total = tracking + protocol.force_weight * force_sum + protocol.failure_cost * missing
-    return EpisodeCost(cost=total / steps, tracking=tracking / steps, force=force_sum / steps,
-                       completed_steps=completed)
+    if components is not None:
+        components["failure"] = protocol.failure_cost * missing / steps
+        components["resolution"] = protocol.cost_floor
+    return EpisodeCost(cost=total / steps + protocol.cost_floor, tracking=tracking / steps,
+                       force=force_sum / steps, completed_steps=completed,
+                       components=components, startup=startup, time_above_force_limit=above)
+
+
+def _components(track: np.ndarray, force: np.ndarray, in_contact: np.ndarray,
+                charged: np.ndarray, protocol: Protocol) -> dict[str, float]:
+    """The charged steps' cost by phase (each a share of the episode's mean): ``impact``
+    the ``impact_window`` s from each contact onset (tracking and force), ``contact`` the
+    other steps in contact (tracking and force), ``free`` the other steps' tracking."""
+    n = track.size
+    onset = np.flatnonzero(in_contact & ~np.concatenate(([False], in_contact[:-1])))
+    after_onset = np.zeros(n, dtype=bool)
+    width = round(protocol.impact_window / protocol.dt)
+    for first in onset:
+        after_onset[first:first + width] = True
+    impact = after_onset & charged
+    contact = in_contact & charged & ~impact
+    free = charged & ~impact & ~contact
+    steps = protocol.physics_steps
+    return {"free": float(np.sum(track[free])) / steps,
+            "impact": float(np.sum((track + force)[impact])) / steps,
+            "contact": float(np.sum((track + force)[contact])) / steps}
 
 
 @dataclass(frozen=True)
@@ -182,6 +310,16 @@ class EpisodeRecord:
     peak_contact_force: float
     impacts: int
     contact_time: float
+    #: protocols with components (v2): the cost's components (:data:`COMPONENTS`, adding up
+    #: to ``cost``), the start-up's cost beside it (not charged) and the s with the contact
+    #: force above the safety limit; NaN before v2
+    cost_startup: float = math.nan
+    cost_free: float = math.nan
+    cost_impact: float = math.nan
+    cost_contact: float = math.nan
+    cost_failure: float = math.nan
+    cost_resolution: float = math.nan
+    time_above_force_limit: float = math.nan
     #: wall-clock s of the episode's predict and step calls (the only field that is not a
     #: function of the method and the episode: it measures what the protocol costs)
     wall_seconds: float = math.nan
@@ -206,7 +344,9 @@ def score_rollout(rollout: Rollout, impedance: TargetImpedance, *, method: str, 
     cost = episode_cost(rollout, impedance, protocol)
     metrics = episode_metrics(rollout, impedance)
     contact = rollout["in_contact"]
-    return EpisodeRecord(
+    parts = {f"cost_{name}": value for name, value in (cost.components or {}).items()}
+    return EpisodeRecord(**parts, cost_startup=cost.startup,
+                         time_above_force_limit=cost.time_above_force_limit,
         protocol=protocol.version, method=method, task=task, preset=preset, seed=int(seed),
         cost=cost.cost, cost_tracking=cost.tracking, cost_force=cost.force,
         failure=rollout.failure is not None, failure_reason=rollout.failure,

@@ -26,12 +26,21 @@ from typing import Any
 
 import numpy as np
 
-from affenv.benchmark.protocol import EpisodeRecord
+from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, get_protocol
 from affenv.reporting import format_number as num
 from affenv.statistics import mean_ci, paired_difference, paired_ratio
 
-#: the reference every method is compared with, and the top of the headline's scale
-BASE, TOP = "AFFTCFIC", "Oracle"
+#: the reference every method is compared with (every protocol's ``base``)
+BASE = "AFFTCFIC"
+
+
+def headline_references(records: list[EpisodeRecord]) -> tuple[str, str]:
+    """``(base, top)`` of the headline's scale: those of the records' one protocol."""
+    versions = {r.protocol for r in records}
+    if len(versions) != 1:
+        raise ValueError(f"records of one protocol are compared, got {sorted(versions)}")
+    protocol = get_protocol(versions.pop())
+    return protocol.base, protocol.top
 #: the headline's bootstrap repetitions
 BOOTSTRAP_REPS = 2000
 
@@ -85,25 +94,26 @@ def compare(records: list[EpisodeRecord], reference: str) -> dict[tuple[str, str
 def normalised_scores(records: list[EpisodeRecord]) -> tuple[dict[str, np.ndarray],
                                                              list[tuple[str, str]]]:
     """Per method, the normalised scores as a matrix ``(seeds, strata)`` (see the module),
-    and the strata; a stratum without both :data:`BASE` and :data:`TOP` is left out."""
+    and the strata; a stratum without both the protocol's base and top is left out."""
+    base_name, top_name = headline_references(records)
     strata = by_stratum(records)
-    kept = [s for s, costs in strata.items() if BASE in costs and TOP in costs]
+    kept = [s for s, costs in strata.items() if base_name in costs and top_name in costs]
     if not kept:
-        raise ValueError(f"the headline needs {BASE} and {TOP} on the same episodes")
-    rows = max(len(strata[s][BASE]) for s in kept)
+        raise ValueError(f"the headline needs {base_name} and {top_name} on the same episodes")
+    rows = max(len(strata[s][base_name]) for s in kept)
     methods = sorted({m for s in kept for m in strata[s]})
     scores = {m: np.full((rows, len(kept)), math.nan) for m in methods}
     for j, stratum in enumerate(kept):
         costs = strata[stratum]
-        base, top = _paired(costs, TOP, BASE)[::-1]
+        base, top = _paired(costs, top_name, base_name)[::-1]
         scale = float(np.mean(np.log(base / top)))
         if not scale > 0:
-            raise ValueError(f"{TOP} does not improve on {BASE} in {stratum}: the headline's "
-                             f"scale is undefined there")
+            raise ValueError(f"{top_name} does not improve on {base_name} in {stratum}: the "
+                             f"headline's scale is undefined there")
         for method in methods:
             if method not in costs:
                 continue
-            c, ref = _paired(costs, method, BASE)
+            c, ref = _paired(costs, method, base_name)
             column = 100.0 * np.log(ref / c) / scale
             # a deterministic stratum's one episode stands for the stratum
             scores[method][:, j] = np.resize(column, rows)
@@ -153,12 +163,14 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
     lines = [f"# Scorecard, protocol {protocol}", ""]
     if not complete:
         lines += ["**Not the full protocol**: a subset of its tasks, presets or seeds "
-                  "(`--tasks`, `--presets`, `--seeds`); no number here is a v1 result.", ""]
+                  f"(`--tasks`, `--presets`, `--seeds`); no number here is a {protocol} "
+                  "result.", ""]
     lines += [f"Command: `{command}`", ""]
     try:
+        base, top_name = headline_references(records)
         top = headline(records)
         lines += ["## Headline", "", "Interquartile mean of the per-episode normalised score "
-                  f"(0 = {BASE}, 100 = {TOP}'s typical improvement; stratified bootstrap 95 % "
+                  f"(0 = {base}, 100 = {top_name}'s typical improvement; stratified bootstrap 95 % "
                   "interval over task x preset strata).", "",
                   "| rank | method | headline score | 95 % interval |", "|---|---|---|---|"]
         ranked = sorted(top.items(), key=lambda kv: -kv[1]["iqm"]
@@ -187,9 +199,16 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
                     f"{num(row.get('probability_of_improvement', math.nan), spec='.2f')} | "
                     f"{row['failures']} |")
         lines.append("")
+    spec = get_protocol(protocol)
+    if spec.has_components:
+        lines += components_section(records, spec)
     lines += ["Cost: the protocol's episode cost (affenv.benchmark.protocol: tracking against "
               "x_r over 2 cm and the impedance residual in contact over 40 N, squared, per "
-              "physics step, plus 100 per step a failed episode did not complete). Ratios "
+              "physics step, plus 100 per step a failed episode did not complete"
+              + (f"; the start on the trajectory within {spec.start_noise * 1e3:g} mm, "
+                 f"{spec.torque_limit:g} N m per joint, a floor of "
+                 f"({spec.resolution * 1e3:g} mm / 2 cm)^2 = {spec.cost_floor:g}"
+                 if spec.has_components else "") + "). Ratios "
               "are geometric means of the paired per-seed ratios with a Student-t interval; "
               "win rate: the share of seeds where the method costs less (ties half); "
               "P(improvement): rliable's probability of improvement over all seed pairs.", ""]
@@ -198,11 +217,98 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
     return text
 
 
+def component_shares(records: list[EpisodeRecord]) -> dict[str, dict[str, float]]:
+    """Per method, each component's mean share of an episode's cost (the mean over its
+    episodes of ``cost_<component> / cost``; they add up to 1), and ``startup``: the
+    start-up's cost (not charged) over the cost, the same way."""
+    names = (*COMPONENTS, "startup")
+    shares: dict[str, list[np.ndarray]] = defaultdict(list)
+    for r in records:
+        parts = np.array([getattr(r, f"cost_{name}") for name in names])
+        shares[r.method].append(parts / r.cost)
+    return {m: dict(zip(names, np.mean(v, axis=0).tolist(), strict=True))
+            for m, v in shares.items()}
+
+
+def safety_counts(records: list[EpisodeRecord]) -> dict[str, dict[str, float]]:
+    """Per method: episodes, failures, episodes with the contact force above the
+    protocol's limit at any step (``over_limit``), the largest peak contact force (N)."""
+    out: dict[str, dict[str, float]] = {}
+    for r in records:
+        row = out.setdefault(r.method, {"episodes": 0, "failures": 0, "over_limit": 0,
+                                        "peak_force": 0.0})
+        row["episodes"] += 1
+        row["failures"] += int(r.failure)
+        row["over_limit"] += int(r.time_above_force_limit > 0)
+        if math.isfinite(r.peak_contact_force):
+            row["peak_force"] = max(row["peak_force"], r.peak_contact_force)
+    return out
+
+
+def components_section(records: list[EpisodeRecord], protocol: Any) -> list[str]:
+    """The scorecard's lines on the cost's components and on safety."""
+    shares, safety = component_shares(records), safety_counts(records)
+    lines = ["## Components and safety", "",
+             "Mean share of an episode's cost per component (after the start-up's "
+             f"{protocol.startup_window:g} s; impact: {protocol.impact_window * 1e3:g} ms "
+             "from each contact onset; contact: the rest of contact, tracking and force; "
+             "free: the rest's tracking; failure: 100 per step not completed; resolution: the "
+             "floor); startup: the start-up's cost beside the cost, as a share of it; "
+             f"and safety: episodes with the contact force above {protocol.force_limit:g} N "
+             "at any step, failures, the largest peak force.", "",
+             "| method | " + " | ".join(COMPONENTS) + " | startup | over "
+             f"{protocol.force_limit:g} N | failures | peak force (N) |",
+             "|---|" + "---|" * (len(COMPONENTS) + 4)]
+    for method in sorted(shares, key=lambda m: -shares[m]["free"]):
+        s, k = shares[method], safety[method]
+        lines.append(f"| {method} | " + " | ".join(f"{s[c]:.0%}" for c in COMPONENTS)
+                     + f" | {s['startup']:.0%} | {k['over_limit']} of {k['episodes']} | "
+                       f"{k['failures']} | "
+                       f"{num(k['peak_force'], spec='.0f')} |")
+    return lines + [""]
+
+
+def write_components_figure(out: Path, records: list[EpisodeRecord]) -> Path:
+    """``components.png``: per method, the mean component shares of its episodes' cost as
+    a stacked bar, one panel per task (why a method ranks where it does)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = list(dict.fromkeys(r.task for r in records))
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks) + 1.5, 0.5 + 0.32 *
+                                                     len({r.method for r in records}) + 1.2),
+                             sharey=True, squeeze=False, layout="constrained")
+    order = None
+    for ax, task in zip(axes[0], tasks, strict=True):
+        shares = component_shares([r for r in records if r.task == task])
+        if order is None:
+            order = sorted(shares, key=lambda m: shares[m]["free"])
+        left = np.zeros(len(order))
+        for i, name in enumerate(COMPONENTS):
+            width = np.array([shares.get(m, {}).get(name, 0.0) for m in order])
+            ax.barh(range(len(order)), width, left=left, color=f"C{i}", label=name)
+            left += width
+        ax.set_xlim(0, 1)
+        ax.set_title(task.split("/")[-1], fontsize=10)
+        ax.set_xlabel("mean share of an episode's cost")
+    axes[0, 0].set_yticks(range(len(order)), order, fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(COMPONENTS), fontsize=8,
+               frameon=False)
+    path = out / "components.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
                   ) -> list[Path]:
     """``performance_profile.png`` (share of episodes below each cost) and
     ``ratios.png`` (per task and preset, each method's geometric-mean ratio to
-    ``reference`` with its interval)."""
+    ``reference`` with its interval), and for a protocol with components
+    ``components.png`` (:func:`write_components_figure`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -263,4 +369,6 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
     paths.append(out / "ratios.png")
     fig.savefig(paths[1], dpi=110)
     plt.close(fig)
+    if get_protocol(records[0].protocol).has_components:
+        paths.append(write_components_figure(out, records))
     return paths

@@ -28,10 +28,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from affenv.benchmark.protocol import EpisodeRecord, Protocol, get_protocol
+from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, Protocol, get_protocol
 
 _FIELDS = {f.name: f.type for f in dataclasses.fields(EpisodeRecord)}
-_OPTIONAL = {"wall_seconds"}
+#: v2's fields: a v1 file (written before they existed) may leave them out
+_V2_FIELDS = (*(f"cost_{name}" for name in COMPONENTS), "cost_startup",
+              "time_above_force_limit")
+_OPTIONAL = {"wall_seconds", *_V2_FIELDS}
 _FLOAT_FIELDS = {name for name, kind in _FIELDS.items() if kind == "float"}
 
 
@@ -127,6 +130,20 @@ def _check_record(r: EpisodeRecord, protocol: Protocol, where: str) -> None:
     steps = protocol.physics_steps
     if not 0 <= r.completed_steps <= steps:
         refuse(f"completed_steps {r.completed_steps} must lie in 0 .. {steps}")
+    if protocol.has_components:
+        parts = [getattr(r, f"cost_{name}") for name in COMPONENTS]
+        if not all(math.isfinite(v) and v >= 0 for v in parts):
+            refuse(f"components {dict(zip(COMPONENTS, parts, strict=True))} must be finite "
+                   f"and >= 0 (protocol {protocol.version} records its cost's components)")
+        if not math.isclose(sum(parts), r.cost, rel_tol=1e-9, abs_tol=1e-12):
+            refuse(f"components add up to {sum(parts)!r}, not the cost {r.cost!r}")
+        for name in ("cost_startup", "time_above_force_limit"):
+            value = getattr(r, name)
+            if not (math.isfinite(value) and value >= 0):
+                refuse(f"{name} {value!r} must be finite and >= 0")
+    elif not all(math.isnan(getattr(r, name)) for name in _V2_FIELDS):
+        refuse(f"protocol {protocol.version} has no components: {list(_V2_FIELDS)} must be "
+               f"null or absent")
     if not r.failure:
         if r.completed_steps != steps:
             refuse(f"an episode that did not fail completes all {steps} physics steps, "
@@ -136,7 +153,8 @@ def _check_record(r: EpisodeRecord, protocol: Protocol, where: str) -> None:
     else:
         if not r.failure_reason:
             refuse("a failed episode must name its failure_reason")
-        charge = protocol.failure_cost * (steps - r.completed_steps) / steps
+        charge = protocol.failure_cost * (steps - r.completed_steps) / steps + \
+            protocol.cost_floor
         if r.cost < charge * (1 - 1e-12):
             refuse(f"cost {r.cost!r} is below the failure charge {charge!r} of the "
                    f"{steps - r.completed_steps} physics steps it did not complete")

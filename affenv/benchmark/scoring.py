@@ -20,7 +20,13 @@ import gymnasium as gym
 import numpy as np
 
 from affenv.benchmark.methods import Method, resolve
-from affenv.benchmark.protocol import EpisodeRecord, Protocol, get_protocol, score_rollout
+from affenv.benchmark.protocol import (
+    COMPONENTS,
+    EpisodeRecord,
+    Protocol,
+    get_protocol,
+    score_rollout,
+)
 from affenv.envs.batched import NotBatchable
 from affenv.execution import Execution, Job, run_jobs
 from affenv.rollout import PolicyDiverged, Rollout, run_episode
@@ -223,13 +229,19 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
 def _diverged(method: str, task: str, preset: str, seed: int, protocol: Protocol,
               err: Exception) -> dict[str, Any]:
     """The record of an episode whose policy raised ``FloatingPointError``: a failure at
-    an unknown step, charged as if it failed at the start."""
+    an unknown step, charged as if it failed at the start (every step not completed)."""
+    nan = float("nan")
+    parts: dict[str, float] = {}
+    if protocol.has_components:
+        parts = {f"cost_{name}": 0.0 for name in COMPONENTS}
+        parts.update(cost_failure=protocol.failure_cost, cost_resolution=protocol.cost_floor,
+                     cost_startup=0.0, time_above_force_limit=0.0)
     return EpisodeRecord(
         protocol=protocol.version, method=method, task=task, preset=preset, seed=seed,
-        cost=protocol.failure_cost, cost_tracking=float("nan"), cost_force=float("nan"),
+        cost=protocol.failure_cost + protocol.cost_floor, cost_tracking=nan, cost_force=nan,
         failure=True, failure_reason=f"policy diverged: {err}", completed_steps=0,
-        rms_error_x_after_2s=float("nan"), rms_error_y_after_2s=float("nan"),
-        peak_contact_force=float("nan"), impacts=0, contact_time=0.0).as_dict()
+        rms_error_x_after_2s=nan, rms_error_y_after_2s=nan, peak_contact_force=nan,
+        impacts=0, contact_time=0.0, **parts).as_dict()
 
 
 def job_name(method: str, task: str, preset: str, seed: int) -> str:
