@@ -99,11 +99,10 @@ def register() -> None:
     register_method(Method("ConstantGains", _zero_policy, _constant_gains_env,
                            "the tuned constant-gain impedance correction on AFFTCFIC",
                            batched=True))
-    if GAINS_FILE_V2.is_file():
-        register_method(Method("ConstantGains-v2", _zero_policy,
-                               partial(_constant_gains_env, gains_file=GAINS_FILE_V2),
-                               "the constant-gain correction retuned under protocol v2's "
-                               "start and actuation", batched=True))
+    register_method(Method("ConstantGains-v2", _zero_policy,
+                           partial(_constant_gains_env, gains_file=GAINS_FILE_V2),
+                           "the constant-gain correction retuned under protocol v2's start "
+                           "and actuation", batched=True))
     for name in pretrained.names():
         register_method(run_method(name, pretrained.PRETRAINED_DIR / name / "model.zip",
                                    pretrained.config(name)))

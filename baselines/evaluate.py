@@ -80,7 +80,7 @@ VARIANTS: dict[str, Variant] = {
         "alpha through the contact transients and the arm bounces off the wall."),
     # The tuned variants: `python scripts/tune_baselines.py` (40 optuna trials each on
     # seeds 0-11 of both tasks' train preset under protocol v2; every trial in
-    # baselines/data/tuning_v2*.json), gains rounded to three significant digits.
+    # docs/tuning/baselines_v2*.json), gains rounded to three significant digits.
     "PD-tuned": Variant(
         "PD", PDConfig(k1=(1870.0, 2590.0), k2=(171.0, 87.4), gravity_compensation=True,
                        force_feedforward=True),

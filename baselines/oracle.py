@@ -97,7 +97,9 @@ class Oracle(Controller):
         env = self._plant_env
         if hasattr(env, "plant_params"):
             return env.plant_params
-        return ArmParameterColumns.stack(env.get_attr("plant_params"))
+        plants = env.get_attr("plant_params")
+        # one row runs the plain-float arithmetic (Controller.predict): no columns then
+        return plants[0] if len(plants) == 1 else ArmParameterColumns.stack(plants)
 
     def predict(self, observation: ArrayLike, state: Any = None,
                 episode_start: ArrayLike | None = None, deterministic: bool = True):

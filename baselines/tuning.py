@@ -6,7 +6,7 @@ episodes run side by side in the task's native vector env (the scorer's
 :func:`affenv.benchmark.scoring.score_batch`). Seeds must lie below 10000: the held-out
 protocol seeds start there. ``scripts/tune_baselines.py`` is the command; the tuned gains
 are the variants of :data:`baselines.evaluate.VARIANTS`, with the run's record in
-``baselines/data/tuning_<protocol>.json``.
+``docs/tuning/baselines_<protocol>.json``.
 """
 
 from __future__ import annotations

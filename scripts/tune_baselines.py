@@ -5,7 +5,7 @@
 
 Each variant gets the same budget: ``--trials`` optuna TPE trials (the untuned law first), each
 scoring ``--seeds`` of both tasks' ``train`` preset under the protocol (see
-:mod:`baselines.tuning`). Writes the runs' records (``baselines/data/tuning_<protocol>.json``
+:mod:`baselines.tuning`). Writes the runs' records (``docs/tuning/baselines_<protocol>.json``
 by default); the gains found are then written into ``baselines.evaluate.VARIANTS`` by hand,
 with this file beside them.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 from affenv.reporting import jsonable, parse_seeds
 from baselines.tuning import SEARCHES, tune
 
-DATA = Path(__file__).resolve().parents[1] / "baselines" / "data"
+RECORDS = Path(__file__).resolve().parents[1] / "docs" / "tuning"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--seeds must lie in 0-9999 (held-out seeds start at 10000)")
     if args.trials < 1:
         p.error(f"--trials must be >= 1, got {args.trials}")
-    out = args.out or DATA / f"tuning_{args.protocol}.json"
+    out = args.out or RECORDS / f"baselines_{args.protocol}.json"
     results = {}
     for name in args.variants:
         result = tune(name, args.seeds, args.trials, args.protocol, args.sampler_seed,

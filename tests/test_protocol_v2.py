@@ -210,10 +210,10 @@ def test_a_user_controller_that_acts_on_batches_is_scored_in_batches(monkeypatch
     assert resolve(spec).batched
     jobs = protocol_jobs([spec], short, short.episodes((WALL,), ("hard",), (10_000, 10_001)))
     assert [j.fn.__name__ for j in jobs] == ["score_batch"]
-    for method in (spec, "Oracle-true-plant"):  # the top: each row its own plant
-        batch = score_batch(method, WALL, "hard", [10_000, 10_001], short.version)
-        single = [score_episode(method, WALL, "hard", s, short.version)
-                  for s in (10_000, 10_001)]
+    for method, seeds in ((spec, [10_000, 10_001]), ("Oracle-true-plant", [10_000, 10_001]),
+                          ("Oracle-true-plant", [10_002])):  # the top: each row its plant
+        batch = score_batch(method, WALL, "hard", seeds, short.version)
+        single = [score_episode(method, WALL, "hard", s, short.version) for s in seeds]
         for a, b in zip(batch, single, strict=True):
             assert {k: v for k, v in a.items() if k != "wall_seconds"} == \
                 {k: v for k, v in b.items() if k != "wall_seconds"}
