@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.impedance import TargetImpedance, recorded_acceleration
+from affenv.impedance import TargetImpedance, recorded_acceleration, step_cost
 from affenv.rollout import Rollout
 
 SETTLE_TOLERANCE = 5e-3  # m
@@ -91,6 +91,16 @@ def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarr
     return impedance.residual(rollout["xddot_d"][later], rollout["xdot_d"][later],
                               rollout["x_d"][later], xddot, rollout["xdot"][later],
                               rollout["x"][later], rollout["tau_e"][later])
+
+
+def trace_step_costs(rollout: Rollout, impedance: TargetImpedance, error_scale: float,
+                     force_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The tracking and force terms of :func:`affenv.impedance.step_cost` for samples
+    ``1 .. n - 1`` of a physics-rate trace: the one place a recorded episode's cost terms are
+    computed (the protocol's cost, the residual evaluation's terms)."""
+    return step_cost(rollout["x"][1:] - rollout["x_r"][1:],
+                     impedance_residual(rollout, impedance), rollout["in_contact"][1:],
+                     error_scale, force_scale)
 
 
 def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, Any]:

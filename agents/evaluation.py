@@ -17,8 +17,7 @@ import numpy as np
 
 from affenv.benchmark.protocol import episode_cost
 from affenv.benchmark.scoring import run_policy_episode
-from affenv.impedance import recorded_acceleration, step_cost
-from affenv.metrics import episode_metrics
+from affenv.metrics import episode_metrics, trace_step_costs
 from affenv.rollout import Rollout
 from affenv.statistics import aggregate, paired_difference
 from agents.residual_env import ArmResidualEnv
@@ -35,15 +34,10 @@ PRESET_NAMES = ("train", "nominal", "easy", "medium", "hard")
 
 def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
     """Mean tracking and force cost over the physics steps of a recorded episode, the
-    reward's terms recomputed from the recording (they match the reward to rounding)."""
-    xdot = rollout["xdot"]
-    xddot = recorded_acceleration(xdot, env.inner.dt_physics)
-    r = env.target_impedance.residual(rollout["xddot_d"][1:], rollout["xdot_d"][1:],
-                                      rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
-                                      rollout["tau_e"][1:])
-    err = rollout["x"][1:] - rollout["x_r"][1:]
-    track, force = step_cost(err, r, rollout["in_contact"][1:], env.settings.error_scale,
-                             env.settings.force_scale)
+    reward's terms recomputed from the recording (they match the reward to rounding), by
+    the protocol's :func:`affenv.metrics.trace_step_costs` at the env's scales."""
+    track, force = trace_step_costs(rollout, env.target_impedance, env.settings.error_scale,
+                                    env.settings.force_scale)
     return {"cost_tracking": float(np.mean(track)), "cost_force": float(np.mean(force))}
 
 

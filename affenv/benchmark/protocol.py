@@ -58,8 +58,8 @@ from typing import Any
 
 import numpy as np
 
-from affenv.impedance import TargetImpedance, step_cost
-from affenv.metrics import count_impacts, episode_metrics, impedance_residual
+from affenv.impedance import TargetImpedance
+from affenv.metrics import count_impacts, episode_metrics, trace_step_costs
 from affenv.rollout import Rollout
 
 
@@ -234,10 +234,8 @@ def episode_cost(rollout: Rollout, impedance: TargetImpedance, protocol: Protoco
     if not math.isclose(rollout.dt, protocol.dt, rel_tol=1e-9):
         raise ValueError(f"the protocol's cost needs a physics-rate trace (dt = {protocol.dt} "
                          f"s), got samples every {rollout.dt} s")
-    track, force = step_cost(rollout["x"][1:] - rollout["x_r"][1:],
-                             impedance_residual(rollout, impedance),
-                             rollout["in_contact"][1:], protocol.error_scale,
-                             protocol.force_scale)
+    track, force = trace_step_costs(rollout, impedance, protocol.error_scale,
+                                    protocol.force_scale)
     completed = int(track.size)
     steps = protocol.physics_steps
     if completed > steps:
