@@ -36,7 +36,7 @@ from affenv.benchmark import cli
 from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped, table
 from affenv.benchmark.methods import registered
 from affenv.benchmark.protocol import DEFAULT_PROTOCOL, EpisodeRecord, get_protocol
-from affenv.benchmark.scorecard import write_figures
+from affenv.benchmark.scorecard import components_section, write_figures
 from affenv.benchmark.scores import read_scores, write_scores
 from affenv.reporting import write_marked_block
 
@@ -202,15 +202,17 @@ def write_outputs(records: list[EpisodeRecord], runs: list[dict], out: Path,
         f"`{run['command']}`: {run['episodes']} episodes in {run['seconds'] / 60:.0f} min on "
         f"{run['workers']} local processes ({run['machine']}, {run['date']})"
         + (f"; {run['note']}" if run.get("note") else "") for run in runs)
+    spec = get_protocol(protocol)
+    parts = [] if not spec.has_components else components_section(records, spec)
     block = "\n".join([
-        table(records), "",
+        table(records), "", *parts,
         f"{len(records)} episodes of {len({r.method for r in records})} methods, made by "
         f"{made}.", "",
         "One method's full protocol in minutes of one process (the sum of its episodes' "
         f"wall times): {per_method_minutes(records)}.", "",
         f"![performance profile]({prefix}performance_profile.png)", "",
         f"![ratios to AFFTCFIC]({prefix}ratios.png)",
-        *([] if not get_protocol(protocol).has_components else
+        *([] if not spec.has_components else
           ["", f"![component shares]({prefix}components.png)"])])
     write_marked_block(page(protocol), block, "leaderboard")
     print(f"wrote {page(protocol)}, {LEADERBOARD_FILES[protocol]}")

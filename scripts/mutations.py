@@ -309,4 +309,26 @@ MUTATIONS: tuple[Mutation, ...] = (
         "snapshot_layout_unchecked", "affenv/envs/arm_env.py",
         "if layout != SNAPSHOT_LAYOUT:", "if False:",
         "a snapshot of another layout loaded (and failing at the next step)"),
+    # ---------------------------------------------------------------- added: protocol v2 (issue 33)
+    Mutation(
+        "v2_startup_charged", "affenv/benchmark/protocol.py",
+        "track, force = track[charged], force[charged]", "track, force = track, force",
+        "v2's start-up window charged in the cost instead of reported beside it"),
+    Mutation(
+        "v2_floor_missing", "affenv/benchmark/protocol.py",
+        "return EpisodeCost(cost=total / steps + protocol.cost_floor,",
+        "return EpisodeCost(cost=total / steps,",
+        "v2's resolution floor left out of the cost (the components no longer add up)"),
+    Mutation(
+        "v2_impact_window_one_step_long", "affenv/benchmark/protocol.py",
+        "after_onset[first:first + width] = True", "after_onset[first:first + width + 1] = True",
+        "an impact window one physics step longer than the protocol's 100 ms"),
+    Mutation(
+        "true_plant_oracle_reads_the_nominal_arm", "baselines/oracle.py",
+        "self._set_params(self._plants())", "self._set_params(self.params)",
+        "the top of v2's scale computing torque from the nominal arm, not the episode's plant"),
+    Mutation(
+        "pd_gravity_compensation_sign", "baselines/pd.py",
+        "force = [force[0] + gx, force[1] + gy]", "force = [force[0] - gx, force[1] - gy]",
+        "PD-tuned's gravity compensation pushing with gravity instead of against it"),
 )

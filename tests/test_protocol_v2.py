@@ -238,3 +238,31 @@ def test_pinned_v2_costs(key):
     assert record["cost"] == pytest.approx(PINNED_V2[key], rel=1e-9)
     parts = sum(record[f"cost_{name}"] for name in COMPONENTS)
     assert parts == pytest.approx(record["cost"], rel=1e-12)
+
+
+@pytest.mark.slow  # reads 18,446 records and bootstraps the headline of 23 methods
+def test_the_shipped_v2_leaderboard_is_complete_and_ranks_as_its_page_says():
+    """Every v2 episode for every method on it, the pinned costs among them, the page made
+    from them; the tuned laws above their untuned kind and nothing above the top."""
+    from pathlib import Path
+
+    from affenv.benchmark.leaderboard import shipped, table
+    from affenv.benchmark.scorecard import headline
+
+    records = shipped("v2")
+    methods = {r.method for r in records}
+    assert {"PD-tuned", "CT-tuned", "Oracle-true-plant", "ConstantGains-v2",
+            "td3-impedance-seed0"} <= methods
+    episodes = set(V2.episodes())
+    for method in methods:
+        assert {(r.task, r.preset, r.seed) for r in records if r.method == method} == episodes
+    cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in records}
+    for key, pinned in PINNED_V2.items():
+        assert cost[key] == pytest.approx(pinned, rel=1e-9)
+    page = (Path(__file__).parents[1] / "docs" / "leaderboard_v2.md").read_text()
+    assert table(records).splitlines()[2] in page
+    scores = headline(records, reps=200)
+    top = scores["Oracle-true-plant"]
+    assert all(s["iqm"] <= top["high"] for s in scores.values())
+    example = "examples/my_impedance_controller.py:GravityCompensatedPD"
+    assert scores["CT-tuned"]["low"] > scores["PD-tuned"]["high"] > scores[example]["high"]

@@ -53,7 +53,7 @@ choice): the same tasks, presets, seeds, episodes, scales and per-step cost as v
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -166,18 +166,10 @@ V1 = Protocol(
     force_weight=1.0,
     failure_cost=100.0,
 )
-V2 = Protocol(
+#: v2 is v1 with what the issue "Protocol v2" found wrong changed (the module docstring)
+V2 = replace(
+    V1,
     version="v2",
-    tasks=V1.tasks,
-    presets=V1.presets,
-    seeds=V1.seeds,
-    deterministic_presets=V1.deterministic_presets,
-    duration=10.0,
-    dt=1e-3,
-    error_scale=0.02,
-    force_scale=40.0,
-    force_weight=1.0,
-    failure_cost=100.0,
     top="Oracle-true-plant",
     start_position=(0.5, 0.7),
     start_noise=0.005,
@@ -187,6 +179,7 @@ V2 = Protocol(
     impact_window=0.1,
     force_limit=100.0,
 )
+
 #: every protocol by version
 PROTOCOLS: dict[str, Protocol] = {V1.version: V1, V2.version: V2}
 #: the protocol of every command that is not told another

@@ -16,6 +16,9 @@ naming the record (its index and its method, task, preset and seed) and the rule
 - ``completed_steps`` lies in ``0 .. N``; an episode that did not fail completed all ``N``
   steps and has no ``failure_reason``; a failed one names its reason and costs at least
   the failure charge of the steps it did not complete, ``failure_cost * (N - n) / N``;
+- a protocol with components (v2): the record's components are finite, non-negative and
+  add up to its cost, and ``cost_startup`` and ``time_above_force_limit`` are finite and
+  non-negative; a protocol without (v1): those fields are null or absent;
 - no (method, task, preset, seed) twice;
 - ``seeds_complete`` true only if every method holds every episode of the protocol.
 """
