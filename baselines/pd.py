@@ -55,6 +55,8 @@ class PD(Controller):
         self.config = config or PDConfig()
         #: the nominal arm model of the gravity compensation
         self.params = params if params is not None else ArmParameters()
+        self._gravity = bool(self.config.gravity_compensation)
+        self._feedforward = bool(self.config.force_feedforward)
         self.k1 = as_gain("k1", self.config.k1)
         self.k2 = as_gain("k2", self.config.k2)
         self._gains = tuple(zip(self.k1.tolist(), self.k2.tolist(), strict=True))  # per axis
@@ -69,12 +71,12 @@ class PD(Controller):
         force = [-k1 * (a.x - a.x_r) - k2 * (a.xdot - a.xdot_r)
                  for a, (k1, k2) in zip(axes, self._gains, strict=True)]
         ax, ay = axes
-        if self.config.gravity_compensation:
+        if self._gravity:
             # D xddot + C xdot + G at rest is G alone (no friction term)
             gx, gy = cartesian_inverse_dynamics((ax.q, ay.q), (ax.qdot, ay.qdot), (0.0, 0.0),
                                                 (0.0, 0.0), self.params,
                                                 viscous_friction=False)
             force = [force[0] + gx, force[1] + gy]
-        if self.config.force_feedforward:
+        if self._feedforward:
             force = [force[0] + ax.tau_e, force[1] + ay.tau_e]
         return force
