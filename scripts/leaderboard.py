@@ -42,6 +42,7 @@ from affenv.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]
 
+
 def _suffix(protocol: str) -> str:
     """v1's files keep their names; a later protocol's carry its version."""
     return "" if protocol == "v1" else f"_{protocol}"

@@ -2,10 +2,11 @@
 
 The records of the committed leaderboard run ship with the package
 (:data:`LEADERBOARD_FILES`, a ``scores.json`` per protocol, made by
-``python scripts/leaderboard.py``). ``affenv-eval --protocol v1 --leaderboard
+``python scripts/leaderboard.py --protocol ...``). ``affenv-eval --protocol v2 --leaderboard
 my_scores.json`` ranks the methods of a user's ``scores.json`` among them without running
-any of ours again: on the episodes the user's file holds (all of v1's for a full run), with
-the same AFFTCFIC and Oracle records for every method.
+any of ours again: on the episodes the user's file holds (all of the protocol's for a full
+run), with the same AFFTCFIC and top-reference records for every method. The file is
+checked first (:mod:`affenv.benchmark.scores`).
 """
 
 from __future__ import annotations

@@ -7,11 +7,13 @@ mapped back, with its 95 % Student-t interval; below 1 favours the method), the 
 (method seed, reference seed) pairs where the method costs less, ties counting half).
 
 **The headline** (:func:`headline`): per episode, the normalised score
-``100 * log(c_AFFTCFIC / c_method) / mean_seeds log(c_AFFTCFIC / c_Oracle)`` (0 = AFFTCFIC's
-cost on that seed, 100 = an improvement as large as the Oracle's typical one in that task
-and preset); the method's headline is the interquartile mean of these scores over every
-task, preset and seed, with rliable's stratified bootstrap interval (strata: task x preset,
-each weighted equally; the deterministic ``nominal`` episode stands for its stratum).
+``100 * log(c_AFFTCFIC / c_method) / mean_seeds log(c_AFFTCFIC / c_top)`` (0 = AFFTCFIC's
+cost on that seed, 100 = an improvement as large as the top reference's typical one in that
+task and preset; the top is the protocol's, :func:`headline_references`: v2's
+``Oracle-true-plant``, v1's ``Oracle``); the method's headline is the interquartile mean
+of these scores over every task, preset and seed, with rliable's stratified bootstrap
+interval (strata: task x preset, each weighted equally; the deterministic ``nominal``
+episode stands for its stratum).
 Why it is robust to the heavy tail: a seed where a cost blows up by 50x moves its log ratio
 by log 50 = 3.9, not by 50x, and the interquartile mean ignores the best and worst quarter
 of the episodes, where such seeds land.

@@ -137,7 +137,8 @@ def _check_record(r: EpisodeRecord, protocol: Protocol, where: str) -> None:
         parts = [getattr(r, f"cost_{name}") for name in COMPONENTS]
         if not all(math.isfinite(v) and v >= 0 for v in parts):
             refuse(f"components {dict(zip(COMPONENTS, parts, strict=True))} must be finite "
-                   f"and >= 0 (protocol {protocol.version} records its cost's components)")
+                   f"and >= 0 (protocol {protocol.version} records carry "
+                   f"{[f'cost_{c}' for c in COMPONENTS]}; a missing one reads as null)")
         if not math.isclose(sum(parts), r.cost, rel_tol=1e-9, abs_tol=1e-12):
             refuse(f"components add up to {sum(parts)!r}, not the cost {r.cost!r}")
         for name in ("cost_startup", "time_above_force_limit"):

@@ -409,8 +409,8 @@ class BatchedGroup:
         for env in envs:
             reason = batchable(env)
             if reason is not None:
-                raise ValueError(f"the batched vector env cannot step this environment: "
-                                 f"{reason}; pass batched=False")
+                raise NotBatchable(f"the batched vector env cannot step this environment: "
+                                   f"{reason}; pass batched=False")
         self.envs = envs
         self.n = n = len(envs)
         first = envs[0]
