@@ -20,6 +20,10 @@ from typing import Any
 from baselines.oracle import OracleConfig
 from baselines.pd import PDConfig
 
+#: computed torque's search (wn rad/s, zeta) and start (the Oracle's defaults): the nominal
+#: law and the top of v2's scale get the same
+_CT_SPACE = {"wn": (3.0, 200.0, True), "zeta": (0.2, 3.0, False)}
+_CT_START = {"wn": 30.0, "zeta": 1.0}
 #: name -> (base controller, config from the trial's parameters, search space, start point)
 #: search spaces: (low, high, log scale); the start point is the untuned law's gains
 SEARCHES: dict[str, tuple[str, Callable[[dict[str, float]], Any],
@@ -35,15 +39,13 @@ SEARCHES: dict[str, tuple[str, Callable[[dict[str, float]], Any],
     "CT-tuned": (
         "Oracle",
         lambda p: OracleConfig(wn=p["wn"], zeta=p["zeta"]),
-        {"wn": (3.0, 200.0, True), "zeta": (0.2, 3.0, False)},
-        {"wn": 30.0, "zeta": 1.0},
+        _CT_SPACE, _CT_START,
     ),
     # the top of v2's scale gets the same search and budget as the law it tops
     "Oracle-true-plant": (
         "Oracle",
         lambda p: OracleConfig(wn=p["wn"], zeta=p["zeta"], model="true"),
-        {"wn": (3.0, 200.0, True), "zeta": (0.2, 3.0, False)},
-        {"wn": 30.0, "zeta": 1.0},
+        _CT_SPACE, _CT_START,
     ),
 }
 

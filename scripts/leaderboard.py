@@ -60,12 +60,13 @@ def runs_log(protocol: str) -> Path:
 
 def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecord]:
     """The shipped records with ``new``'s methods replaced by ``new``. The references that
-    every run scores (AFFTCFIC, the Oracle) must reproduce the shipped costs exactly."""
+    every run scores (the protocol's base and top) must reproduce the shipped costs
+    exactly."""
     old = shipped(protocol)
     old_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in old}
+    spec = get_protocol(protocol)
     for r in new:
         key = (r.method, r.task, r.preset, r.seed)
-        spec = get_protocol(protocol)
         if r.method in (spec.base, spec.top) and old_cost.get(key, r.cost) != r.cost:
             raise SystemExit(f"{key}: cost {r.cost!r} differs from the shipped "
                              f"{old_cost[key]!r}")

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, get_protocol
+from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, Protocol, get_protocol
 from affenv.reporting import format_number as num
 from affenv.statistics import mean_ci, paired_difference, paired_ratio
 
@@ -247,7 +247,7 @@ def safety_counts(records: list[EpisodeRecord]) -> dict[str, dict[str, float]]:
     return out
 
 
-def components_section(records: list[EpisodeRecord], protocol: Any) -> list[str]:
+def components_section(records: list[EpisodeRecord], protocol: Protocol) -> list[str]:
     """The scorecard's lines on the cost's components and on safety."""
     shares, safety = component_shares(records), safety_counts(records)
     lines = ["## Components and safety", "",

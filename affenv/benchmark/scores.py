@@ -199,8 +199,10 @@ def check_scores(data: Any, source: str = "scores") -> tuple[str, bool, list[Epi
         records.append(record)
     if complete:
         every = set(protocol.episodes())
-        for method in dict.fromkeys(r.method for r in records):
-            held = {(r.task, r.preset, r.seed) for r in records if r.method == method}
+        held_by: dict[str, set[tuple[str, str, int]]] = {}
+        for r in records:
+            held_by.setdefault(r.method, set()).add((r.task, r.preset, r.seed))
+        for method, held in held_by.items():
             if held != every:
                 raise ScoresFileError(
                     f"{source}: 'seeds_complete' is true, but method {method!r} holds "
