@@ -23,7 +23,7 @@ from affenv.scenarios import Scenario
 
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
-_SINGULAR_DET = 1e-9
+SINGULAR_DET = 1e-9
 
 
 class Actuators:
@@ -125,7 +125,7 @@ class Actuators:
             return held
         j11, j12, j21, j22 = self._jac
         det = j11 * j22 - j12 * j21
-        if abs(det) > _SINGULAR_DET:
+        if abs(det) > SINGULAR_DET:
             a1, a2 = self.torque
             return ((j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det)
         return (0.0, 0.0)

@@ -24,17 +24,15 @@ arm's bodies, which reorders the native records; the index map is rebuilt then).
 
 from __future__ import annotations
 
-import functools
 import math
-import warnings
-from types import SimpleNamespace
 
 import numpy as np
 import pymunk
 import pymunk.batch as pb
+from numba import njit
 
 from affenv.model import ArmParameters
-from affenv.world import MAX_JOINT_SPEED, MAX_PIVOT_GAP, WallParameters
+from affenv.world import FRICTION_SLIP_SPEED, WallParameters
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)
@@ -272,7 +270,7 @@ class BatchArmWorld:
                 by something other than the wall (the simulated human), or ``None``.
         """
         external = self._no_external if external_force is None else external_force
-        _kernels().arm_inputs(self._bodies, np.ascontiguousarray(torques, dtype=np.float64),
+        _compiled_arm_inputs(self._bodies, np.ascontiguousarray(torques, dtype=np.float64),
                               np.ascontiguousarray(tip, dtype=np.float64),
                               np.ascontiguousarray(external, dtype=np.float64),
                               self._viscous, self._wall_x, self._wall_stiffness,
@@ -281,19 +279,6 @@ class BatchArmWorld:
         pb.set_space_bodies(self.space, _INPUT_FIELDS, self._input_buffer)
         self.space.step(self.dt)
         self._refresh()
-
-    def diverged(self, state: np.ndarray, check_pivots: bool = True) -> list[str | None]:
-        """Per arm, a reason string if its simulation has blown up, else ``None``, from the
-        joint state just read (``(N, 4)``; :meth:`ArmWorld.diverged`'s tests)."""
-        finite = np.isfinite(state).all(axis=1)
-        fast = np.abs(state[:, 2:]).max(axis=1) > MAX_JOINT_SPEED
-        gap = self.pivot_gap() if check_pivots else np.zeros(self.n)
-        reasons: list[str | None] = [None] * self.n
-        for i in np.flatnonzero(~finite | fast | ~(gap < MAX_PIVOT_GAP)):
-            reasons[i] = ("non-finite joint state" if not finite[i] else
-                          f"joint speed above {MAX_JOINT_SPEED} rad/s" if fast[i] else
-                          f"pivot opened by {gap[i]:.3g} m (> {MAX_PIVOT_GAP} m)")
-        return reasons
 
 
 # ---------------------------------------------------------------------------------------
@@ -327,7 +312,7 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
             normal = normal if normal > 0.0 else 0.0  # max(0.0, normal), NaN to 0 as max does
             # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter
             penalty_x = -normal
-            penalty_y = -friction[i] * normal * math.tanh(tip[i, 3] / 1e-3)
+            penalty_y = -friction[i] * normal * math.tanh(tip[i, 3] / FRICTION_SLIP_SPEED)
             fx += penalty_x
             fy += penalty_y
         contact_force[i, 0] = penalty_x
@@ -353,15 +338,6 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
             inputs[link2, 2] = torque2
 
 
-@functools.cache
-def _kernels() -> SimpleNamespace:
-    """:func:`arm_inputs` compiled with numba (cached on disk, next to this file), or the
-    Python function with a warning if numba cannot be imported: the same numbers, slowly."""
-    try:
-        from numba import njit
-    except ImportError as err:  # pragma: no cover - numba is a dependency
-        warnings.warn(f"numba is not available ({err}); the batched world runs its per-arm "
-                      f"arithmetic uncompiled: python -m pip install 'numba>=0.60'",
-                      RuntimeWarning, stacklevel=2)
-        return SimpleNamespace(arm_inputs=arm_inputs)
-    return SimpleNamespace(arm_inputs=njit(cache=True, error_model="numpy")(arm_inputs))
+# compiled lazily at the first call and cached on disk (error_model="numpy": a division by
+# zero gives inf or NaN, as float arithmetic does)
+_compiled_arm_inputs = njit(cache=True, error_model="numpy")(arm_inputs)

@@ -51,16 +51,35 @@ class TargetImpedance:
             if np.min(np.linalg.eigvalsh(0.5 * (m + m.T))) < 0:
                 raise ValueError(f"target impedance {name} must be positive semi-definite, "
                                  f"got {m.tolist()}")
+        stacked = np.stack([self.mass, self.damping, self.stiffness])
+        stacked.setflags(write=False)
+        object.__setattr__(self, "_stacked", stacked)
+
+    @property
+    def stacked(self) -> NDArray[np.float64]:
+        """``M_d``, ``B_d`` and ``K_d`` stacked, shape ``(3, 2, 2)`` (read-only), as the
+        compiled cost takes them (:func:`affenv.cost.physics_step_cost`)."""
+        return self._stacked
 
     def residual(self, xddot_d: ArrayLike, xdot_d: ArrayLike, x_d: ArrayLike,
                  xddot: ArrayLike, xdot: ArrayLike, x: ArrayLike,
                  tau_e: ArrayLike) -> NDArray[np.float64]:
         """How far the arm is from behaving like the target impedance, in N:
-        ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (broadcasts)."""
-        e = np.asarray(x_d) - np.asarray(x)
-        de = np.asarray(xdot_d) - np.asarray(xdot)
-        dde = np.asarray(xddot_d) - np.asarray(xddot)
-        return dde @ self.mass.T + de @ self.damping.T + e @ self.stiffness.T - np.asarray(tau_e)
+        ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (arrays of last
+        axis 2 that broadcast; :func:`affenv.cost.impedance_force_error`, as the cost
+        computes it)."""
+        arrays = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64)
+                                       for v in (xddot_d, xdot_d, x_d, xddot, xdot, x, tau_e)))
+        shape = arrays[0].shape
+        if not shape or shape[-1] != 2:
+            raise ValueError(f"the residual's arguments must have a last axis of 2, got "
+                             f"shape {shape}")
+        from affenv.cost import residual_rows  # compiled: numba loads on first use
+
+        rows = [np.ascontiguousarray(a.reshape(-1, 2)) for a in arrays]
+        out = np.empty_like(rows[0])
+        residual_rows(*rows, self._stacked, out)
+        return out.reshape(shape)
 
 
 class ImpedanceReference:
@@ -117,33 +136,3 @@ class ImpedanceReference:
             (xdot_d[0] - de0, xdot_d[1] - de1),
             (xddot_d[0] - dde0, xddot_d[1] - dde1),
         )
-
-
-def step_cost(err: np.ndarray, impedance_residual: np.ndarray, in_contact: np.ndarray,
-              error_scale: float, force_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The per-physics-step cost of tracking and impedance (the residual env's evaluation
-    cost and the benchmark protocol's): ``(|x - x_r| / error_scale)^2`` (tracking) and
-    ``in_contact * (|r| / force_scale)^2`` (force error, ``r`` the impedance residual
-    ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` with ``xdd`` the
-    backward difference of the measured velocity). Arrays of shape ``(n, 2)`` / ``(n,)``."""
-    track = np.sum(np.square(err), axis=-1) / error_scale**2
-    force = np.where(in_contact, np.sum(np.square(impedance_residual), axis=-1), 0.0)
-    return track, force / force_scale**2
-
-
-def backward_difference(value: ArrayLike, previous: ArrayLike, dt: float) -> NDArray[np.float64]:
-    """``(value - previous) / dt``: the one differentiation rule of the impedance residual.
-
-    The end-effector acceleration (m/s^2) in every impedance residual (the residual env's
-    cost, :func:`affenv.metrics.episode_metrics`, the agents' scoring) is the backward
-    difference of the velocity (m/s) over the step ``dt`` (s) that separates the samples:
-    causal, so that the residual env can charge it at the step where it happens.
-    """
-    return (np.asarray(value) - previous) / dt
-
-
-def recorded_acceleration(xdot: ArrayLike, dt: float) -> NDArray[np.float64]:
-    """The :func:`backward_difference` acceleration of a recorded velocity ``xdot`` of shape
-    ``(n, 2)`` sampled every ``dt`` s: shape ``(n - 1, 2)``, for samples ``1 .. n - 1``."""
-    xdot = np.asarray(xdot)
-    return backward_difference(xdot[1:], xdot[:-1], dt)

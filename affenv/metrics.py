@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from affenv.impedance import TargetImpedance, recorded_acceleration, step_cost
+from affenv.cost import trace_costs
+from affenv.impedance import TargetImpedance
 from affenv.rollout import Rollout
 
 SETTLE_TOLERANCE = 5e-3  # m
@@ -81,26 +82,20 @@ def force_overshoot(t: np.ndarray, normal_force: np.ndarray, in_contact: np.ndar
 
 def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarray:
     """``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (N) for samples
-    ``1 .. n - 1`` (shape ``(n - 1, 2)``).
-
-    The end-effector's acceleration is the backward difference of its measured velocity
-    (:func:`affenv.impedance.backward_difference`, the rule of the residual env's cost).
-    """
-    xddot = recorded_acceleration(rollout["xdot"], rollout.dt)
-    later = slice(1, None)
-    return impedance.residual(rollout["xddot_d"][later], rollout["xdot_d"][later],
-                              rollout["x_d"][later], xddot, rollout["xdot"][later],
-                              rollout["x"][later], rollout["tau_e"][later])
+    ``1 .. n - 1`` (shape ``(n - 1, 2)``), as the cost computes it
+    (:func:`affenv.cost.physics_step_cost`: the end-effector's acceleration is the
+    backward difference of its velocity)."""
+    return trace_costs(rollout.signals, impedance.stacked, rollout.dt)[0]
 
 
 def trace_step_costs(rollout: Rollout, impedance: TargetImpedance, error_scale: float,
                      force_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The tracking and force terms of :func:`affenv.impedance.step_cost` for samples
-    ``1 .. n - 1`` of a physics-rate trace: the one place a recorded episode's cost terms are
-    computed (the protocol's cost, the residual evaluation's terms)."""
-    return step_cost(rollout["x"][1:] - rollout["x_r"][1:],
-                     impedance_residual(rollout, impedance), rollout["in_contact"][1:],
-                     error_scale, force_scale)
+    """The tracking and force terms of :func:`affenv.cost.physics_step_cost` for
+    samples ``1 .. n - 1`` of a physics-rate trace: what a recorded episode is charged (the
+    protocol's cost, the residual evaluation's terms)."""
+    _, tracking, force = trace_costs(rollout.signals, impedance.stacked, rollout.dt, error_scale,
+                                     force_scale)
+    return tracking, force
 
 
 def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, Any]:

@@ -260,6 +260,14 @@ class ArmEpisode(NamedTuple):
     external_force: Any
 
 
+#: The columns of :attr:`StepBatch.scalars`, each with the dtype ``info`` reports it in.
+STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
+                ("reward_tracking", np.float64), ("reward_effort", np.float64))
+#: Their indices (the compiled kernels write and the residual env reads them by these).
+SCALAR_T, SCALAR_IN_CONTACT, SCALAR_SATURATED, SCALAR_REWARD_TRACKING, SCALAR_REWARD_EFFORT = \
+    range(len(STEP_SCALARS))
+
+
 @dataclass
 class StepBatch:
     """One step (or reset) of a contiguous group of a vector env's sub-environments, before
@@ -271,7 +279,7 @@ class StepBatch:
     rewards: np.ndarray  # (k,)
     terminations: np.ndarray  # (k,) bool
     truncations: np.ndarray  # (k,) bool
-    scalars: np.ndarray  # (k, 5) float64
+    scalars: np.ndarray  # (k, len(STEP_SCALARS)) float64
     failures: list[str | None]
     stepped: np.ndarray  # (k,) bool
     reset_infos: list[tuple[int, dict[str, Any]]]

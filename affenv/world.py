@@ -50,6 +50,26 @@ _GET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fget
 MAX_PIVOT_GAP = 0.01
 MAX_JOINT_SPEED = 200.0
 
+#: the wall's smoothed Coulomb friction ``-mu N tanh(v / FRICTION_SLIP_SPEED)`` reaches
+#: 76 % of ``mu N`` at this sliding speed (m/s)
+FRICTION_SLIP_SPEED = 1e-3
+
+# Why an episode ends early: a code (the batched record's) and its text (``info["failure"]``).
+NONFINITE_JOINT_STATE, JOINT_TOO_FAST, PIVOT_OPENED = 1, 2, 3
+NONFINITE_OBSERVATION, NONFINITE_REWARD = 4, 5
+FAILURE_REASONS = {
+    NONFINITE_JOINT_STATE: "non-finite joint state",
+    JOINT_TOO_FAST: f"joint speed above {MAX_JOINT_SPEED} rad/s",
+    PIVOT_OPENED: "pivot opened by {gap:.3g} m (> " + f"{MAX_PIVOT_GAP} m)",
+    NONFINITE_OBSERVATION: "non-finite observation",
+    NONFINITE_REWARD: "non-finite reward",
+}
+
+
+def failure_reason(code: int, gap: float = math.nan) -> str:
+    """The ``info["failure"]`` text of a failure ``code`` (``gap``: the pivot gap, m)."""
+    return FAILURE_REASONS[code].format(gap=gap)
+
 WALL_MODELS = ("rigid", "compliant")
 
 
@@ -267,7 +287,7 @@ class ArmWorld:
             if penetration > 0.0:
                 normal = max(0.0, wall.stiffness * penetration + wall.damping * vx)
                 # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter.
-                tangential = -wall.friction * normal * math.tanh(vy / 1e-3)
+                tangential = -wall.friction * normal * math.tanh(vy / FRICTION_SLIP_SPEED)
                 penalty = (-normal, tangential)
                 fx += penalty[0]
                 fy += penalty[1]
@@ -294,11 +314,11 @@ class ArmWorld:
         """
         if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
                 and math.isfinite(dq2)):
-            return "non-finite joint state"
+            return failure_reason(NONFINITE_JOINT_STATE)
         if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
-            return f"joint speed above {MAX_JOINT_SPEED} rad/s"
+            return failure_reason(JOINT_TOO_FAST)
         if check_pivots:
             gap = self.pivot_gap()
             if not gap < MAX_PIVOT_GAP:
-                return f"pivot opened by {gap:.3g} m (> {MAX_PIVOT_GAP} m)"
+                return failure_reason(PIVOT_OPENED, gap)
         return None

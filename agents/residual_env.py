@@ -29,11 +29,12 @@ for bit; a test checks both).
 
 The *evaluation cost* of an agent step (``info["cost"]``; what ``affenv-eval-residual``
 and ``docs/residual.md`` report, per agent step) is the mean over its physics steps of
-:func:`step_cost` plus a small penalty on the correction's size and change, and on a
-failure ``failure_cost * (agent steps left + 1)``. The *training reward* is minus the same
-quantity with every physics step's cost clipped at ``cost_clip`` (the start offset and the
-impacts, which no residual changes, would otherwise dominate the return) and the failure
-penalty ``cost_clip * (agent steps left + 1)``, so it is bounded and failing never pays.
+:func:`affenv.cost.physics_step_cost` plus a small penalty on the correction's size
+and change, and on a failure ``failure_cost * (agent steps left + 1)``. The *training
+reward* is minus the same quantity with every physics step's cost clipped at ``cost_clip``
+(the start offset and the impacts, which no residual changes, would otherwise dominate the
+return) and the failure penalty ``cost_clip * (agent steps left + 1)``, so it is bounded
+and failing never pays.
 
 Scenarios: ``scenario=`` is the base environment's (a preset name, ``"train"`` for the
 training distribution of :data:`affenv.scenarios.TRAINING`, or a distribution), drawn at
@@ -50,12 +51,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 from affenv.benchmark.protocol import V1
+from affenv.cost import physics_step_cost
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.impedance import backward_difference, step_cost
 from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, N_VALUES, pack_values
 from affenv.rollout import RECORDED_KEYS, Rollout
@@ -81,6 +83,10 @@ _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
 _V_X, _V_XDOT, _V_TAU_E = INFO_SLICES["x"], INFO_SLICES["xdot"], INFO_SLICES["tau_e"]
 _V_X_R, _V_X_D = INFO_SLICES["x_r"], INFO_SLICES["x_d"]
 _V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
+# their first columns, as the compiled cost reads a values row
+_C_X, _C_XDOT, _C_TAU_E = _V_X.start, _V_XDOT.start, _V_TAU_E.start
+_C_X_R, _C_X_D = _V_X_R.start, _V_X_D.start
+_C_XDOT_D, _C_XDDOT_D = _V_XDOT_D.start, _V_XDDOT_D.start
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
 OBSERVATION_CLIP = 10.0
 
@@ -89,7 +95,7 @@ OBSERVATION_CLIP = 10.0
 class ResidualSettings:
     """The residual env's scales and weights, in one place.
 
-    Cost and reward (:func:`affenv.impedance.step_cost`): ``error_scale`` (m) and
+    Cost and reward (:func:`affenv.cost.physics_step_cost`): ``error_scale`` (m) and
     ``force_scale`` (N) are the tracking error and impedance-force error of cost 1,
     ``force_weight`` weighs the force term, ``residual_weight`` and ``change_weight`` the
     effort terms, ``deviation_weight`` the training pull towards the zero action (the
@@ -201,26 +207,47 @@ class PhysicsTrace:
                        failure=failure, dt=dt)
 
 
+@njit(cache=True, error_model="numpy")
+def add_step_costs(values, in_contact, running, impedance, dt, error_scale, force_scale,
+                   force_weight, cost_clip, xdot_prev, tracking, force,
+                   clipped):  # pragma: no cover - compiled
+    """One physics step's cost (:func:`affenv.cost.physics_step_cost`) of each running
+    row of ``values`` (the inner env's values rows, :data:`affenv.record.VALUE_KEYS`; the
+    true state), added to the row's sums of the agent step: ``tracking``, ``force`` and
+    ``clipped``, ``min(tracking + force_weight * force, cost_clip)`` (NaN passes). Both
+    residual envs call it, the single one with one row. ``xdot_prev`` (m/s) is each row's
+    velocity of the step before, updated here."""
+    for i in range(values.shape[0]):
+        if not running[i]:
+            continue
+        v = values[i]
+        _, _, track, forced = physics_step_cost(
+            v[_C_X], v[_C_X + 1], v[_C_X_R], v[_C_X_R + 1], v[_C_X_D], v[_C_X_D + 1],
+            v[_C_XDOT_D], v[_C_XDOT_D + 1], v[_C_XDDOT_D], v[_C_XDDOT_D + 1],
+            v[_C_XDOT], v[_C_XDOT + 1], xdot_prev[i, 0], xdot_prev[i, 1],
+            v[_C_TAU_E], v[_C_TAU_E + 1], in_contact[i] != 0, impedance, dt, error_scale,
+            force_scale)
+        xdot_prev[i, 0], xdot_prev[i, 1] = v[_C_XDOT], v[_C_XDOT + 1]
+        total = track + force_weight * forced
+        tracking[i] += track
+        force[i] += forced
+        clipped[i] += total if (total < cost_clip or total != total) else cost_clip
+
+
 @dataclass
 class _PhysicsRun:
-    """The sums over the physics steps of one agent step (costs per :func:`step_cost`);
-    ``residual`` the correction of its last physics step (N)."""
+    """The sums over the physics steps of one agent step (:func:`add_step_costs`' sums, one
+    row each); ``residual`` the correction of its last physics step (N)."""
 
     residual: np.ndarray
     n: int = 0
     peak_force: float = 0.0
-    track_sum: float = 0.0
-    force_sum: float = 0.0
-    clipped_sum: float = 0.0
+    track_sum: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    force_sum: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    clipped_sum: np.ndarray = field(default_factory=lambda: np.zeros(1))
     terminated: bool = False
     truncated: bool = False
     info: dict[str, Any] = field(default_factory=dict)
-
-    def add_cost(self, track: float, force: float, force_weight: float,
-                 cost_clip: float) -> None:
-        self.track_sum += track
-        self.force_sum += force
-        self.clipped_sum += min(track + force_weight * force, cost_clip)
 
 
 class ArmResidualEnv(gym.Env):
@@ -253,7 +280,8 @@ class ArmResidualEnv(gym.Env):
 
     Minus the clipped cost: ``-(mean over the agent step's physics steps of
     min(tracking + force_weight * force, cost_clip)) - effort`` with the terms of
-    :func:`step_cost` and ``effort = residual_weight |c|^2 + change_weight |c - c_prev|^2``,
+    :func:`affenv.cost.physics_step_cost` and
+    ``effort = residual_weight |c|^2 + change_weight |c - c_prev|^2``,
     ``c`` the applied correction in units of its bound (the action itself for
     ``"force"``; the mean correction over the agent step / ``correction_bound`` for
     ``"impedance"``; 0 with ``base_only``). On a failure (the plant or the base
@@ -387,7 +415,7 @@ class ArmResidualEnv(gym.Env):
         self._agent_steps = 0
         self._failure: str | None = None
         self._trace = PhysicsTrace()
-        self._xdot_prev = np.zeros(2)
+        self._xdot_prev = np.zeros((1, 2))
 
     @property
     def dt(self) -> float:
@@ -517,7 +545,7 @@ class ArmResidualEnv(gym.Env):
                              f"{task_seed!r}")
         inner_obs, info = self.inner.reset(seed=int(task_seed), options=options or None)
         self._reset_episode_state(inner_obs.astype(np.float64), float(info["t"]))
-        self._xdot_prev = np.array(info["xdot"])
+        self._xdot_prev = np.array(info["xdot"], dtype=np.float64).reshape(1, 2)
         try:
             self._base = self._base_command(inner_obs, episode_start=True)
         except FloatingPointError as err:  # pragma: no cover - a base that fails at t = 0
@@ -557,8 +585,9 @@ class ArmResidualEnv(gym.Env):
             reward = -w.cost_clip * (left + 1) - effort - deviation
             truncated = False
         else:
-            cost = (run.track_sum + w.force_weight * run.force_sum) / n
-            reward = -run.clipped_sum / n - effort - deviation
+            track, force = float(run.track_sum[0]), float(run.force_sum[0])
+            cost = (track + w.force_weight * force) / n
+            reward = -float(run.clipped_sum[0]) / n - effort - deviation
         reported = step.info(n, run.residual)
         out = dict(run.info)
         out.update(
@@ -566,7 +595,7 @@ class ArmResidualEnv(gym.Env):
             residual=reported.pop("residual"),
             command=np.clip(self._base + run.residual, -self.max_force, self.max_force),
             cost=cost + effort,
-            cost_tracking=run.track_sum / n, cost_force=run.force_sum / n,
+            cost_tracking=float(run.track_sum[0]) / n, cost_force=float(run.force_sum[0]) / n,
             peak_contact_force=run.peak_force,
             reward_tracking=reward + effort + deviation, reward_effort=-effort,
             reward_deviation=-deviation, failure=self._failure,
@@ -576,14 +605,15 @@ class ArmResidualEnv(gym.Env):
 
     def _run_physics_steps(self, step: AgentStep) -> _PhysicsRun:
         """The physics steps of one agent step: base command plus the action's correction,
-        the inner env's step, the cost terms of :func:`step_cost`, the base's next
+        the inner env's step, its cost (:func:`add_step_costs`), the base's next
         command."""
-        impedance = self.inner.target_impedance
+        impedance = self.inner.target_impedance.stacked
         dt = self.inner.dt_physics
         bound = self.max_force
         w = self.settings
         run = _PhysicsRun(residual=np.zeros(2))
-        xdot_prev = self._xdot_prev
+        xdot_prev = self._xdot_prev  # (1, 2): add_step_costs moves it on
+        one = np.ones(1, dtype=bool)  # the one row runs (a failed step breaks before)
         o = self._inner_obs
         inner = self.inner
         last = self.n_inner - 1
@@ -603,14 +633,9 @@ class ArmResidualEnv(gym.Env):
             values = np.empty(N_VALUES)
             pack_values(values, 0, *record.values)
             obs = values[:OBSERVATION_SIZE].astype(np.float32)  # what inner.step returns
-            xdot = values[_V_XDOT]
-            xddot = backward_difference(xdot, xdot_prev, dt)
-            xdot_prev = xdot
-            r = impedance.residual(values[_V_XDDOT_D], values[_V_XDOT_D], values[_V_X_D],
-                                   xddot, xdot, values[_V_X], values[_V_TAU_E])
-            track, force = step_cost(values[_V_X] - values[_V_X_R], r,
-                                     np.array(record.in_contact), w.error_scale, w.force_scale)
-            run.add_cost(float(track), float(force), w.force_weight, w.cost_clip)
+            add_step_costs(values[None], np.array([record.in_contact]), one, impedance, dt,
+                           w.error_scale, w.force_scale, w.force_weight, w.cost_clip,
+                           xdot_prev, run.track_sum, run.force_sum, run.clipped_sum)
             tau_e = values[_V_TAU_E]
             run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))
             if self.record:
@@ -629,7 +654,6 @@ class ArmResidualEnv(gym.Env):
                 break
             if run.truncated:
                 break
-        self._xdot_prev = xdot_prev
         return run
 
     # ------------------------------------------------------------------ recording

@@ -39,55 +39,24 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit
 
 from affenv.envs.batched import BatchedGroup, NotBatchable, batchable
 from affenv.envs.vector import call_each
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_SLICES, StepBatch, step_info
+from affenv.record import (
+    INFO_SLICES,
+    SCALAR_IN_CONTACT,
+    SCALAR_SATURATED,
+    SCALAR_T,
+    StepBatch,
+    step_info,
+)
 from affenv.rollout import Rollout
-from agents.residual_env import ArmResidualEnv, PhysicsTrace
+from agents.residual_env import ArmResidualEnv, PhysicsTrace, add_step_costs
 from baselines import CONTROLLERS
 
-# the first column of each true value in a values row (the compiled cost, the peak force)
-_XX, _VX, _TE = INFO_SLICES["x"].start, INFO_SLICES["xdot"].start, INFO_SLICES["tau_e"].start
-_XR, _XD = INFO_SLICES["x_r"].start, INFO_SLICES["x_d"].start
-_VD, _AD = INFO_SLICES["xdot_d"].start, INFO_SLICES["xddot_d"].start
-
-
-@njit(cache=True, error_model="numpy")
-def _add_costs(values, scalars, running, dt, impedance, scales, xdot_prev, track_sum,
-               force_sum, clipped_sum):  # pragma: no cover - compiled
-    """:func:`affenv.impedance.step_cost` of one physics step for each running row, added to
-    its sums: the tracking term ``|x - x_r|^2 / error_scale^2`` and, in contact, the
-    impedance residual's ``|M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) -
-    tau_e|^2 / force_scale^2`` (``xdd`` the backward difference of the true velocity, which
-    moves on), in the single env's float operations. ``impedance`` stacks ``M_d``, ``B_d``,
-    ``K_d``; ``scales`` is ``error_scale^2, force_scale^2, force_weight, cost_clip``. Equal
-    to numpy's for diagonal target impedances; numpy's 2x2 products may fuse a multiply-add
-    where this does not, so a non-diagonal one may differ in the last bit."""
-    m, b, k = impedance[0], impedance[1], impedance[2]
-    for i in range(values.shape[0]):
-        if not running[i]:
-            continue
-        v = values[i]
-        vx, vy = v[_VX], v[_VX + 1]
-        ax, ay = (vx - xdot_prev[i, 0]) / dt, (vy - xdot_prev[i, 1]) / dt
-        xdot_prev[i, 0], xdot_prev[i, 1] = vx, vy
-        e0, e1 = v[_XD] - v[_XX], v[_XD + 1] - v[_XX + 1]
-        de0, de1 = v[_VD] - vx, v[_VD + 1] - vy
-        dde0, dde1 = v[_AD] - ax, v[_AD + 1] - ay
-        r0 = ((dde0 * m[0, 0] + dde1 * m[0, 1]) + (de0 * b[0, 0] + de1 * b[0, 1])
-              + (e0 * k[0, 0] + e1 * k[0, 1])) - v[_TE]
-        r1 = ((dde0 * m[1, 0] + dde1 * m[1, 1]) + (de0 * b[1, 0] + de1 * b[1, 1])
-              + (e0 * k[1, 0] + e1 * k[1, 1])) - v[_TE + 1]
-        ex, ey = v[_XX] - v[_XR], v[_XX + 1] - v[_XR + 1]
-        track = (ex * ex + ey * ey) / scales[0]
-        force = ((r0 * r0 + r1 * r1) if scalars[i, 1] != 0.0 else 0.0) / scales[1]
-        total = track + scales[2] * force
-        track_sum[i] += track
-        force_sum[i] += force
-        clipped_sum[i] += total if (total < scales[3] or total != total) else scales[3]
+#: the true contact force's columns in a values row (the peak force)
+_TAU_E = INFO_SLICES["tau_e"]
 
 
 class _Rows:
@@ -185,7 +154,7 @@ class ArmResidualVectorEnv(VectorEnv):
         self._rows = _Rows(n, first.actions.size, first.actions.effort_size,
                            first.state_keys)
         target = first.inner.target_impedance
-        self._impedance = np.stack([target.mass, target.damping, target.stiffness])
+        self._impedance = target.stacked
         # the recording: each row's reset sample, and one entry per physics step for all rows
         # (values, scalars, base command, correction, which rows ran), from which a row's
         # trace is gathered when it is read; entries before every row's episode are dropped
@@ -315,8 +284,6 @@ class ArmResidualVectorEnv(VectorEnv):
         first, rows, group = self.envs[0], self._rows, self.group
         step = first.actions.begin(actions)
         dt, bound, w = first.inner.dt_physics, first.max_force, first.settings
-        # error_scale ** 2 and force_scale ** 2 as step_cost takes them
-        scales = np.array([w.error_scale**2, w.force_scale**2, w.force_weight, w.cost_clip])
         run = _Run(self.num_envs)
         running = stepping.copy()
         last = first.n_inner - 1
@@ -334,12 +301,14 @@ class ArmResidualVectorEnv(VectorEnv):
                     run.info[i] = _inner_info(batch, i, batch.failures[i])
                 running &= ~batch.terminations
             values = batch.values
-            _add_costs(values, batch.scalars, running, dt, self._impedance, scales, rows.xdot_prev,
-                       run.track, run.force, run.clipped)
-            tau_e = values[:, _TE:_TE + 2]
+            add_step_costs(values, batch.scalars[:, SCALAR_IN_CONTACT], running,
+                           self._impedance, dt, w.error_scale, w.force_scale,
+                           w.force_weight, w.cost_clip, rows.xdot_prev, run.track,
+                           run.force, run.clipped)
+            tau_e = values[:, _TAU_E]
             obs = values[:, :OBSERVATION_SIZE].astype(np.float32)
             np.copyto(rows.inner_obs, obs, where=running[:, None])
-            np.copyto(rows.t, batch.scalars[:, 0], where=running)
+            np.copyto(rows.t, batch.scalars[:, SCALAR_T], where=running)
             # math.hypot, as the single env takes it (numpy's is the C library's); a row
             # without contact force adds nothing to its peak
             for i in np.flatnonzero(running & tau_e.any(axis=1)).tolist():
@@ -386,9 +355,9 @@ class ArmResidualVectorEnv(VectorEnv):
                 self._log[int(self._log_start[i]) - self._log_offset:]:
             if ran[i]:
                 trace.values.append(step_values[i])
-                trace.t.append(float(scalars[i, 0]))
-                trace.in_contact.append(bool(scalars[i, 1]))
-                trace.saturated.append(bool(scalars[i, 2]))
+                trace.t.append(float(scalars[i, SCALAR_T]))
+                trace.in_contact.append(bool(scalars[i, SCALAR_IN_CONTACT]))
+                trace.saturated.append(bool(scalars[i, SCALAR_SATURATED]))
                 trace.base_command.append(base[i])
                 trace.residual.append(residual[i])
         return trace.rollout(self._rows.failure[i], self.group.dt)

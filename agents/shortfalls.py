@@ -14,9 +14,8 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
-import numpy as np
 
-from affenv.impedance import step_cost
+from affenv.metrics import trace_step_costs
 from agents.algorithms import ZeroPolicy
 from agents.evaluation import run_scored_episode
 
@@ -37,14 +36,8 @@ FACTORS: tuple[tuple[str, dict], ...] = (
 def window_costs(env, rollout) -> tuple[float, float]:
     """Mean cost per physics step before and after t = 2 s."""
     u = env.unwrapped
-    xdot = rollout["xdot"]
-    xddot = np.diff(xdot, axis=0) / u.inner.dt_physics
-    r = u.target_impedance.residual(rollout["xddot_d"][1:], rollout["xdot_d"][1:],
-                                    rollout["x_d"][1:], xddot, xdot[1:], rollout["x"][1:],
-                                    rollout["tau_e"][1:])
-    track, force = step_cost(rollout["x"][1:] - rollout["x_r"][1:], r,
-                             rollout["in_contact"][1:], u.settings.error_scale,
-                             u.settings.force_scale)
+    track, force = trace_step_costs(rollout, u.target_impedance, u.settings.error_scale,
+                                    u.settings.force_scale)
     cost = track + u.settings.force_weight * force
     early = rollout.t[1:] <= 2.0
     return float(cost[early].mean()), float(cost[~early].mean())

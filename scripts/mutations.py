@@ -103,8 +103,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "change = effective - self._prev_effective", "change = effective",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
-        "residual_force_cost_over_scale_once", "affenv/impedance.py",
-        "return track, force / force_scale**2", "return track, force / force_scale",
+        "residual_force_cost_over_scale_once", "affenv/cost.py",
+        "if in_contact else 0.0) / (force_scale * force_scale)",
+        "if in_contact else 0.0) / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
         "tracking_reward_without_y", "affenv/task.py",
@@ -225,13 +226,14 @@ MUTATIONS: tuple[Mutation, ...] = (
         "a preset's force bias drawn once for both axes (same range)"),
     # ---------------------------------------------------------------- added: residual env
     Mutation(
-        "residual_tracking_cost_against_x_d", "agents/residual_env.py",
-        "step_cost(values[_V_X] - values[_V_X_R], r,",
-        "step_cost(values[_V_X] - values[_V_X_D], r,",
-        "the residual env's tracking cost against x_d instead of the reference x_r"),
+        "residual_tracking_cost_against_x_d", "affenv/cost.py",
+        "ex, ey = x0 - x_r0, x1 - x_r1",
+        "ex, ey = x0 - x_d0, x1 - x_d1",
+        "the one cost's tracking term (protocol and residual envs) against x_d, not x_r"),
     Mutation(
-        "residual_acceleration_not_over_dt", "affenv/impedance.py",
-        "return (np.asarray(value) - previous) / dt", "return np.asarray(value) - previous",
+        "residual_acceleration_not_over_dt", "affenv/cost.py",
+        "xddot0, xddot1 = (xdot0 - xdot_prev0) / dt, (xdot1 - xdot_prev1) / dt",
+        "xddot0, xddot1 = xdot0 - xdot_prev0, xdot1 - xdot_prev1",
         "the backward-difference acceleration of every impedance residual not divided by dt"),
     # ---------------------------------------------------------------- added: residual round 2
     Mutation(

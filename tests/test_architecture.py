@@ -114,3 +114,87 @@ def test_functions_are_short(path: Path) -> None:
             and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
             and (rel, node.name) not in _KNOWN_LONG_FUNCTIONS]
     assert not long, f"functions over {MAX_FUNCTION_LINES} lines: " + "; ".join(long)
+
+
+def _module_names(root: Path = ROOT) -> dict[str, Path]:
+    """Every module of the packages under ``root`` by dotted name (a package by its own)."""
+    out = {}
+    for package in LAYERS:
+        for path in (root / package).rglob("*.py"):
+            parts = list(path.relative_to(root).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
+    return out
+
+
+def _import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """Which modules of the packages each module imports (every import statement, also
+    inside a function; ``from package import module`` is an edge to the module)."""
+    modules = _module_names(root)
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets |= {a.name for a in node.names if a.name in modules}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                for alias in node.names:
+                    full = f"{node.module}.{alias.name}"
+                    if full in modules:
+                        targets.add(full)
+                    elif node.module in modules:
+                        targets.add(node.module)
+        graph[name] = targets - {name}
+    return graph
+
+
+def _import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected sets of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+def test_no_import_cycles() -> None:
+    cycles = _import_cycles(_import_graph())
+    assert not cycles, "modules that import each other (directly or round a circle): " + \
+        "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_check_sees_an_import_cycle(tmp_path: Path) -> None:
+    (tmp_path / "affenv" / "envs").mkdir(parents=True)
+    for name in ("affenv/__init__.py", "affenv/envs/__init__.py"):
+        (tmp_path / name).write_text("")
+    (tmp_path / "affenv" / "envs" / "vector.py").write_text(
+        "def f():\n    from affenv.envs.batched import BatchedGroup\n")
+    (tmp_path / "affenv" / "envs" / "batched.py").write_text(
+        "from affenv.envs import vector\n")
+    (tmp_path / "affenv" / "model.py").write_text("import affenv.envs.vector\n")
+    assert _import_cycles(_import_graph(tmp_path)) == [["affenv.envs.batched",
+                                                         "affenv.envs.vector"]]

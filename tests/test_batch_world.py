@@ -3,7 +3,6 @@ ArmWorld per arm."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -79,16 +78,6 @@ def test_arms_in_one_space_step_bit_identically_to_one_world_each():
                                rtol=0, atol=1e-12)
 
 
-def test_divergence_is_reported_per_arm():
-    params, walls = _arms()
-    batch = BatchArmWorld(params, walls, DT)
-    state = np.zeros((6, 4))
-    state[1, 2] = 250.0
-    state[3, 0] = math.nan
-    reasons = batch.diverged(state)
-    assert reasons[0] is None and "joint speed" in reasons[1] and "non-finite" in reasons[3]
-
-
 def test_a_rigid_wall_or_a_mismatched_gravity_is_refused():
     params, walls = _arms()
     with pytest.raises(ValueError, match="rigid"):
@@ -99,16 +88,15 @@ def test_a_rigid_wall_or_a_mismatched_gravity_is_refused():
         BatchArmWorld(params, walls[:2], DT)
 
 
-def test_the_uncompiled_kernel_gives_the_same_numbers(monkeypatch):
-    """Without numba the per-arm arithmetic runs as Python: the same states."""
-    from types import SimpleNamespace
-
+def test_the_compiled_kernel_gives_the_python_functions_numbers(monkeypatch):
+    """The per-arm arithmetic compiled (no fast-math) gives the states the same function
+    gives interpreted."""
     import affenv.batch_world as bw
 
     params, walls = _arms()
     worlds = []
-    for kernels in (bw._kernels(), SimpleNamespace(arm_inputs=bw.arm_inputs)):
-        monkeypatch.setattr(bw, "_kernels", lambda k=kernels: k)
+    for kernel in (bw._compiled_arm_inputs, bw._compiled_arm_inputs.py_func):
+        monkeypatch.setattr(bw, "_compiled_arm_inputs", kernel)
         world = BatchArmWorld(params, walls, DT)
         for i in range(6):
             world.set_arm(i, params[i], walls[i], (0.3, 1.2), (0.0, 0.0))

@@ -5,7 +5,7 @@
 
 over the ``n`` physics steps the episode completed, ``P`` per step not completed, the step
 that failed included. The costs ``c_k`` are computed here by hand from the recorded
-signals (never through ``step_cost`` or ``TargetImpedance.residual``). Failures are real:
+signals (never through ``physics_step_cost`` or ``TargetImpedance.residual``). Failures are real:
 a policy that applies 10^6 N m in a joint-torque env under the ``nominal`` preset (no
 actuator delay, no drawn torque limit) makes the joint speed pass its limit in the very
 physics step it acts, so the step that fails is the one the test chooses.

@@ -1,6 +1,6 @@
 """Rewards and costs from worked examples: every term recomputed by hand in the test from
 the documented definition and the step's ``info``, never through the code under test
-(``step_cost``, ``TargetImpedance.residual``, the environments' own sums).
+(``physics_step_cost``, ``TargetImpedance.residual``, the environments' own sums).
 
 Base environments (``affenv/ArmWall-v0``, ``envs/_docs.py``):
 ``reward = -(tracking_weight |x - x_r|^2 + effort_weight |tau|^2)``, ``tau`` the applied

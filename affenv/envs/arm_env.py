@@ -59,7 +59,14 @@ from affenv.sensors import Sensors
 from affenv.task import ImpedanceTask
 from affenv.trajectories import Trajectory
 from affenv.validation import check_choice, check_number
-from affenv.world import MAX_JOINT_SPEED, ArmWorld, WallParameters
+from affenv.world import (
+    MAX_JOINT_SPEED,
+    NONFINITE_OBSERVATION,
+    NONFINITE_REWARD,
+    ArmWorld,
+    WallParameters,
+    failure_reason,
+)
 
 __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
@@ -679,7 +686,7 @@ class ArmContactEnv(gym.Env):
         terminated = state.failure is not None
         # A sum of floats is finite only if every term is (or it overflowed: also bad).
         if not terminated and not math.isfinite(sum(values)):
-            state.failure = "non-finite observation"
+            state.failure = failure_reason(NONFINITE_OBSERVATION)
             terminated = True
         if terminated:
             values = None  # diverged or not finite: the caller reports the last observation
@@ -689,7 +696,7 @@ class ArmContactEnv(gym.Env):
         tracking, effort = task.reward_terms(state.x, state.reference[0], state.tau)
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
-            state.failure = "non-finite reward"
+            state.failure = failure_reason(NONFINITE_REWARD)
             terminated = True
         if terminated:
             reward = task.failure_reward

@@ -40,17 +40,35 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from affenv.actuators import SINGULAR_DET
 from affenv.batch_world import BatchArmWorld
 from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.envs.vector import call_each
 from affenv.model import kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import ArmEpisode, StepBatch
+from affenv.record import (
+    SCALAR_IN_CONTACT,
+    SCALAR_REWARD_EFFORT,
+    SCALAR_REWARD_TRACKING,
+    SCALAR_SATURATED,
+    SCALAR_T,
+    STEP_SCALARS,
+    ArmEpisode,
+    StepBatch,
+)
 from affenv.trajectories import Circle, FigureEight, FixedPoint, circle_state, figure_eight_state
-from affenv.world import MAX_JOINT_SPEED, MAX_PIVOT_GAP
+from affenv.world import (
+    JOINT_TOO_FAST,
+    MAX_JOINT_SPEED,
+    MAX_PIVOT_GAP,
+    NONFINITE_JOINT_STATE,
+    NONFINITE_OBSERVATION,
+    NONFINITE_REWARD,
+    PIVOT_OPENED,
+    failure_reason,
+)
 
 _F8, _B1, _I8 = np.float64, np.bool_, np.int64
 #: One arm's state after a step: the plant's true joint and end-effector state (``q``,
@@ -58,8 +76,8 @@ _F8, _B1, _I8 = np.float64, np.bool_, np.int64
 #: the sensors report (``obs_*``, ``tau_e_measured``), the true force ``tau_e`` the
 #: end-effector exerts, the desired state, the impedance reference's offset (``e``, ``de``,
 #: ``dde``) and reference, the actuators' held command, applied torque and its Cartesian
-#: equivalent, the step's flags, the physics step count, the failure code (see
-#: :data:`FAILURES`) and the reward terms.
+#: equivalent, the step's flags, the physics step count, the failure code (0: none;
+#: :data:`affenv.world.FAILURE_REASONS`) and the reward terms.
 STATE = np.dtype([
     ("q", _F8, 2), ("dq", _F8, 2), ("x", _F8, 2), ("xdot", _F8, 2), ("jac", _F8, 4),
     ("obs_q", _F8, 2), ("obs_dq", _F8, 2), ("obs_x", _F8, 2), ("obs_xdot", _F8, 2),
@@ -88,10 +106,6 @@ CONFIG = np.dtype([
 ])
 _CIRCLE, _FIGURE_EIGHT, _FIXED_POINT = range(3)
 _TRAJECTORIES = {Circle: _CIRCLE, FigureEight: _FIGURE_EIGHT, FixedPoint: _FIXED_POINT}
-#: The failure codes of ``STATE["failure"]`` and the reasons ``info["failure"]`` gives.
-FAILURES = {1: "non-finite joint state", 2: f"joint speed above {MAX_JOINT_SPEED} rad/s",
-            3: "pivot opened by {gap:.3g} m (> " + f"{MAX_PIVOT_GAP} m)",
-            4: "non-finite observation", 5: "non-finite reward"}
 _BATCHABLE_CLASSES = (ArmWallEnv, ArmFreeEnv, ArmHumanEnv)
 # Compiled lazily at the first call and cached on disk; error_model="numpy": a division by
 # zero gives inf or NaN, as float arithmetic does, instead of raising.
@@ -99,6 +113,17 @@ _jit = njit(cache=True, error_model="numpy")
 _kinematics = _jit(kinematics_scalar)
 _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
+
+
+def call_each(envs: list[Any], name: str, args: tuple = (), kwargs: dict[str, Any] | None = None
+              ) -> tuple[Any, ...]:
+    """``getattr(env, name)(*args, **kwargs)`` for every env, or the attribute itself where it
+    is not callable: ``SyncVectorEnv.call``'s rule, for every vector env of the package."""
+    out = []
+    for env in envs:
+        attr = getattr(env, name)
+        out.append(attr(*args, **(kwargs or {})) if callable(attr) else attr)
+    return tuple(out)
 
 
 class NotBatchable(ValueError):
@@ -295,9 +320,9 @@ def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
     """:meth:`ArmWorld.diverged` as a failure code (0: none); the pivot gap (m) in ``gap``."""
     if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
             and math.isfinite(dq2)):
-        return 1
+        return NONFINITE_JOINT_STATE
     if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
-        return 2
+        return JOINT_TOO_FAST
     if pivots:
         # ArmWorld.pivot_gap: link 1's origin, and link 1's (l1, 0) minus link 2's origin
         bx, by = bodies[i, 0, 1], bodies[i, 0, 2]
@@ -307,7 +332,7 @@ def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
         gap = max(math.sqrt(bx * bx + by * by), math.sqrt(ex * ex + ey * ey))
         s.gap = gap
         if not gap < MAX_PIVOT_GAP:
-            return 3
+            return PIVOT_OPENED
     return 0
 
 
@@ -316,12 +341,12 @@ def score(state, config, active, values, previous, scalars, rewards):
     """The end of an environment step (:meth:`ArmContactEnv._score`): the Cartesian force
     the applied torques are worth, each arm's values row (the last finite observation and
     finite info after a failure), the reward and its terms, termination and truncation;
-    into ``scalars`` (n, 5) each row's ``t, in_contact, saturated, reward_tracking,
-    reward_effort`` and into ``rewards`` its reward (zeros for the idle rows)."""
+    into ``scalars`` each row's :data:`affenv.record.STEP_SCALARS` and into ``rewards``
+    its reward (zeros for the idle rows)."""
     for i in range(state.shape[0]):
         if not active[i]:
             rewards[i] = 0.0
-            for k in range(5):
+            for k in range(scalars.shape[1]):
                 scalars[i, k] = 0.0
             continue
         s, c = state[i], config[i]
@@ -334,7 +359,7 @@ def score(state, config, active, values, previous, scalars, rewards):
             for k in range(row.shape[0]):
                 total += row[k]
             if not math.isfinite(total):
-                s.failure = 4
+                s.failure = NONFINITE_OBSERVATION
                 terminated = True
         if terminated:
             for k in range(OBSERVATION_SIZE):
@@ -348,7 +373,7 @@ def score(state, config, active, values, previous, scalars, rewards):
         effort = -c.effort_weight * (s.tau[0] * s.tau[0] + s.tau[1] * s.tau[1])
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
-            s.failure = 5
+            s.failure = NONFINITE_REWARD
             terminated = True
         failure_reward = -c.tracking_weight
         s.reward = failure_reward if terminated else reward
@@ -357,11 +382,11 @@ def score(state, config, active, values, previous, scalars, rewards):
         s.terminated = terminated
         s.truncated = (not terminated) and s.steps * c.dt >= c.duration - 0.5 * c.dt
         rewards[i] = s.reward
-        scalars[i, 0] = s.steps * c.dt
-        scalars[i, 1] = s.in_contact
-        scalars[i, 2] = s.saturated
-        scalars[i, 3] = s.reward_tracking
-        scalars[i, 4] = s.reward_effort
+        scalars[i, SCALAR_T] = s.steps * c.dt
+        scalars[i, SCALAR_IN_CONTACT] = s.in_contact
+        scalars[i, SCALAR_SATURATED] = s.saturated
+        scalars[i, SCALAR_REWARD_TRACKING] = s.reward_tracking
+        scalars[i, SCALAR_REWARD_EFFORT] = s.reward_effort
 
 
 @_jit
@@ -373,7 +398,7 @@ def _cartesian_force(s, c):
         return
     j11, j12, j21, j22 = s.command_jac[0], s.command_jac[1], s.command_jac[2], s.command_jac[3]
     det = j11 * j22 - j12 * j21
-    if abs(det) > 1e-9:
+    if abs(det) > SINGULAR_DET:
         a1, a2 = s.torque[0], s.torque[1]
         s.tau[0], s.tau[1] = (j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det
     else:
@@ -534,7 +559,7 @@ class BatchedGroup:
                 reset_infos.append((i, info))
                 self.autoreset[i] = False
         return StepBatch(self.values.copy(), np.zeros(n), np.zeros(n, dtype=bool),
-                         np.zeros(n, dtype=bool), np.zeros((n, 5)), [None] * n,
+                         np.zeros(n, dtype=bool), np.zeros((n, len(STEP_SCALARS))), [None] * n,
                          np.zeros(n, dtype=bool), reset_infos)
 
     # ------------------------------------------------------------------ stepping
@@ -568,13 +593,13 @@ class BatchedGroup:
         pushed = np.flatnonzero(config["pushed"]).tolist()
         for _ in range(self.frame_skip):
             self._physics_step(running, noisy, pushed)
-        scalars, rewards = np.empty((n, 5)), np.empty(n)
+        scalars, rewards = np.empty((n, len(STEP_SCALARS))), np.empty(n)
         score(state, config, active, values, self.values, scalars, rewards)
         terminated = state["terminated"] & active
         truncated = state["truncated"] & active
         failures: list[str | None] = [None] * n
         for i in np.flatnonzero(terminated).tolist():
-            failures[i] = FAILURES[int(state["failure"][i])].format(gap=state["gap"][i])
+            failures[i] = failure_reason(int(state["failure"][i]), float(state["gap"][i]))
         self.values = values
         return StepBatch(values, rewards, terminated, truncated, scalars, failures,
                          active.copy(), [])

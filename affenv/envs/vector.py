@@ -36,11 +36,18 @@ from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.envs.batched import BatchedGroup, batchable, call_each
 from affenv.observation import OBSERVATION_SIZE
-from affenv.record import INFO_RANGE, INFO_SLICES, N_VALUES, StepBatch, pack_values
+from affenv.record import (
+    INFO_RANGE,
+    INFO_SLICES,
+    N_VALUES,
+    SCALAR_REWARD_TRACKING,
+    STEP_SCALARS,
+    StepBatch,
+    pack_values,
+)
 
-_STEP_SCALARS = (("t", np.float64), ("in_contact", np.bool_), ("saturated", np.bool_),
-                 ("reward_tracking", np.float64), ("reward_effort", np.float64))
 # Bytes per row of a (k, N_VALUES) float64 batch: where pack_values writes row i.
 _ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize
 
@@ -68,7 +75,7 @@ class _Group:
                 self.autoreset[i] = False
         self.values = values
         return StepBatch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
-                      np.zeros((n, len(_STEP_SCALARS))), [None] * n, np.zeros(n, dtype=bool),
+                      np.zeros((n, len(STEP_SCALARS))), [None] * n, np.zeros(n, dtype=bool),
                       reset_infos)
 
     def step(self, actions: np.ndarray) -> StepBatch:
@@ -77,7 +84,7 @@ class _Group:
         rewards = np.zeros(n)
         terminations = np.zeros(n, dtype=bool)
         truncations = np.zeros(n, dtype=bool)
-        scalars = np.zeros((n, len(_STEP_SCALARS)))
+        scalars = np.zeros((n, len(STEP_SCALARS)))
         failures: list[str | None] = [None] * n
         stepped = np.ones(n, dtype=bool)
         reset_infos = []
@@ -126,17 +133,6 @@ class _Group:
             env.close()
 
 
-def call_each(envs: list[Any], name: str, args: tuple = (), kwargs: dict[str, Any] | None = None
-              ) -> tuple[Any, ...]:
-    """``getattr(env, name)(*args, **kwargs)`` for every env, or the attribute itself where it
-    is not callable: ``SyncVectorEnv.call``'s rule, for every vector env of the package."""
-    out = []
-    for env in envs:
-        attr = getattr(env, name)
-        out.append(attr(*args, **(kwargs or {})) if callable(attr) else attr)
-    return tuple(out)
-
-
 def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
                 batched: bool | None) -> Any:
     """The group that steps ``n`` sub-environments: all arms in one batched world
@@ -145,8 +141,6 @@ def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
     envs = [env_class(**kwargs) for _ in range(n)]
     if batched is False:
         return _Group(envs)
-    from affenv.envs.batched import BatchedGroup, batchable
-
     reason = batchable(envs[0])
     if reason is None:
         return BatchedGroup(envs)
@@ -388,13 +382,14 @@ class ArmVectorEnv(VectorEnv):
         # A reset row's values are its state after the reset: those of its reset info.
         for key, columns in INFO_SLICES.items():
             info[key], info[f"_{key}"] = values[:, columns], every.copy()
-        for j, (key, dtype) in enumerate(_STEP_SCALARS[:3]):
+        for j, (key, dtype) in enumerate(STEP_SCALARS[:SCALAR_REWARD_TRACKING]):
             info[key], info[f"_{key}"] = scalars[:, j].astype(dtype), every.copy()
         failure = np.full(n, None, dtype=object)
         failure[:] = batch.failures
         info["failure"], info["_failure"] = failure, every.copy()
         if batch.stepped.any():
-            for j, (key, dtype) in enumerate(_STEP_SCALARS[3:], start=3):
+            for j, (key, dtype) in enumerate(STEP_SCALARS[SCALAR_REWARD_TRACKING:],
+                                            start=SCALAR_REWARD_TRACKING):
                 # A reset row has no reward terms (0, masked out), as in SyncVectorEnv.
                 info[key], info[f"_{key}"] = scalars[:, j].astype(dtype), batch.stepped.copy()
         return obs, info
