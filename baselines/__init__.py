@@ -21,14 +21,12 @@ from baselines.fuzzy import FuzzyBasis, default_rule_bases, line_rule_base
 from baselines.levant import LevantDifferentiator
 from baselines.oracle import Oracle, OracleConfig
 from baselines.pd import PD, PDConfig
+from baselines.registry import REGISTRY, VARIANTS, ControllerSpec, build_controller
 
-#: controller name -> class
-CONTROLLERS: dict[str, type[Controller]] = {
-    "PD": PD,
-    "AFIC": AFIC,
-    "AFFTCFIC": AFFTCFIC,
-    "Oracle": Oracle,
-}
+#: controller name -> class (the registry's controllers; its variants are named configs)
+CONTROLLERS: dict[str, type[Controller]] = {name: spec.controller
+                                            for name, spec in REGISTRY.items()
+                                            if spec.base is None}
 
 __all__ = [
     "AFFTCFIC",
@@ -40,12 +38,16 @@ __all__ = [
     "CONTROLLERS",
     "CompensationSignal",
     "Controller",
+    "ControllerSpec",
     "FuzzyBasis",
     "LevantDifferentiator",
     "Oracle",
     "OracleConfig",
     "PD",
     "PDConfig",
+    "REGISTRY",
+    "VARIANTS",
+    "build_controller",
     "compensation_rate",
     "default_rule_bases",
     "line_rule_base",

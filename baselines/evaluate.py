@@ -21,7 +21,6 @@ import math
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -45,64 +44,8 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
 )
 from affenv.rollout import PolicyDiverged, Rollout
 from affenv.statistics import aggregate, cvar, paired_difference
-from baselines import CONTROLLERS, AFFTCFICConfig, Controller, OracleConfig, PDConfig
+from baselines.registry import VARIANTS, build_controller, controller_color, controller_names
 
-
-@dataclass(frozen=True)
-class Variant:
-    """A named controller configuration: ``base`` (a key of :data:`CONTROLLERS`) built with
-    ``config``; ``note`` says in metrics.md why it differs from the base: a format string
-    filled with the run's numbers (``{base_impacts}``, ``{base_contact}``, ``{base_peak}``
-    and the same for ``variant_``), or stated without them if the base was not run."""
-
-    base: str
-    config: Any
-    note: str
-    note_without_base: str
-    #: the variant acts on batches (a preset's seeds run side by side); False: one env each
-    batched: bool = True
-
-
-#: named variants that affenv-eval runs like controllers
-VARIANTS: dict[str, Variant] = {
-    "AFFTCFIC-tuned": Variant(
-        "AFFTCFIC", AFFTCFICConfig(r1=50.0, r2=5.0),
-        "AFFTCFIC-tuned is AFFTCFIC with the command filter's Levant gains raised from the "
-        "paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
-        "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
-        "alpha through the contact transients and the arm bounces off the wall (here "
-        "{base_impacts} impacts, {base_contact} s in contact, peak force {base_peak} N), with "
-        "the faster filter it mostly stays on it ({variant_impacts} impacts, "
-        "{variant_contact} s, {variant_peak} N).",
-        "AFFTCFIC-tuned is AFFTCFIC with the command filter's Levant gains raised from the "
-        "paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
-        "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c lags "
-        "alpha through the contact transients and the arm bounces off the wall."),
-    # The tuned variants: `python scripts/tune_baselines.py` (40 optuna trials each on
-    # seeds 0-11 of both tasks' train preset under protocol v2; every trial in
-    # docs/tuning/baselines_v2*.json), gains rounded to three significant digits.
-    "PD-tuned": Variant(
-        "PD", PDConfig(k1=(1870.0, 2590.0), k2=(171.0, 87.4), gravity_compensation=True,
-                       force_feedforward=True),
-        "PD-tuned is the paper's PD law with the nominal model's gravity compensated and the "
-        "contact force fed forward, its gains tuned on training seeds under protocol v2.",
-        "PD-tuned is the paper's PD law with the nominal model's gravity compensated and the "
-        "contact force fed forward, its gains tuned on training seeds under protocol v2."),
-    "CT-tuned": Variant(
-        "Oracle", OracleConfig(wn=78.0, zeta=0.787),
-        "CT-tuned is the Oracle's computed-torque law on the nominal arm model with its gains "
-        "tuned on training seeds under protocol v2 (wn = 78 rad/s, zeta = 0.787).",
-        "CT-tuned is the Oracle's computed-torque law on the nominal arm model with its gains "
-        "tuned on training seeds under protocol v2."),
-    "Oracle-true-plant": Variant(
-        "Oracle", OracleConfig(wn=50.1, zeta=0.633, model="true"),
-        "Oracle-true-plant is the Oracle's computed-torque law on the episode's true plant "
-        "(payload, masses, inertias and viscous friction as the scenario drew them), where "
-        "the Oracle knows the nominal arm only, with gains tuned as CT-tuned's (wn = 50.1 "
-        "rad/s, zeta = 0.633): a privileged reference, the top of protocol v2's headline.",
-        "Oracle-true-plant is the Oracle's computed-torque law on the episode's true plant: "
-        "a privileged reference, the top of protocol v2's headline."),
-}
 DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle")
 #: the environments affenv-eval runs: those whose action is the Cartesian force (N) the
 #: baselines compute (a residual environment's action is the residual in [-1, 1])
@@ -128,15 +71,6 @@ TABLE_COLUMNS = (
     ("failures", "failures", 1.0),
     ("wall_seconds_per_sim_second", "wall s / sim s", 1.0),
 )
-_COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue",
-           "AFFTCFIC-tuned": "tab:purple", "Oracle": "tab:green"}
-
-
-def controller_names() -> list[str]:
-    """Every name affenv-eval accepts: the controllers and the named variants."""
-    return [*CONTROLLERS, *VARIANTS]
-
-
 def resolve_controllers(names: list[str]) -> list[str]:
     by_lower = {k.lower(): k for k in controller_names()}
     out = []
@@ -148,14 +82,6 @@ def resolve_controllers(names: list[str]) -> list[str]:
         if key not in out:
             out.append(key)
     return out
-
-
-def build_controller(name: str, env: Any) -> Controller:
-    """The controller or variant ``name`` with the period and force bound of ``env``."""
-    variant = VARIANTS.get(name)
-    if variant is None:
-        return CONTROLLERS[name].from_env(env)
-    return CONTROLLERS[variant.base].from_env(env, variant.config)
 
 
 def variant_notes(results: dict[str, Any]) -> list[str]:
@@ -405,7 +331,7 @@ def _pyplot():
 
 
 def _color(name: str) -> str | None:
-    return _COLORS.get(name)
+    return controller_color(name)
 
 
 def _legend_outside(fig, handles=None, labels=None) -> None:

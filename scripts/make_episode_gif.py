@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import affenv  # noqa: E402,F401  (registers the IDs)
 from affenv.wrappers import RenderEvery  # noqa: E402
-from baselines.evaluate import build_controller, controller_names  # noqa: E402
+from baselines.registry import build_controller, controller_names  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -29,10 +29,10 @@ from affenv.reporting import jsonable, parse_seeds, write_marked_block
 from affenv.rollout import PolicyDiverged, run_episode
 from baselines import CONTROLLERS
 from baselines.evaluate import collect_evaluation, evaluation_jobs, write_table
+from baselines.registry import controller_color
 
 PRESET_ORDER = ("nominal", "easy", "medium", "hard")
 PAYLOADS = tuple(np.round(np.linspace(0.0, 2.0, 9), 3))
-_COLORS = {"PD": "tab:red", "AFIC": "tab:orange", "AFFTCFIC": "tab:blue", "Oracle": "tab:green"}
 
 
 def payload_job(controller: str, payload: float) -> dict[str, Any]:
@@ -84,8 +84,8 @@ def draw_sweep(sweep: dict[str, dict[str, list[float]]], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for name, m in sweep.items():
         axes[0].plot(PAYLOADS, np.array(m["rms_error_after_2s"]) * 1e3, "o-",
-                     color=_COLORS.get(name), label=name)
-        axes[1].plot(PAYLOADS, m["peak_contact_force"], "o-", color=_COLORS.get(name),
+                     color=controller_color(name), label=name)
+        axes[1].plot(PAYLOADS, m["peak_contact_force"], "o-", color=controller_color(name),
                      label=name)
     axes[0].set_ylabel("RMS |x - x_r| after 2 s (mm)")
     axes[1].set_ylabel("peak contact force (N)")

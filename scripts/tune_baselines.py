@@ -6,7 +6,7 @@
 Each variant gets the same budget: ``--trials`` optuna TPE trials (the untuned law first), each
 scoring ``--seeds`` of both tasks' ``train`` preset under the protocol (see
 :mod:`baselines.tuning`). Writes the runs' records (``docs/tuning/baselines_<protocol>.json``
-by default); the gains found are then written into ``baselines.evaluate.VARIANTS`` by hand,
+by default); the gains found are then written into ``baselines.registry`` by hand,
 with this file beside them.
 """
 

@@ -422,7 +422,8 @@ def short_rollouts():
 
 
 def test_default_run_has_the_tuned_afftcfic():
-    from baselines.evaluate import DEFAULT_CONTROLLERS, VARIANTS, build_controller
+    from baselines.evaluate import DEFAULT_CONTROLLERS
+    from baselines.registry import VARIANTS, build_controller
 
     assert "AFFTCFIC-tuned" in DEFAULT_CONTROLLERS
     variant = VARIANTS["AFFTCFIC-tuned"]

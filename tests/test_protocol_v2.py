@@ -130,7 +130,7 @@ def test_a_v2_episode_starts_at_rest_near_the_trajectory(task):
 
 
 def test_the_true_plant_oracle_knows_the_episode_and_the_oracle_the_nominal_arm():
-    from baselines.evaluate import build_controller
+    from baselines.registry import build_controller
 
     env = gym.make(WALL, **V2.env_kwargs("hard"))
     true, nominal = build_controller("Oracle-true-plant", env), build_controller("Oracle", env)
