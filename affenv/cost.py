@@ -5,8 +5,12 @@
 and the tracking and force terms that every cost in the package charges. It runs looped over
 the samples of a recorded trace (:func:`trace_costs`: the protocol, the metrics, the residual
 evaluation) and over the rows of the residual envs' steps
-(:func:`agents.residual_env.add_step_costs`), one row or many: the same arithmetic
-everywhere. The environments themselves do not import this module (numba loads only with it).
+(:func:`add_row_costs`: the residual envs, one row or many): the same arithmetic everywhere.
+The environments themselves do not import this module (numba loads only with it).
+
+Every compiled caller of :func:`physics_step_cost` is in this file: numba's on-disk cache of a
+function is invalidated by edits to its own source file only, not to the files of the
+functions it calls.
 """
 
 from __future__ import annotations
@@ -95,3 +99,31 @@ def trace_costs(signals: dict[str, np.ndarray], impedance: NDArray[np.float64], 
                  np.ascontiguousarray(impedance, dtype=np.float64), float(dt),
                  float(error_scale), float(force_scale), residual, tracking, force)
     return residual, tracking, force
+
+
+@_jit
+def add_row_costs(values, columns, in_contact, running, impedance, dt, error_scale,
+                  force_scale, force_weight, cost_clip, xdot_prev, tracking, force,
+                  clipped):  # pragma: no cover - compiled
+    """One physics step's cost (:func:`physics_step_cost`) of each running row of
+    ``values`` (rows whose ``columns`` are the first columns of ``x``, ``x_r``, ``x_d``,
+    ``xdot_d``, ``xddot_d``, ``xdot`` and ``tau_e``: the true state), added to the row's sums
+    of an agent step: ``tracking``, ``force`` and ``clipped``, ``min(tracking +
+    force_weight * force, cost_clip)`` (NaN passes). ``xdot_prev`` (m/s, ``(n, 2)``) is
+    each row's velocity of the step before, moved on here. Both residual envs call it, the
+    single one with one row."""
+    cx, cr, cd, cvd, cad, cv, cf = (columns[0], columns[1], columns[2], columns[3],
+                                    columns[4], columns[5], columns[6])
+    for i in range(values.shape[0]):
+        if not running[i]:
+            continue
+        v = values[i]
+        _, _, track, forced = physics_step_cost(
+            v[cx], v[cx + 1], v[cr], v[cr + 1], v[cd], v[cd + 1], v[cvd], v[cvd + 1],
+            v[cad], v[cad + 1], v[cv], v[cv + 1], xdot_prev[i, 0], xdot_prev[i, 1],
+            v[cf], v[cf + 1], in_contact[i] != 0, impedance, dt, error_scale, force_scale)
+        xdot_prev[i, 0], xdot_prev[i, 1] = v[cv], v[cv + 1]
+        total = track + force_weight * forced
+        tracking[i] += track
+        force[i] += forced
+        clipped[i] += total if (total < cost_clip or total != total) else cost_clip

@@ -13,12 +13,11 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-import numpy as np
-
 from affenv.model import kinematics_scalar
 from affenv.scenarios import Scenario
 
 Pair = tuple[float, float]
+_NO_NOISE = (0.0,) * 6
 
 
 class Sensors:
@@ -57,13 +56,14 @@ class Sensors:
         return tuple(self._buffer)
 
     def read(self, q: Pair, dq: Pair, x: Pair, xdot: Pair, tau_e: Pair,
-             owner: Any) -> tuple[Pair, Pair, Pair, Pair, Pair]:
-        """``(q, qdot, x, xdot, tau_e)`` as measured, from the true values; the noise is
-        drawn from ``owner.np_random`` (the environment's generator), six uniform numbers
-        per call, only when the scenario is noisy."""
+             noise: Any) -> tuple[Pair, Pair, Pair, Pair, Pair]:
+        """``(q, qdot, x, xdot, tau_e)`` as measured, from the true values; ``noise``: six
+        numbers in ``[-1, 1]`` (scaled by the amplitudes ``q1, q2, dq1, dq2, fx, fy``; unused
+        unless the scenario is noisy)."""
         if not self.perturbed:
             return q, dq, x, xdot, tau_e
-        noise = owner.np_random.uniform(-1.0, 1.0, size=6) if self.noisy else np.zeros(6)
+        if not self.noisy:
+            noise = _NO_NOISE
         pn, vn, fn, bias = self.position_noise, self.velocity_noise, self.force_noise, \
             self.force_bias
         sample = (q[0] + pn * noise[0], q[1] + pn * noise[1],

@@ -51,10 +51,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 
 from affenv.benchmark.protocol import V1
-from affenv.cost import physics_step_cost
+from affenv.cost import add_row_costs
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
@@ -83,10 +82,10 @@ _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
 _V_X, _V_XDOT, _V_TAU_E = INFO_SLICES["x"], INFO_SLICES["xdot"], INFO_SLICES["tau_e"]
 _V_X_R, _V_X_D = INFO_SLICES["x_r"], INFO_SLICES["x_d"]
 _V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
-# their first columns, as the compiled cost reads a values row
-_C_X, _C_XDOT, _C_TAU_E = _V_X.start, _V_XDOT.start, _V_TAU_E.start
-_C_X_R, _C_X_D = _V_X_R.start, _V_X_D.start
-_C_XDOT_D, _C_XDDOT_D = _V_XDOT_D.start, _V_XDDOT_D.start
+#: the first columns of x, x_r, x_d, xdot_d, xddot_d, xdot and tau_e in a values row, as the
+#: compiled cost reads them (affenv.cost.add_row_costs)
+COST_COLUMNS = np.array([INFO_SLICES[key].start for key in
+                         ("x", "x_r", "x_d", "xdot_d", "xddot_d", "xdot", "tau_e")])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
 OBSERVATION_CLIP = 10.0
 
@@ -207,37 +206,10 @@ class PhysicsTrace:
                        failure=failure, dt=dt)
 
 
-@njit(cache=True, error_model="numpy")
-def add_step_costs(values, in_contact, running, impedance, dt, error_scale, force_scale,
-                   force_weight, cost_clip, xdot_prev, tracking, force,
-                   clipped):  # pragma: no cover - compiled
-    """One physics step's cost (:func:`affenv.cost.physics_step_cost`) of each running
-    row of ``values`` (the inner env's values rows, :data:`affenv.record.VALUE_KEYS`; the
-    true state), added to the row's sums of the agent step: ``tracking``, ``force`` and
-    ``clipped``, ``min(tracking + force_weight * force, cost_clip)`` (NaN passes). Both
-    residual envs call it, the single one with one row. ``xdot_prev`` (m/s) is each row's
-    velocity of the step before, updated here."""
-    for i in range(values.shape[0]):
-        if not running[i]:
-            continue
-        v = values[i]
-        _, _, track, forced = physics_step_cost(
-            v[_C_X], v[_C_X + 1], v[_C_X_R], v[_C_X_R + 1], v[_C_X_D], v[_C_X_D + 1],
-            v[_C_XDOT_D], v[_C_XDOT_D + 1], v[_C_XDDOT_D], v[_C_XDDOT_D + 1],
-            v[_C_XDOT], v[_C_XDOT + 1], xdot_prev[i, 0], xdot_prev[i, 1],
-            v[_C_TAU_E], v[_C_TAU_E + 1], in_contact[i] != 0, impedance, dt, error_scale,
-            force_scale)
-        xdot_prev[i, 0], xdot_prev[i, 1] = v[_C_XDOT], v[_C_XDOT + 1]
-        total = track + force_weight * forced
-        tracking[i] += track
-        force[i] += forced
-        clipped[i] += total if (total < cost_clip or total != total) else cost_clip
-
-
 @dataclass
 class _PhysicsRun:
-    """The sums over the physics steps of one agent step (:func:`add_step_costs`' sums, one
-    row each); ``residual`` the correction of its last physics step (N)."""
+    """The sums over the physics steps of one agent step (:func:`affenv.cost.add_row_costs`'
+    sums, one row each); ``residual`` the correction of its last physics step (N)."""
 
     residual: np.ndarray
     n: int = 0
@@ -605,14 +577,14 @@ class ArmResidualEnv(gym.Env):
 
     def _run_physics_steps(self, step: AgentStep) -> _PhysicsRun:
         """The physics steps of one agent step: base command plus the action's correction,
-        the inner env's step, its cost (:func:`add_step_costs`), the base's next
+        the inner env's step, its cost (:func:`affenv.cost.add_row_costs`), the base's next
         command."""
         impedance = self.inner.target_impedance.stacked
         dt = self.inner.dt_physics
         bound = self.max_force
         w = self.settings
         run = _PhysicsRun(residual=np.zeros(2))
-        xdot_prev = self._xdot_prev  # (1, 2): add_step_costs moves it on
+        xdot_prev = self._xdot_prev  # (1, 2): add_row_costs moves it on
         one = np.ones(1, dtype=bool)  # the one row runs (a failed step breaks before)
         o = self._inner_obs
         inner = self.inner
@@ -633,9 +605,10 @@ class ArmResidualEnv(gym.Env):
             values = np.empty(N_VALUES)
             pack_values(values, 0, *record.values)
             obs = values[:OBSERVATION_SIZE].astype(np.float32)  # what inner.step returns
-            add_step_costs(values[None], np.array([record.in_contact]), one, impedance, dt,
-                           w.error_scale, w.force_scale, w.force_weight, w.cost_clip,
-                           xdot_prev, run.track_sum, run.force_sum, run.clipped_sum)
+            add_row_costs(values[None], COST_COLUMNS, np.array([record.in_contact]), one,
+                          impedance, dt, w.error_scale, w.force_scale, w.force_weight,
+                          w.cost_clip, xdot_prev, run.track_sum, run.force_sum,
+                          run.clipped_sum)
             tau_e = values[_V_TAU_E]
             run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))
             if self.record:

@@ -40,6 +40,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from affenv.cost import add_row_costs
 from affenv.envs.batched import BatchedGroup, NotBatchable, batchable
 from affenv.envs.vector import call_each
 from affenv.observation import OBSERVATION_SIZE
@@ -52,7 +53,7 @@ from affenv.record import (
     step_info,
 )
 from affenv.rollout import Rollout
-from agents.residual_env import ArmResidualEnv, PhysicsTrace, add_step_costs
+from agents.residual_env import COST_COLUMNS, ArmResidualEnv, PhysicsTrace
 from baselines import CONTROLLERS
 
 #: the true contact force's columns in a values row (the peak force)
@@ -171,7 +172,6 @@ class ArmResidualVectorEnv(VectorEnv):
         """Reset sub-environment ``i`` and take its episode into the batch; returns its
         observation, its reset info and its base's row state (to place in the batched
         controller once the row is idle no more)."""
-        self.group.rewind_noise(i)
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
         values = self.group.restart(i)
@@ -301,7 +301,7 @@ class ArmResidualVectorEnv(VectorEnv):
                     run.info[i] = _inner_info(batch, i, batch.failures[i])
                 running &= ~batch.terminations
             values = batch.values
-            add_step_costs(values, batch.scalars[:, SCALAR_IN_CONTACT], running,
+            add_row_costs(values, COST_COLUMNS, batch.scalars[:, SCALAR_IN_CONTACT], running,
                            self._impedance, dt, w.error_scale, w.force_scale,
                            w.force_weight, w.cost_clip, rows.xdot_prev, run.track,
                            run.force, run.clipped)

@@ -268,3 +268,23 @@ def test_drawn_scenarios_are_pinned():
         for by_seed in stored[task].values():
             assert all(set(s) == {f.name for f in dataclasses.fields(Scenario)}
                        for s in by_seed.values())
+
+
+def test_an_episodes_sensor_noise_is_drawn_at_reset_and_steps_draw_nothing():
+    """The documented order (``ArmContactEnv.sensor_noise``): a full episode's rows at reset,
+    none while stepping, more only when asked past the episode, continuing the sequence."""
+    env = gym.make("affenv/ArmWall-v0", scenario="hard", duration=0.5).unwrapped
+    env.reset(seed=3)
+    noise = env.sensor_noise()
+    assert noise.shape == (1 + 500, 6) and np.all(np.abs(noise) <= 1.0)
+    drawn = env.np_random.bit_generator.state
+    for _ in range(500):
+        env.step(np.zeros(2))
+    assert env.np_random.bit_generator.state == drawn
+    replay = gym.make("affenv/ArmWall-v0", scenario="hard", duration=0.5).unwrapped
+    replay.reset(seed=3)
+    more = replay.sensor_noise(len(noise) + 4)
+    assert more.shape == (len(noise) + 5, 6) and np.array_equal(more[:len(noise)], noise)
+    nominal = gym.make("affenv/ArmWall-v0").unwrapped
+    nominal.reset(seed=3)
+    assert nominal.sensor_noise() is None

@@ -76,8 +76,9 @@ PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
 #: The layout of a pickled environment (its private attributes); a snapshot of another
 #: layout is refused at load. 1: before the per-step record ``StepState`` (affenv before
-#: commit 8177970, untagged, without ``_state``); 2: with it (tagged from this layout on).
-SNAPSHOT_LAYOUT = 2
+#: commit 8177970, untagged, without ``_state``); 2: with it (tagged from this layout on);
+#: 3: the sensor noise of the episode drawn at reset (``_noise``; before: one draw per step).
+SNAPSHOT_LAYOUT = 3
 #: Largest physics step (s) accepted. Measured (docs/environments.md, "The time step"): at
 #: 4 ms zero action, PD and AFFTCFIC all hold a full 10 s episode on the default wall with
 #: the pivots closed within 0.6 mm; AFFTCFIC opens a pivot at 4.5 ms, zero action at 10 ms.
@@ -379,6 +380,8 @@ class ArmContactEnv(gym.Env):
         state = self._state = StepState()
         self._read_state(state)
         state.reference = self._task.reference_state(state.desired)
+        self._noise = (self.np_random.uniform(-1.0, 1.0, size=(1 + self._planned_steps(), 6))
+                       if self._sensors.noisy else None)
         self._measure(state)
         state.last_values = state.values()
 
@@ -403,9 +406,45 @@ class ArmContactEnv(gym.Env):
             state.obs_x, state.obs_xdot = state.x, state.xdot
             state.tau_e_measured = state.tau_e
             return
+        noise = None
+        if self._noise is not None:
+            noise = self.sensor_noise(state.steps)[state.steps].tolist()
         (state.obs_q, state.obs_dq, state.obs_x, state.obs_xdot,
          state.tau_e_measured) = self._sensors.read(state.q, state.dq, state.x, state.xdot,
-                                                    state.tau_e, self)
+                                                    state.tau_e, noise)
+
+    def _planned_steps(self) -> int:
+        """The physics steps of a full episode: the first multiple of ``frame_skip`` at which
+        the task truncates."""
+        dt, skip, task = self.dt_physics, self.frame_skip, self._task
+        steps = skip * max(1, math.ceil((task.duration / dt - 0.5) / skip))
+        while steps > skip and task.truncated((steps - skip) * dt, dt):
+            steps -= skip
+        while not task.truncated(steps * dt, dt):
+            steps += skip
+        return steps
+
+    def sensor_noise(self, steps: int | None = None) -> np.ndarray | None:
+        """The sensor noise of this episode's physics steps ``0 .. steps`` (default: a full
+        episode at the current duration; ``None`` unless the scenario is noisy): one row of
+        six uniform numbers in ``[-1, 1]`` per step (the scale of ``q1, q2, dq1, dq2, fx,
+        fy``'s noise), row 0 for the reading at reset.
+
+        The order of the draws from the environment's generator: at ``reset``, after the
+        start noise, the scenario and the task's own draws, the rows of a full episode
+        (:meth:`_planned_steps`); rows beyond it (the duration raised, or steps after the
+        truncation) are drawn when first asked for. The batched vector env reads each arm's
+        rows here, so that its arms see the numbers a single env sees.
+        """
+        block = self._noise
+        if block is None:
+            return None
+        if steps is None:
+            steps = self._planned_steps()
+        if steps >= len(block):
+            more = self.np_random.uniform(-1.0, 1.0, size=(steps + 1 - len(block), 6))
+            block = self._noise = np.concatenate([block, more])
+        return block[:steps + 1]
 
     def _apply_scenario(self, scenario: Scenario) -> None:
         """Make ``scenario`` the plant, sensors, actuators and contact of the next episode."""
@@ -761,7 +800,8 @@ class ArmContactEnv(gym.Env):
             raise pickle.UnpicklingError(
                 f"{type(self).__name__}: this snapshot has layout {layout} (see "
                 f"affenv.envs.arm_env.SNAPSHOT_LAYOUT; layout 1 is affenv before the step "
-                f"record StepState, commit 8177970), this affenv {__version__} reads layout "
+                f"record StepState, commit 8177970, layout 2 before the episode's sensor "
+                f"noise was drawn at reset), this affenv {__version__} reads layout "
                 f"{SNAPSHOT_LAYOUT} only: make the environment anew and reset it (a snapshot "
                 f"does not carry across layouts)")
         if not state.get("_action_log"):  # no step since the world was built: nothing lost

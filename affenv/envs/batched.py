@@ -24,8 +24,9 @@ The sub-environment objects stay the authority for everything an episode *starts
 ``reset`` runs on them (the seed, the scenario drawn, the start state, the reset ``info``),
 and the batch copies their episode into its record and its world. They are not stepped: a
 sub-environment read through ``call`` or ``get_attr`` shows its configuration and its
-episode's start, not the batch's current state. Sensor noise is drawn from each
-sub-environment's own generator, six numbers per physics step, in the single env's order.
+episode's start, not the batch's current state. Each arm's sensor noise is its
+sub-environment's, drawn at its reset (:meth:`ArmContactEnv.sensor_noise`): the numbers a
+single env sees, with nothing drawn ahead or given back.
 
 Scope (:func:`batchable`): the three registered classes, free space or the compliant wall,
 the three named trajectories, no rendering. Everything else (the rigid wall, a custom
@@ -444,6 +445,8 @@ class BatchedGroup:
         self.config = np.zeros(n, dtype=CONFIG)
         self.commands = np.zeros((n, 1, 2))  # input delay lines (grown as scenarios need)
         self.samples = np.zeros((n, 1, 6))  # sensor delay lines
+        #: each arm's sensor noise per physics step (its env's rows: ArmContactEnv.sensor_noise)
+        self.noise_rows = np.zeros((n, 1, 6))
         self._external_forces: list[Any] = [None] * n  # the human's t -> force, per arm
         episodes = [env.episode() for env in envs]
         self.world = BatchArmWorld([e.plant for e in episodes], [e.wall for e in episodes],
@@ -458,7 +461,6 @@ class BatchedGroup:
         self._tip = np.zeros((n, 4))
         self._external = np.zeros((n, 2))
         self._noise = np.zeros((n, 6))
-        self._draws = _NoiseDraws(envs)
 
     # ------------------------------------------------------------------ episodes
     def _configure(self, i: int, env: ArmContactEnv) -> ArmEpisode:
@@ -526,8 +528,16 @@ class BatchedGroup:
         self.commands[i] = 0.0
         for k, sample in enumerate(arm.samples):
             self.samples[i, k] = sample
+        self._copy_noise(i, env)
         q, dq = arm.start_joint_state
         return (i, episode.plant, episode.wall, q, dq)
+
+    def _copy_noise(self, i: int, env: ArmContactEnv) -> None:
+        """Arm ``i``'s sensor noise for a full episode, from its sub-environment."""
+        rows = env.sensor_noise()
+        if rows is not None:
+            self.noise_rows = _grown(self.noise_rows, len(rows))
+            self.noise_rows[i, :len(rows)] = rows
 
     def restart(self, i: int) -> np.ndarray:
         """Take over sub-environment ``i``'s episode after it was reset (by this group or by
@@ -541,18 +551,12 @@ class BatchedGroup:
         self.values[i] = values
         return values
 
-    def rewind_noise(self, i: int) -> None:
-        """Give sub-environment ``i``'s unused sensor noise back to its generator (before
-        anything else draws from it: a reset)."""
-        self._draws.rewind(i)
-
     def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
               mask: np.ndarray | None) -> StepBatch:
         n = self.n
         reset_infos = []
         for i, env in enumerate(self.envs):
             if mask is None or mask[i]:
-                self._draws.rewind(i)
                 _, info = env.reset(seed=seeds[i], options=None if options is None
                                     else dict(options))
                 self.restart(i)
@@ -569,7 +573,6 @@ class BatchedGroup:
         reset_rows = np.flatnonzero(self.autoreset).tolist()
         reset_infos = []
         for i in reset_rows:
-            self._draws.rewind(i)
             _, info = self.envs[i].reset()
             self.restart(i)
             reset_infos.append((i, info))
@@ -612,7 +615,13 @@ class BatchedGroup:
         if noisy:
             rows = np.flatnonzero(running & config["noisy"])
             if rows.size:
-                self._draws.next(rows, noise)
+                steps = state["steps"][rows] + 1  # the step about to be taken
+                if steps.max() >= self.noise_rows.shape[1]:  # past a full episode
+                    for i in rows[steps >= self.noise_rows.shape[1]].tolist():
+                        extra = self.envs[i].sensor_noise(int(state["steps"][i]) + 1)
+                        self.noise_rows = _grown(self.noise_rows, len(extra))
+                        self.noise_rows[i, :len(extra)] = extra
+                noise[rows] = self.noise_rows[rows, steps]
         for i in pushed:
             if running[i]:
                 external[i] = self._external_forces[i](int(state["steps"][i]) * self.dt)
@@ -633,70 +642,18 @@ class BatchedGroup:
         return tuple(env.render() for env in self.envs)
 
     def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
-        self._draws.rewind_all()  # a caller may read or use the generators
         return call_each(self.envs, name, args, kwargs)
 
     def set_attr(self, name: str, values: list[Any]) -> None:
-        self._draws.rewind_all()
         for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
         for i, env in enumerate(self.envs):  # a weight or the duration may have changed
             self._configure(i, env)
+            self._copy_noise(i, env)
 
     def close(self) -> None:
         for env in self.envs:
             env.close()
-
-
-class _NoiseDraws:
-    """The sensors' noise, drawn ahead from each sub-environment's generator.
-
-    The single env draws six uniform numbers per physics step (:meth:`Sensors.read`); one
-    draw per arm and step costs more than the arm's physics, so each arm draws
-    :data:`LOOKAHEAD` steps at once (the same numbers: a block of uniforms is the sequence of
-    its rows) and gives back what it has not used before anything else reads its generator
-    (a reset, ``call``, ``set_attr``), by moving the generator back (``advance``, PCG64's, the
-    generator gymnasium seeds). A generator without ``advance`` draws one step at a time.
-    """
-
-    LOOKAHEAD = 64
-
-    def __init__(self, envs: list[ArmContactEnv]) -> None:
-        self.envs = envs
-        n = len(envs)
-        self.blocks = np.zeros((n, self.LOOKAHEAD, 6))
-        self.sizes = np.zeros(n, dtype=np.int64)  # rows drawn in each arm's block
-        self.used = np.zeros(n, dtype=np.int64)  # rows of it already given out
-
-    def next(self, arms: np.ndarray, noise: np.ndarray) -> None:
-        """One step's six numbers for each of ``arms``, into ``noise[arms]``."""
-        empty = arms[self.used[arms] == self.sizes[arms]]
-        for i in empty.tolist():
-            rng = self.envs[i].np_random
-            rows = self.LOOKAHEAD if hasattr(rng.bit_generator, "advance") else 1
-            self.blocks[i, :rows] = rng.uniform(-1.0, 1.0, size=(rows, 6))
-            self.sizes[i], self.used[i] = rows, 0
-        noise[arms] = self.blocks[arms, self.used[arms]]
-        self.used[arms] += 1
-
-    def rewind(self, i: int) -> None:
-        """Give arm ``i``'s unused numbers back to its generator."""
-        unused = int(self.sizes[i] - self.used[i])
-        if unused:
-            generator = self.envs[i].np_random.bit_generator
-            # advance also drops a buffered half of a 64-bit draw (integers() may have left
-            # one; uniform() does not use it): it is put back.
-            before = generator.state
-            generator.advance(-6 * unused)
-            if "has_uint32" in before:
-                after = generator.state
-                after["has_uint32"], after["uinteger"] = before["has_uint32"], before["uinteger"]
-                generator.state = after
-        self.sizes[i] = self.used[i] = 0
-
-    def rewind_all(self) -> None:
-        for i in range(len(self.envs)):
-            self.rewind(i)
 
 
 def _grown(rings: np.ndarray, size: int) -> np.ndarray:
