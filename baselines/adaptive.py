@@ -160,9 +160,6 @@ class FuzzyTerms:
         l_d, l_c, l_g = model.n_rules
         if not l_d == l_c == l_g == bases[0].n_rules:
             raise ValueError("the weights and the bases disagree on the number of rules")
-        if model.n_features > laws.PAIRWISE_BLOCK:
-            raise ValueError(f"at most {laws.PAIRWISE_BLOCK // 5} rules per basis are supported "
-                             f"(n_rules), got {l_d}")
         self._kernels = laws.compiled()
 
     def step(self, x: Sequence[AxisValue], xdot: Sequence[AxisValue],
@@ -175,12 +172,11 @@ class FuzzyTerms:
         """
         model = self.model
         z = rows_of([*x, *xdot, *s_c, *s_d])
-        log_mu = np.empty((z.shape[0], 3, self.bank.n_rules))
-        self._kernels.basis_log_memberships(z, self.bank.table, log_mu)
-        phi = np.exp(log_mu, out=log_mu)
+        phi = np.empty((z.shape[0], 3, self.bank.n_rules))
         out = np.empty((z.shape[0], 4))
-        self._kernels.fuzzy_terms_finish(model.weights, phi, rows_of([*s_d, *s_c, *v2]),
-                                         model.gamma, model.sigma, model.dt, out)
+        self._kernels.fuzzy_terms(z, self.bank.table, phi, model.weights,
+                                  rows_of([*s_d, *s_c, *v2]), model.gamma, model.sigma,
+                                  model.dt, out)
         return out[:, :2], out[:, 2:]
 
 

@@ -71,8 +71,8 @@ class AFFTCFICConfig(AdaptiveFuzzyConfig):
 class AFFTCFIC(ObservableState, Controller):
     """The paper's controller, eq. (7), (11), (12), (16)-(19).
 
-    The law runs compiled (:func:`baselines.laws.afftcfic_begin` and
-    :func:`~baselines.laws.afftcfic_finish`, through :func:`baselines.laws.compiled`), row by
+    The law runs compiled (:func:`baselines.laws.afftcfic`, through
+    :func:`baselines.laws.compiled`), row by
     row, on one environment or a batch; a batch row gives exactly the numbers of a single
     environment. The state of every row (filter, compensation signal, diagnostics) is one row
     of :attr:`state` (columns
@@ -176,13 +176,11 @@ class AFFTCFIC(ObservableState, Controller):
 
     def _act_rows(self, obs: NDArray[np.floating]) -> NDArray[np.float32]:
         """The compiled law on observations ``(n, 22)``: the clipped float32 force ``(n, 2)``."""
-        kernels = self._kernels
-        if kernels.afftcfic_begin(obs, self.parameters, self.state, self._table, self._log_mu):
-            raise ValueError(f"{self.name}: observation contains non-finite values: {obs!r}")
-        phi = np.exp(self._log_mu, out=self._log_mu)
         action = np.empty((obs.shape[0], 2), dtype=np.float32)
-        status = kernels.afftcfic_finish(obs, self.parameters, self.state, self.model.weights,
-                                         phi, action)
+        status = self._kernels.afftcfic(obs, self.parameters, self.state, self._table,
+                                        self._log_mu, self.model.weights, action)
+        if status & laws.OBSERVATION_NOT_FINITE:
+            raise ValueError(f"{self.name}: observation contains non-finite values: {obs!r}")
         self._diagnostics = self._views
         if status:
             if status & laws.FORCE_NOT_FINITE:

@@ -534,7 +534,7 @@ controller.predict(obs)
 t3 = time.perf_counter()
 kernels = laws.compiled()
 hits = sum(sum(f.stats.cache_hits.values())
-           for f in (kernels.afftcfic_begin, kernels.afftcfic_finish))
+           for f in (kernels.afftcfic,))
 print(t1 - t0, t2 - t1, t3 - t2, hits)
 """
 

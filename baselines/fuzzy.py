@@ -185,9 +185,9 @@ class LineBasisBank:
 
     def __call__(self, z: FloatArray) -> FloatArray:
         """The bases at ``z`` ``(n, 8)`` (finite, not checked), shape ``(n, n_bases, l)``."""
-        e = np.exp(self.log_memberships(z))
-        laws.compiled().basis_normalise(e)
-        return e
+        out = np.empty((z.shape[0], self.table.shape[0], self.n_rules))
+        laws.compiled().basis_values(np.ascontiguousarray(z, dtype=float), self.table, out)
+        return out
 
 
 def line_rule_base(

@@ -14,13 +14,12 @@ AFFTCFIC's whole law over the rows of a batch. Every function is plain Python:
   *same functions* (``register_jitable`` for the laws, ``njit(cache=True)`` for the kernels).
   Without numba it warns and returns the kernels uncompiled: the same numbers, slowly.
 
-Bit-for-bit equal to the numpy code this replaced, on the machine of docs/performance.md: no
-fast-math, no fused multiply-add except where numpy's own matrix product used one
-(:func:`mean_of_inputs`), sums in numpy's order (:func:`pairwise_sum`), and the exponentials of
-the fuzzy bases still numpy's (the controllers call ``np.exp`` between a ``..._begin`` and a
-``..._finish`` kernel: numpy's float64 ``exp`` is its own SIMD code on AVX-512 CPUs and differs
-from the C library's, which compiled code would call, in the last bit for about 5 % of
-arguments).
+The arithmetic is the laws' own, not an emulation of other code: no fast-math and no fused
+multiply-add (the compiled and the uncompiled functions give the same numbers), sums in
+plain order, the C library's ``exp``. (Until issue 34 the sums reproduced numpy's pairwise
+order and OpenBLAS's fused multiply-adds, and ``np.exp`` ran between two kernels, to stay
+bit-identical to the numpy code the kernels replaced; dropping that moved the reported
+``Ghat`` by at most 2.2e-15 N and no force, see docs/testing.md.)
 
 Everything compiled code calls is defined in this file, because numba's on-disk cache is keyed
 on the source file of the cached kernel (its modification time): any edit here recompiles,
@@ -32,7 +31,6 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from fractions import Fraction
 from types import SimpleNamespace
 from typing import Any
 
@@ -80,52 +78,6 @@ def signed_power(v: Any, beta: float) -> Any:
         return signed_power_of_float(v, beta)
     v = np.asarray(v, dtype=float)
     return np.sign(v) * np.abs(v) ** beta
-
-
-def fused_multiply_add(a: float, b: float, c: float) -> float:
-    """``a * b + c`` rounded once (IEEE fma): exactly, in Python; one instruction compiled."""
-    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
-        return a * b + c
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-#: the longest sum :func:`pairwise_sum` adds in numpy's order (numpy splits longer ones in two)
-PAIRWISE_BLOCK = 128
-
-
-def pairwise_sum(values: np.ndarray, start: int, stop: int) -> float:
-    """``sum(values[start:stop])`` added in the order of numpy's ``np.add.reduce``, for at most
-    :data:`PAIRWISE_BLOCK` numbers.
-
-    numpy adds fewer than 8 numbers one after the other and up to 128 in 8 interleaved partial
-    sums combined as a tree (``pairwise_sum`` in numpy's ``loops_utils.h``). Reproducing the
-    order keeps the estimates bit-identical to the numpy code they replaced.
-    """
-    n = stop - start
-    if n < 8:
-        total = 0.0
-        for i in range(start, stop):
-            total += values[i]
-        return total
-    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
-    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
-    i = start + 8
-    end = stop - n % 8
-    while i < end:
-        r0 += values[i]
-        r1 += values[i + 1]
-        r2 += values[i + 2]
-        r3 += values[i + 3]
-        r4 += values[i + 4]
-        r5 += values[i + 5]
-        r6 += values[i + 6]
-        r7 += values[i + 7]
-        i += 8
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < stop:
-        total += values[i]
-        i += 1
-    return total
 
 
 # --------------------------------------------------------------------------------------
@@ -181,17 +133,11 @@ BANK_POSITIONS = BANK_INPUTS + 2
 
 
 def mean_of_inputs(z: np.ndarray, table: np.ndarray, basis: int) -> float:
-    """``m(z) = sum_i z_i w_i + offset`` of one line basis (see ``LineFuzzyBasis``).
-
-    The sum runs over pairs of inputs, ``t += fma(z_i, w_i, z_(i+1) w_(i+1))``: the order and
-    rounding of numpy's matrix product of a ``(1, 8)`` row by an ``(8, 3)`` matrix
-    (OpenBLAS's ``dgemv``), which the controllers used before, so their trajectories stay
-    bit-identical. Needs an even number of inputs.
-    """
+    """``m(z) = sum_i z_i w_i + offset`` of one line basis (see ``LineFuzzyBasis``), summed
+    in input order."""
     total = 0.0
-    for i in range(0, BANK_INPUTS, 2):
-        total = total + fused_multiply_add(z[i], table[basis, i],
-                                           z[i + 1] * table[basis, i + 1])
+    for i in range(BANK_INPUTS):
+        total += z[i] * table[basis, i]
     return total + table[basis, BANK_OFFSET]
 
 
@@ -219,9 +165,20 @@ def normalise_memberships(e: np.ndarray) -> None:
     """Divide each row of ``e`` (``exp`` of the log-memberships) by its sum, in place: the
     normalised fuzzy basis functions (4), each row summing to 1."""
     for b in range(e.shape[0]):
-        total = pairwise_sum(e[b], 0, e.shape[1])
+        total = 0.0
+        for s in range(e.shape[1]):
+            total += e[b, s]
         for s in range(e.shape[1]):
             e[b, s] = e[b, s] / total
+
+
+def exp_in_place(values: np.ndarray) -> None:
+    """``values <- exp(values)`` for an array of three dimensions (the C library's ``exp``,
+    compiled or not)."""
+    for r in range(values.shape[0]):
+        for b in range(values.shape[1]):
+            for s in range(values.shape[2]):
+                values[r, b, s] = math.exp(values[r, b, s])
 
 
 #: rows of the basis table and of ``phi``: the bases of Dhat, Chat and Ghat
@@ -244,13 +201,12 @@ def fuzzy_features(phi: np.ndarray, s_d: tuple[float, float], s_c: tuple[float, 
         out[4 * n_rules + s] = phi[BASIS_G, s]
 
 
-def weighted_sum(weights: np.ndarray, features: np.ndarray, start: int, stop: int,
-                 products: np.ndarray) -> float:
-    """``sum_k W_k f_k`` over ``k`` in ``[start, stop)``, in numpy's order (``products`` is
-    scratch of the features' length)."""
+def weighted_sum(weights: np.ndarray, features: np.ndarray, start: int, stop: int) -> float:
+    """``sum_k W_k f_k`` over ``k`` in ``[start, stop)``, summed in order."""
+    total = 0.0
     for k in range(start, stop):
-        products[k] = weights[k] * features[k]
-    return pairwise_sum(products, start, stop)
+        total += weights[k] * features[k]
+    return total
 
 
 def weight_rate(weight: Any, feature: Any, v2: Any, gamma: float, sigma: float) -> Any:
@@ -265,7 +221,7 @@ def weight_rate(weight: Any, feature: Any, v2: Any, gamma: float, sigma: float) 
 
 def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, float],
                     s_c: tuple[float, float], v2: tuple[float, float], gamma: float,
-                    sigma: float, dt: float, features: np.ndarray, products: np.ndarray
+                    sigma: float, dt: float, features: np.ndarray
                     ) -> tuple[float, float, float, float]:
     """The FLS terms of one row, then one Euler step of (17)-(19) on its weights.
 
@@ -274,7 +230,7 @@ def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, floa
         phi: ``exp`` of :func:`log_memberships`, ``(3, l)``, normalised in place.
         s_d, s_c: the signals multiplying ``Dhat`` and ``Chat`` (x and y axis).
         v2: the error driving the laws (m/s).
-        features, products: scratch of length ``5 l``.
+        features: scratch of length ``5 l``.
 
     Returns:
         ``(e_x, e_y, g_x, g_y)``: ``Dhat s_D + Chat s_C + Ghat`` and ``Ghat``, N.
@@ -283,10 +239,10 @@ def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, floa
     fuzzy_features(phi, s_d, s_c, features)
     n_features = features.shape[0]
     g_start = n_features - phi.shape[1]
-    e0 = weighted_sum(weights[0], features, 0, n_features, products)
-    g0 = weighted_sum(weights[0], features, g_start, n_features, products)
-    e1 = weighted_sum(weights[1], features, 0, n_features, products)
-    g1 = weighted_sum(weights[1], features, g_start, n_features, products)
+    e0 = weighted_sum(weights[0], features, 0, n_features)
+    g0 = weighted_sum(weights[0], features, g_start, n_features)
+    e1 = weighted_sum(weights[1], features, 0, n_features)
+    g1 = weighted_sum(weights[1], features, g_start, n_features)
     for j in range(2):
         for k in range(n_features):
             w = weights[j, k]
@@ -320,22 +276,33 @@ def basis_normalise(e: np.ndarray) -> None:
         normalise_memberships(e[r])
 
 
-def fuzzy_terms_finish(weights: np.ndarray, phi: np.ndarray, signals: np.ndarray,
-                       gamma: float, sigma: float, dt: float, out: np.ndarray) -> None:
-    """:func:`fuzzy_terms_row` of every row.
+def basis_values(z: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
+    """The normalised fuzzy bases (4) of each row of ``z`` ``(n, 8)`` into ``out``
+    ``(n, n_bases, l)``: :func:`basis_log_memberships`, ``exp``, :func:`basis_normalise`."""
+    basis_log_memberships(z, table, out)
+    exp_in_place(out)
+    basis_normalise(out)
+
+
+def fuzzy_terms(z: np.ndarray, table: np.ndarray, phi: np.ndarray, weights: np.ndarray,
+                signals: np.ndarray, gamma: float, sigma: float, dt: float,
+                out: np.ndarray) -> None:
+    """The FLS terms of every row at the inputs ``z`` ``(n, 8)``, then one Euler step of the
+    updating laws: the bases' log-memberships (``table``: the basis table) and their ``exp``
+    into ``phi`` (scratch ``(n, 3, l)``), then :func:`fuzzy_terms_row` of every row.
 
     Args:
         weights: ``W`` ``(n, 2, 5 l)``, advanced in place by one Euler step.
-        phi: ``exp`` of :func:`basis_log_memberships` ``(n, 3, l)``.
         signals: ``(n, 6)``: ``s_D``, ``s_C`` and ``v2``, x and y axis each.
         out: ``(n, 4)``: ``Dhat s_D + Chat s_C + Ghat`` (x, y) and ``Ghat`` (x, y), N.
     """
+    basis_log_memberships(z, table, phi)
+    exp_in_place(phi)
     features = np.empty(weights.shape[2])
-    products = np.empty(weights.shape[2])
     for r in range(weights.shape[0]):
         s = signals[r]
         e0, e1, g0, g1 = fuzzy_terms_row(weights[r], phi[r], (s[0], s[1]), (s[2], s[3]),
-                                         (s[4], s[5]), gamma, sigma, dt, features, products)
+                                         (s[4], s[5]), gamma, sigma, dt, features)
         out[r, 0] = e0
         out[r, 1] = e1
         out[r, 2] = g0
@@ -416,13 +383,12 @@ def afftcfic_finish(obs: np.ndarray, p: np.ndarray, state: np.ndarray, weights: 
     """
     beta, dt, ff = p[P_BETA], p[P_DT], p[P_FF]
     features = np.empty(weights.shape[2])
-    products = np.empty(weights.shape[2])
     status = 0
     for r in range(obs.shape[0]):
         o, st = obs[r], state[r]
         e0, e1, g0, g1 = fuzzy_terms_row(
             weights[r], phi[r], (st[S_S_D], st[S_S_D + 1]), (st[S_S_C], st[S_S_C + 1]),
-            (st[D_Z2], st[D_Z2 + 1]), p[P_GAMMA], p[P_SIGMA], dt, features, products)
+            (st[D_Z2], st[D_Z2 + 1]), p[P_GAMMA], p[P_SIGMA], dt, features)
         st[D_G_HAT], st[D_G_HAT + 1] = g0, g1
         for j in range(2):
             k1, k2, s2, kr = p[P_K1 + j], p[P_K2 + j], p[P_S2 + j], p[P_KR + j]
@@ -453,18 +419,30 @@ def afftcfic_finish(obs: np.ndarray, p: np.ndarray, state: np.ndarray, weights: 
     return status
 
 
+def afftcfic(obs: np.ndarray, p: np.ndarray, state: np.ndarray, table: np.ndarray,
+             log_mu: np.ndarray, weights: np.ndarray, action: np.ndarray) -> int:
+    """AFFTCFIC's law on every row: :func:`afftcfic_begin`, the ``exp`` of the bases'
+    log-memberships (``log_mu``, scratch ``(n, 3, l)``), :func:`afftcfic_finish`. Returns
+    :data:`OBSERVATION_NOT_FINITE` (nothing changed) or :func:`afftcfic_finish`'s status."""
+    status = afftcfic_begin(obs, p, state, table, log_mu)
+    if status:
+        return status
+    exp_in_place(log_mu)
+    return afftcfic_finish(obs, p, state, weights, log_mu, action)
+
+
 # --------------------------------------------------------------------------------------
 # Compilation
 # --------------------------------------------------------------------------------------
 
 #: the functions that compiled code calls, compiled where they are called
-_LAWS = (signed_power_of_float, pairwise_sum, levant_iota1, levant_outputs,
+_LAWS = (signed_power_of_float, levant_iota1, levant_outputs,
          levant_initial_state, levant_advance, compensation_rate, mean_of_inputs,
-         log_memberships, normalise_memberships, fuzzy_features, weighted_sum, weight_rate,
-         fuzzy_terms_row)
+         log_memberships, normalise_memberships, exp_in_place, fuzzy_features, weighted_sum,
+         weight_rate, fuzzy_terms_row, basis_log_memberships, basis_normalise, afftcfic_begin,
+         afftcfic_finish)
 #: the kernels, called from Python
-KERNELS = ("basis_log_memberships", "basis_normalise", "fuzzy_terms_finish", "afftcfic_begin",
-           "afftcfic_finish")
+KERNELS = ("basis_log_memberships", "basis_values", "fuzzy_terms", "afftcfic")
 
 
 @functools.cache
@@ -478,10 +456,8 @@ def compiled() -> SimpleNamespace:
     times slower.
     """
     try:
-        from llvmlite import ir
         from numba import njit
-        from numba.core import types
-        from numba.extending import intrinsic, overload, register_jitable
+        from numba.extending import overload, register_jitable
     except ImportError as err:
         warnings.warn(f"numba is not available ({err}); the control laws run uncompiled, "
                       f"with the same results but about a hundred times slower: "
@@ -501,19 +477,6 @@ def compiled() -> SimpleNamespace:
     @overload(signed_power)
     def _signed_power(v, beta):  # type: ignore[no-untyped-def]  # pragma: no cover
         return lambda v, beta: signed_power_of_float(v, beta)
-
-    @intrinsic
-    def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
-        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-            double = ir.DoubleType()
-            fn = builder.module.declare_intrinsic("llvm.fma", [double],
-                                                  ir.FunctionType(double, [double] * 3))
-            return builder.call(fn, args)
-        return types.float64(types.float64, types.float64, types.float64), codegen
-
-    @overload(fused_multiply_add)
-    def _fused_multiply_add(a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
-        return lambda a, b, c: fma(a, b, c)
 
     for law in _LAWS:
         register_jitable(law)

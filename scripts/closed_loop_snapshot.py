@@ -234,22 +234,46 @@ def record() -> dict[str, np.ndarray]:
     return arrays
 
 
+#: Signals allowed to differ from a recording made before a stated change, with the largest
+#: absolute difference allowed over whole episodes (in the signal's unit) and why. Every
+#: other signal must be bit-identical.
+TOLERANCES = {
+    # The FLS sums in plain order (issue 34: numpy's pairwise order and OpenBLAS's fused
+    # multiply-adds are no longer reproduced) move the reported Ghat estimate (N) in its
+    # last bits; the force it feeds is float32 and came out bit-identical in every loop.
+    "last/g_hat": 1e-14,
+}
+
+
 def compare(stored: dict[str, np.ndarray], fresh: dict[str, np.ndarray]) -> int:
-    """Print the differences; the number of signals that are not bit-identical."""
-    bad = 0
+    """Print the differences; the number of signals outside their tolerance (bit-identity
+    unless :data:`TOLERANCES` names the signal)."""
+    bad = within = 0
     for key in sorted(set(stored) | set(fresh)):
         if key not in stored or key not in fresh:
             print(f"MISSING {key} (stored: {key in stored}, fresh: {key in fresh})")
             bad += 1
             continue
         a, b = stored[key], fresh[key]
-        if a.shape != b.shape or not np.array_equal(a, b, equal_nan=True):
-            diff = (np.nanmax(np.abs(a - b)) if a.shape == b.shape else "shape "
-                    f"{a.shape} vs {b.shape}")
-            print(f"DIFFERS {key}: {diff}")
+        if a.shape == b.shape and np.array_equal(a, b, equal_nan=True):
+            continue
+        if a.shape != b.shape:
+            print(f"DIFFERS {key}: shape {a.shape} vs {b.shape}")
+            bad += 1
+            continue
+        diff = float(np.nanmax(np.abs(a - b)))
+        tolerance = TOLERANCES.get(key.split("::", 1)[1])
+        if tolerance is not None and diff <= tolerance:
+            print(f"within  {key}: {diff:.3g} <= {tolerance:g}")
+            within += 1
+        else:
+            print(f"DIFFERS {key}: {diff:.3g}" + ("" if tolerance is None else
+                                                   f" > {tolerance:g}"))
             bad += 1
     n_loops = len({k.split("::")[0] for k in stored})
-    print(f"{len(stored)} signals of {n_loops} loops compared, {bad} not bit-identical")
+    print(f"{len(stored)} signals of {n_loops} loops compared: "
+          f"{len(stored) - within - bad} bit-identical, {within} within their tolerance, "
+          f"{bad} outside")
     return bad
 
 

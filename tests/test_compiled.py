@@ -1,6 +1,6 @@
 """The compiled laws (``baselines.laws``): batch rows equal single environments bit for bit,
-numpy's summation order is reproduced, the machine code is cached on disk, and without numba
-the same functions run uncompiled, with a warning and the same numbers."""
+the machine code is cached on disk, and without numba the same functions run uncompiled,
+with a warning and the same numbers."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from baselines import AFFTCFIC, AFIC, AFFTCFICConfig, laws
+from baselines import AFFTCFIC, AFIC, AFFTCFICConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,17 +42,18 @@ def test_batch_rows_equal_single_environments_bit_for_bit(cls):
         obs = np.stack([env.step(a)[0] for env, a in zip(envs, action, strict=True)])
 
 
-def test_pairwise_sum_is_numpys_order():
-    rng = np.random.default_rng(0)
-    for n in [1, 5, 7, 8, 9, 15, 16, 25, 63, 127, 128]:
-        for _ in range(20):
-            values = rng.normal(size=n) * 10.0 ** rng.integers(-8, 8, size=n)
-            assert laws.pairwise_sum(values, 0, n) == np.add.reduce(values)
-
-
-def test_too_many_rules_are_rejected_clearly():
-    with pytest.raises(ValueError, match="n_rules"):
-        AFFTCFIC(AFFTCFICConfig(n_rules=26))
+def test_many_rules_run_as_few_do():
+    """The sums run in plain order over any number of rules (no block of numpy's summation
+    order bounds them): 40 rules give a finite force, batch rows equal to single ones."""
+    config = AFFTCFICConfig(n_rules=40)
+    envs = [gym.make("affenv/ArmWall-v0") for _ in range(2)]
+    batch, single = AFFTCFIC.from_env(envs[0], config), AFFTCFIC.from_env(envs[1], config)
+    obs = np.stack([env.reset(seed=i)[0] for i, env in enumerate(envs)])
+    for _ in range(50):
+        action, _ = batch.predict(obs)
+        one, _ = single.predict(obs[1])
+        assert np.all(np.isfinite(action)) and np.array_equal(one, action[1])
+        obs = np.stack([env.step(a)[0] for env, a in zip(envs, action, strict=True)])
 
 
 def test_non_finite_weights_raise_naming_the_state():
@@ -77,12 +78,11 @@ def test_compiled_code_is_cached_on_disk():
     first call of a newcomer's first run compiles; later runs only load)."""
     code = ("import numpy as np; from baselines import AFFTCFIC; from baselines import laws; "
             "AFFTCFIC().predict(np.full(22, 0.5)); k = laws.compiled(); "
-            "print(sum(k.afftcfic_begin.stats.cache_hits.values()), "
-            "sum(k.afftcfic_finish.stats.cache_hits.values()))")
+            "print(sum(k.afftcfic.stats.cache_hits.values()))")
     _python(code)  # compiles if no cache exists yet
     out = _python(code)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["1", "1"], out.stdout
+    assert out.stdout.split() == ["1"], out.stdout
 
 
 def test_environments_and_simple_controllers_do_not_load_numba():
