@@ -26,6 +26,41 @@ ACTION_MODES = ("cartesian_force", "joint_torque")
 SINGULAR_DET = 1e-9
 
 
+# The arithmetic of the chain, one function each: plain floats in, plain floats out. The single
+# env calls them as they are; the batched vector env compiles the same functions
+# (affenv.envs.batched).
+def clip_symmetric(value: float, bound: float) -> float:
+    """``value`` clipped to ``[-bound, bound]`` (comparisons rather than min/max calls: this
+    runs every step; ``value`` finite)."""
+    return value if -bound <= value <= bound else math.copysign(bound, value)
+
+
+def joint_torque_command(u0: float, u1: float, j11: float, j12: float, j21: float,
+                         j22: float, cartesian: bool, limit: float
+                         ) -> tuple[float, float, bool]:
+    """``(tau1, tau2, unclipped)``: the joint torques (N m) for the held command ``(u0, u1)``
+    (a force through ``J^T`` with ``J = (J11, J12, J21, J22)`` (m), or torques as they are),
+    clipped to ``+-limit``, and whether nothing was clipped."""
+    if cartesian:
+        t1 = j11 * u0 + j21 * u1
+        t2 = j12 * u0 + j22 * u1
+    else:
+        t1, t2 = u0, u1
+    c1 = clip_symmetric(t1, limit)
+    c2 = clip_symmetric(t2, limit)
+    return c1, c2, c1 == t1 and c2 == t2
+
+
+def equivalent_force(torque1: float, torque2: float, j11: float, j12: float, j21: float,
+                     j22: float) -> tuple[float, float]:
+    """The Cartesian force (N) that the joint torques (N m) are worth through ``J`` (m):
+    ``J^-T tau``, 0 at a singular pose (``|det J| <= SINGULAR_DET``)."""
+    det = j11 * j22 - j12 * j21
+    if abs(det) > SINGULAR_DET:
+        return (j22 * torque1 - j21 * torque2) / det, (-j12 * torque1 + j11 * torque2) / det
+    return 0.0, 0.0
+
+
 class Actuators:
     """Clipping, the ``J^T`` map, torque limits and input delay (see the module docstring).
 
@@ -84,9 +119,7 @@ class Actuators:
             self.saturated = False
             return a0, a1
         bound = self.max_force
-        # Comparisons rather than min/max calls: this runs every step (inputs finite).
-        f0 = a0 if -bound <= a0 <= bound else math.copysign(bound, a0)
-        f1 = a1 if -bound <= a1 <= bound else math.copysign(bound, a1)
+        f0, f1 = clip_symmetric(a0, bound), clip_symmetric(a1, bound)
         self.saturated = f0 != a0 or f1 != a1
         return f0, f1
 
@@ -94,16 +127,7 @@ class Actuators:
                       jac: tuple[float, float, float, float]) -> tuple[float, float]:
         """The joint torques (N m) to apply this physics step for the held command
         ``(u0, u1)``, with ``jac = (J11, J12, J21, J22)`` (m) of the current joint angles."""
-        j11, j12, j21, j22 = jac
-        if self.cartesian:
-            t1 = j11 * u0 + j21 * u1
-            t2 = j12 * u0 + j22 * u1
-        else:
-            t1, t2 = u0, u1
-        limit = self.limit
-        c1 = t1 if -limit <= t1 <= limit else math.copysign(limit, t1)
-        c2 = t2 if -limit <= t2 <= limit else math.copysign(limit, t2)
-        unclipped = c1 == t1 and c2 == t2
+        c1, c2, unclipped = joint_torque_command(u0, u1, *jac, self.cartesian, self.limit)
         if not unclipped:
             self.saturated = True
         commands = self._commands
@@ -123,9 +147,4 @@ class Actuators:
         held force itself when nothing was clipped or delayed."""
         if self.cartesian and self._unclipped and self._commands is None:
             return held
-        j11, j12, j21, j22 = self._jac
-        det = j11 * j22 - j12 * j21
-        if abs(det) > SINGULAR_DET:
-            a1, a2 = self.torque
-            return ((j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det)
-        return (0.0, 0.0)
+        return equivalent_force(*self.torque, *self._jac)

@@ -30,9 +30,10 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 from numba import njit
+from numba.extending import register_jitable
 
 from affenv.model import ArmParameters
-from affenv.world import FRICTION_SLIP_SPEED, WallParameters
+from affenv.world import WallParameters, viscous_torques, wall_penalty
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)
@@ -298,21 +299,13 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
     the force at the tip as ``cpBodyApplyForceAtWorldPoint`` computes it)."""
     for i in range(bodies.shape[0]):
         torque1, torque2 = torques[i, 0], torques[i, 1]
-        b1, b2 = viscous[i, 0], viscous[i, 1]
-        if b1 != 0.0 or b2 != 0.0:
-            w1 = bodies[i, 0, 5]
-            dw = bodies[i, 1, 5] - w1
-            torque1 -= b1 * w1
-            torque2 -= b2 * dw
+        if viscous[i, 0] != 0.0 or viscous[i, 1] != 0.0:
+            torque1, torque2 = viscous_torques(torque1, torque2, bodies[i, 0, 5],
+                                               bodies[i, 1, 5], viscous[i, 0], viscous[i, 1])
         fx, fy = external[i, 0], external[i, 1]
-        penalty_x = penalty_y = 0.0
-        penetration = tip[i, 0] - wall_x[i]
-        if penetration > 0.0:
-            normal = stiffness[i] * penetration + damping[i] * tip[i, 2]
-            normal = normal if normal > 0.0 else 0.0  # max(0.0, normal), NaN to 0 as max does
-            # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter
-            penalty_x = -normal
-            penalty_y = -friction[i] * normal * math.tanh(tip[i, 3] / FRICTION_SLIP_SPEED)
+        penalty_x, penalty_y = wall_penalty(tip[i, 0], tip[i, 2], tip[i, 3], wall_x[i],
+                                            stiffness[i], damping[i], friction[i])
+        if penalty_x != 0.0 or penalty_y != 0.0:
             fx += penalty_x
             fy += penalty_y
         contact_force[i, 0] = penalty_x
@@ -339,5 +332,7 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
 
 
 # compiled lazily at the first call and cached on disk (error_model="numpy": a division by
-# zero gives inf or NaN, as float arithmetic does)
+# zero gives inf or NaN, as float arithmetic does), with the world's shared arithmetic
+register_jitable(viscous_torques)
+register_jitable(wall_penalty)
 _compiled_arm_inputs = njit(cache=True, error_model="numpy")(arm_inputs)

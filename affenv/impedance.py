@@ -8,6 +8,7 @@ force ``tau_e`` (N) pushes the commanded trajectory ``x_r`` away from the desire
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -82,6 +83,23 @@ class TargetImpedance:
         return out.reshape(shape)
 
 
+def offset_step(e0: float, e1: float, de0: float, de1: float, tau0: float, tau1: float,
+                inverse_mass: Any, damping: Any, stiffness: Any, dt: float
+                ) -> tuple[float, float, float, float, float, float]:
+    """One semi-implicit Euler step of eq. (3) for the offset ``e = x_d - x_r`` (m) and its
+    rate (m/s) under the measured force ``tau`` (N): ``(e, de, dde)`` after it, x and y
+    each. ``inverse_mass`` (``M_d^-1``), ``damping`` and ``stiffness``: four floats each,
+    row-major. The single env calls it as it is; the batched vector env compiles it."""
+    b, k, a = damping, stiffness, inverse_mass
+    f0 = tau0 - (b[0] * de0 + b[1] * de1) - (k[0] * e0 + k[1] * e1)
+    f1 = tau1 - (b[2] * de0 + b[3] * de1) - (k[2] * e0 + k[3] * e1)
+    dde0 = a[0] * f0 + a[1] * f1
+    dde1 = a[2] * f0 + a[3] * f1
+    de0 = de0 + dt * dde0
+    de1 = de1 + dt * dde1
+    return e0 + dt * de0, e1 + dt * de1, de0, de1, dde0, dde1
+
+
 class ImpedanceReference:
     """Integrates eq. (3) for the offset ``e = x_d - x_r`` with semi-implicit Euler.
 
@@ -117,14 +135,9 @@ class ImpedanceReference:
     def step(self, tau_e: tuple[float, float] | list[float], dt: float) -> None:
         """Advance the offset by ``dt`` (s) under the measured force ``tau_e`` (N)."""
         (e0, e1), (de0, de1) = self.e, self.de
-        b, k, a = self._b, self._k, self._a
-        f0 = tau_e[0] - (b[0] * de0 + b[1] * de1) - (k[0] * e0 + k[1] * e1)
-        f1 = tau_e[1] - (b[2] * de0 + b[3] * de1) - (k[2] * e0 + k[3] * e1)
-        dde0 = a[0] * f0 + a[1] * f1
-        dde1 = a[2] * f0 + a[3] * f1
-        de0 = de0 + dt * dde0
-        de1 = de1 + dt * dde1
-        self.e = (e0 + dt * de0, e1 + dt * de1)
+        e0, e1, de0, de1, dde0, dde1 = offset_step(e0, e1, de0, de1, tau_e[0], tau_e[1],
+                                                   self._a, self._b, self._k, dt)
+        self.e = (e0, e1)
         self.de = (de0, de1)
         self.dde = (dde0, dde1)
 

@@ -20,6 +20,18 @@ Pair = tuple[float, float]
 _NO_NOISE = (0.0,) * 6
 
 
+def sensor_sample(q1: float, q2: float, dq1: float, dq2: float, f1: float, f2: float,
+                  position_noise: float, velocity_noise: float, force_noise: float,
+                  bias1: float, bias2: float, noise: Any) -> tuple[float, ...]:
+    """One reading ``(q1, q2, dq1, dq2, fx, fy)`` before the delay line: the true joint
+    state (rad, rad/s) and force (N) plus each amplitude times its ``noise`` number (six in
+    ``[-1, 1]``) and the force bias (N). The single env calls it as it is; the batched vector
+    env compiles it (:mod:`affenv.envs.batched`)."""
+    return (q1 + position_noise * noise[0], q2 + position_noise * noise[1],
+            dq1 + velocity_noise * noise[2], dq2 + velocity_noise * noise[3],
+            f1 + bias1 + force_noise * noise[4], f2 + bias2 + force_noise * noise[5])
+
+
 class Sensors:
     """Joint encoders and a force sensor, with the scenario's noise, bias and delay.
 
@@ -64,12 +76,10 @@ class Sensors:
             return q, dq, x, xdot, tau_e
         if not self.noisy:
             noise = _NO_NOISE
-        pn, vn, fn, bias = self.position_noise, self.velocity_noise, self.force_noise, \
-            self.force_bias
-        sample = (q[0] + pn * noise[0], q[1] + pn * noise[1],
-                  dq[0] + vn * noise[2], dq[1] + vn * noise[3],
-                  tau_e[0] + bias[0] + fn * noise[4],
-                  tau_e[1] + bias[1] + fn * noise[5])
+        bias = self.force_bias
+        sample = sensor_sample(q[0], q[1], dq[0], dq[1], tau_e[0], tau_e[1],
+                               self.position_noise, self.velocity_noise, self.force_noise,
+                               bias[0], bias[1], noise)
         buffer = self._buffer
         buffer.append(sample)
         # Until the delay has elapsed the sensors report their first sample.

@@ -22,6 +22,26 @@ Pair = tuple[float, float]
 State = tuple[Pair, Pair, Pair]
 
 
+# The task's arithmetic, one function each: the single env calls them as they are; the
+# batched vector env compiles the same functions (affenv.envs.batched).
+def reward_terms(x: float, y: float, x_r: float, y_r: float, tau_x: float, tau_y: float,
+                 tracking_weight: float, effort_weight: float) -> tuple[float, float]:
+    """``(tracking, effort)``: ``-tracking_weight |x - x_r|^2`` (m) and
+    ``-effort_weight |tau|^2`` (N)."""
+    ex = x - x_r
+    ey = y - y_r
+    # Products, not ** 2: the C library's pow(x, 2) is not always x * x rounded once (1 in
+    # 1,200 random values here), and compiled code squares by multiplying.
+    return (-tracking_weight * (ex * ex + ey * ey),
+            -effort_weight * (tau_x * tau_x + tau_y * tau_y))
+
+
+def reaches_duration(t: float, duration: float, dt: float) -> bool:
+    """Whether ``t`` s (the time after a step) reaches ``duration`` s, within half a physics
+    step ``dt``: the episode's truncation."""
+    return t >= duration - 0.5 * dt
+
+
 class ImpedanceTask:
     """Target-impedance tracking: trajectory, reference, reward and truncation.
 
@@ -63,15 +83,9 @@ class ImpedanceTask:
 
     def reward_terms(self, x: Pair, x_r: Pair, tau: Pair) -> tuple[float, float]:
         """``(tracking, effort)``: ``-tracking_weight |x - x_r|^2`` and
-        ``-effort_weight |tau|^2``; the reward is their sum."""
-        ex = x[0] - x_r[0]
-        ey = x[1] - x_r[1]
-        tracking = -self.tracking_weight * (ex * ex + ey * ey)
-        # Products, not ** 2: the C library's pow(x, 2) is not always x * x rounded once
-        # (1 in 1,200 random values here), and compiled code (the batched vector env) and
-        # numpy square by multiplying.
-        effort = -self.effort_weight * (tau[0] * tau[0] + tau[1] * tau[1])
-        return tracking, effort
+        ``-effort_weight |tau|^2``; the reward is their sum (:func:`reward_terms`)."""
+        return reward_terms(x[0], x[1], x_r[0], x_r[1], tau[0], tau[1], self.tracking_weight,
+                            self.effort_weight)
 
     @property
     def failure_reward(self) -> float:
@@ -80,5 +94,5 @@ class ImpedanceTask:
 
     def truncated(self, t: float, dt: float) -> bool:
         """Whether ``t`` s (the time after the step) reaches the duration, within half a
-        physics step ``dt``."""
-        return t >= self.duration - 0.5 * dt
+        physics step ``dt`` (:func:`reaches_duration`)."""
+        return reaches_duration(t, self.duration, dt)

@@ -66,6 +66,61 @@ FAILURE_REASONS = {
 }
 
 
+def joint_failure(q1: float, q2: float, dq1: float, dq2: float) -> int:
+    """The failure code of a joint state (rad, rad/s), 0 if it is sound: not finite, or a
+    joint faster than :data:`MAX_JOINT_SPEED`. The single env calls it as it is; the batched
+    vector env compiles it."""
+    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
+            and math.isfinite(dq2)):
+        return NONFINITE_JOINT_STATE
+    if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
+        return JOINT_TOO_FAST
+    return 0
+
+
+def pivot_gap_of(base_x: float, base_y: float, elbow_x: float, elbow_y: float) -> float:
+    """The larger opening (m) of the base pivot (link 1's origin off the world origin) and
+    the elbow (link 1's tip off link 2's origin); products rather than ``** 2`` (the C
+    library's ``pow``), as compiled code squares."""
+    return max(math.sqrt(base_x * base_x + base_y * base_y),
+               math.sqrt(elbow_x * elbow_x + elbow_y * elbow_y))
+
+
+def exerted_force(contact_x: float, contact_y: float, external_x: float, external_y: float,
+                  pushed: bool, wall_contact: bool) -> tuple[float, float, bool]:
+    """``(tau_e_x, tau_e_y, in_contact)``: the force (N) the end-effector exerts on its
+    surroundings, the reaction to what the wall (``contact``) and a pusher (``external``,
+    counted if ``pushed``) apply to it (the sign of the paper's eq. (1)), and whether it
+    touches the wall or is pushed. The single env calls it as it is; the batched vector env
+    compiles it."""
+    if pushed:
+        return (-(contact_x + external_x), -(contact_y + external_y),
+                wall_contact or (external_x != 0.0 or external_y != 0.0))
+    return -contact_x, -contact_y, wall_contact
+
+
+def viscous_torques(torque1: float, torque2: float, link1_rate: float, link2_rate: float,
+                    friction1: float, friction2: float) -> tuple[float, float]:
+    """The joint motor torques (N m) less the joints' viscous friction (N m s/rad): joint 1
+    turns at link 1's rate, joint 2 at link 2's rate relative to link 1 (rad/s)."""
+    return (torque1 - friction1 * link1_rate,
+            torque2 - friction2 * (link2_rate - link1_rate))
+
+
+def wall_penalty(tip_x: float, tip_xdot: float, tip_ydot: float, wall_x: float,
+                 stiffness: float, damping: float, friction: float) -> tuple[float, float]:
+    """The compliant wall's force (N) on the tip at ``tip_x`` (m) moving at ``(tip_xdot,
+    tip_ydot)`` (m/s): a spring-damper normal force ``max(0, k d + c xdot)`` for a
+    penetration ``d = tip_x - wall_x > 0`` (0 otherwise; NaN to 0, as ``max`` does) and a
+    Coulomb friction along the wall smoothed over :data:`FRICTION_SLIP_SPEED`."""
+    penetration = tip_x - wall_x
+    if not penetration > 0.0:
+        return 0.0, 0.0
+    normal = stiffness * penetration + damping * tip_xdot
+    normal = normal if normal > 0.0 else 0.0
+    return -normal, -friction * normal * math.tanh(tip_ydot / FRICTION_SLIP_SPEED)
+
+
 def failure_reason(code: int, gap: float = math.nan) -> str:
     """The ``info["failure"]`` text of a failure ``code`` (``gap``: the pivot gap, m)."""
     return FAILURE_REASONS[code].format(gap=gap)
@@ -246,10 +301,7 @@ class ArmWorld:
         l1 = self.params.link_lengths[0]
         base_x, base_y = self.link1.position
         elbow_x, elbow_y = self.link1.local_to_world((l1, 0.0)) - self.link2.position
-        # Products rather than Vec2d.length's ** 2 (the C library's pow): the batched vector
-        # env computes the same gap in compiled code.
-        return max(math.sqrt(base_x * base_x + base_y * base_y),
-                   math.sqrt(elbow_x * elbow_x + elbow_y * elbow_y))
+        return pivot_gap_of(base_x, base_y, elbow_x, elbow_y)
 
     # ------------------------------------------------------------------ stepping
     def step(self, torque1: float, torque2: float,
@@ -270,11 +322,9 @@ class ArmWorld:
         """
         link1, link2 = self.link1, self.link2
         if self._viscous:
-            b1, b2 = self.params.joint_viscous_friction
-            w1 = link1.angular_velocity
-            dw = link2.angular_velocity - w1
-            torque1 -= b1 * w1
-            torque2 -= b2 * dw
+            torque1, torque2 = viscous_torques(torque1, torque2, link1.angular_velocity,
+                                               link2.angular_velocity,
+                                               *self.params.joint_viscous_friction)
         # Chipmunk clears body force and torque inside each step: set them every step.
         _SET_TORQUE(link1, torque1 - torque2)
         _SET_TORQUE(link2, torque2)
@@ -282,13 +332,9 @@ class ArmWorld:
         wall = self.wall
         if self._compliant:
             tx, ty, vx, vy = self.tip_state() if tip is None else tip
-            penetration = tx - wall.position
-            penalty = (0.0, 0.0)
-            if penetration > 0.0:
-                normal = max(0.0, wall.stiffness * penetration + wall.damping * vx)
-                # Coulomb friction along the wall, smoothed over 1 mm/s to avoid chatter.
-                tangential = -wall.friction * normal * math.tanh(vy / FRICTION_SLIP_SPEED)
-                penalty = (-normal, tangential)
+            penalty = wall_penalty(tx, vx, vy, wall.position, wall.stiffness, wall.damping,
+                                   wall.friction)
+            if penalty[0] != 0.0 or penalty[1] != 0.0:
                 fx += penalty[0]
                 fy += penalty[1]
         if fx or fy:
@@ -312,11 +358,9 @@ class ArmWorld:
 
         Takes the joint state just read (rad, rad/s) so that it is not read twice.
         """
-        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
-                and math.isfinite(dq2)):
-            return failure_reason(NONFINITE_JOINT_STATE)
-        if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
-            return failure_reason(JOINT_TOO_FAST)
+        code = joint_failure(q1, q2, dq1, dq2)
+        if code:
+            return failure_reason(code)
         if check_pivots:
             gap = self.pivot_gap()
             if not gap < MAX_PIVOT_GAP:

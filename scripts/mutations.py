@@ -27,8 +27,9 @@ class Mutation(NamedTuple):
 MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- the list
     Mutation(
-        "contact_force_sign", "affenv/envs/arm_env.py",
-        "state.tau_e = (-cx, -cy)", "state.tau_e = (cx, cy)",
+        "contact_force_sign", "affenv/world.py",
+        "return -contact_x, -contact_y, wall_contact",
+        "return contact_x, contact_y, wall_contact",
         "tau_e reported as the force on the arm instead of the force the arm exerts"),
     Mutation(
         "impedance_damping_stiffness_swapped", "affenv/impedance.py",
@@ -43,8 +44,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "tau_e dropped from (3): x_r never yields to the wall"),
     Mutation(
         "force_mapped_with_jacobian", "affenv/actuators.py",
-        "t1 = j11 * u0 + j21 * u1\n            t2 = j12 * u0 + j22 * u1",
-        "t1 = j11 * u0 + j12 * u1\n            t2 = j21 * u0 + j22 * u1",
+        "t1 = j11 * u0 + j21 * u1\n        t2 = j12 * u0 + j22 * u1",
+        "t1 = j11 * u0 + j12 * u1\n        t2 = j21 * u0 + j22 * u1",
         "Cartesian force mapped to joint torques with J instead of J^T"),
     Mutation(
         "signed_power_unsigned", "baselines/laws.py",
@@ -109,8 +110,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
         "tracking_reward_without_y", "affenv/task.py",
-        "tracking = -self.tracking_weight * (ex * ex + ey * ey)",
-        "tracking = -self.tracking_weight * (ex * ex)",
+        "return (-tracking_weight * (ex * ex + ey * ey),",
+        "return (-tracking_weight * (ex * ex),",
         "the base env's tracking reward without the y error"),
     Mutation(
         "compensation_driven_by_alpha_minus_x1c", "baselines/laws.py",

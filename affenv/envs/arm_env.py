@@ -65,6 +65,7 @@ from affenv.world import (
     NONFINITE_REWARD,
     ArmWorld,
     WallParameters,
+    exerted_force,
     failure_reason,
 )
 
@@ -683,7 +684,15 @@ class ArmContactEnv(gym.Env):
             world.step(applied[0], applied[1], external, (*state.x, *state.xdot))
             state.steps += 1
             # observe
-            self._sense_contact(state, world.contact_force, world.in_contact, external)
+            # the force the end-effector exerts (tau_e) and the contact flag
+            cx, cy = world.contact_force
+            if external is None:
+                tau_x, tau_y, state.in_contact = exerted_force(cx, cy, 0.0, 0.0, False,
+                                                               world.in_contact)
+            else:
+                tau_x, tau_y, state.in_contact = exerted_force(cx, cy, *external, True,
+                                                               world.in_contact)
+            state.tau_e = (tau_x, tau_y)
             self._read_state(state)
             self._measure(state)
             state.reference = self._task.follow(state.tau_e_measured, dt, state.desired)
@@ -692,20 +701,6 @@ class ArmContactEnv(gym.Env):
         state.tau = actuators.cartesian_force(held)
         state.torque = actuators.torque
         return self._score(state)
-
-    @staticmethod
-    def _sense_contact(state: StepState, contact_force: tuple[float, float],
-                       wall_contact: bool, external: tuple[float, float] | None) -> None:
-        """``tau_e``, the force the end-effector exerts on its surroundings (the reaction to
-        what the wall and the human apply to it: the sign of the paper's eq. (1)), and the
-        contact flag."""
-        cx, cy = contact_force
-        if external is None:
-            state.tau_e = (-cx, -cy)
-            state.in_contact = wall_contact
-        else:
-            state.tau_e = (-(cx + external[0]), -(cy + external[1]))
-            state.in_contact = wall_contact or external != (0.0, 0.0)
 
     def _diverged(self, state: StepState) -> bool:
         """Whether the plant diverged at this physics step (the reason into ``state``). Only

@@ -40,13 +40,15 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
-from affenv.actuators import SINGULAR_DET
+from affenv.actuators import clip_symmetric, equivalent_force, joint_torque_command
 from affenv.batch_world import BatchArmWorld
 from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.impedance import offset_step
 from affenv.model import kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import (
@@ -59,16 +61,19 @@ from affenv.record import (
     ArmEpisode,
     StepBatch,
 )
+from affenv.sensors import sensor_sample
+from affenv.task import reaches_duration, reward_terms
 from affenv.trajectories import Circle, FigureEight, FixedPoint, circle_state, figure_eight_state
 from affenv.world import (
-    JOINT_TOO_FAST,
     MAX_JOINT_SPEED,
     MAX_PIVOT_GAP,
-    NONFINITE_JOINT_STATE,
     NONFINITE_OBSERVATION,
     NONFINITE_REWARD,
     PIVOT_OPENED,
+    exerted_force,
     failure_reason,
+    joint_failure,
+    pivot_gap_of,
 )
 
 _F8, _B1, _I8 = np.float64, np.bool_, np.int64
@@ -111,7 +116,19 @@ _BATCHABLE_CLASSES = (ArmWallEnv, ArmFreeEnv, ArmHumanEnv)
 # Compiled lazily at the first call and cached on disk; error_model="numpy": a division by
 # zero gives inf or NaN, as float arithmetic does, instead of raising.
 _jit = njit(cache=True, error_model="numpy")
+# the shared functions that other shared functions call, compiled where they are called
+register_jitable(clip_symmetric)
 _kinematics = _jit(kinematics_scalar)
+_clip = _jit(clip_symmetric)
+_joint_torque_command = _jit(joint_torque_command)
+_equivalent_force = _jit(equivalent_force)
+_sensor_sample = _jit(sensor_sample)
+_offset_step = _jit(offset_step)
+_reward_terms = _jit(reward_terms)
+_reaches_duration = _jit(reaches_duration)
+_joint_failure = _jit(joint_failure)
+_pivot_gap_of = _jit(pivot_gap_of)
+_exerted_force = _jit(exerted_force)
 _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
 
@@ -161,9 +178,7 @@ def hold(state, config, active, actions):
         s, c = state[i], config[i]
         a0, a1 = actions[i, 0], actions[i, 1]
         if c.cartesian:
-            bound = c.max_force
-            f0 = a0 if -bound <= a0 <= bound else math.copysign(bound, a0)
-            f1 = a1 if -bound <= a1 <= bound else math.copysign(bound, a1)
+            f0, f1 = _clip(a0, c.max_force), _clip(a1, c.max_force)
             s.saturated = f0 != a0 or f1 != a1
         else:
             f0, f1 = a0, a1
@@ -182,17 +197,9 @@ def command(state, config, active, commands, torques, tip):
         if not active[i]:
             torques[i, 0] = torques[i, 1] = 0.0
             continue
-        u0, u1 = s.held[0], s.held[1]
         jac = s.jac
-        if c.cartesian:
-            t1 = jac[0] * u0 + jac[2] * u1
-            t2 = jac[1] * u0 + jac[3] * u1
-        else:
-            t1, t2 = u0, u1
-        limit = c.torque_limit
-        c1 = t1 if -limit <= t1 <= limit else math.copysign(limit, t1)
-        c2 = t2 if -limit <= t2 <= limit else math.copysign(limit, t2)
-        unclipped = c1 == t1 and c2 == t2
+        c1, c2, unclipped = _joint_torque_command(s.held[0], s.held[1], jac[0], jac[1], jac[2],
+                                                  jac[3], c.cartesian, c.torque_limit)
         if not unclipped:
             s.saturated = True
         delay = c.input_delay
@@ -228,14 +235,9 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         dq1 = bodies[i, 0, 5]
         dq2 = bodies[i, 1, 5] - dq1
         s.steps += 1
-        cx, cy = contact_force[i, 0], contact_force[i, 1]
-        if c.pushed:
-            ex, ey = external[i, 0], external[i, 1]
-            e0, e1 = -(cx + ex), -(cy + ey)
-            s.in_contact = world_contact[i] or (ex != 0.0 or ey != 0.0)
-        else:
-            e0, e1 = -cx, -cy
-            s.in_contact = world_contact[i]
+        e0, e1, s.in_contact = _exerted_force(contact_force[i, 0], contact_force[i, 1],
+                                              external[i, 0], external[i, 1], c.pushed,
+                                              world_contact[i])
         s.tau_e[0], s.tau_e[1] = e0, e1
         l1, l2 = c.link_lengths[0], c.link_lengths[1]
         x, y, vx, vy, j11, j12, j21, j22 = _kinematics(q1, q2, dq1, dq2, l1, l2)
@@ -273,17 +275,13 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
 def _measure(s, c, i, noise, samples):
     """:meth:`Sensors.read`: noise, bias, then the delay line (its first sample is reported
     until the delay has elapsed); ``samples[i]`` is a ring of ``sensor_delay + 1``."""
-    pn, vn, fn = c.position_noise, c.velocity_noise, c.force_noise
     n = noise[i]
     size = c.sensor_delay + 1
     count = s.samples
     slot = samples[i, count % size]
-    slot[0] = s.q[0] + pn * n[0]
-    slot[1] = s.q[1] + pn * n[1]
-    slot[2] = s.dq[0] + vn * n[2]
-    slot[3] = s.dq[1] + vn * n[3]
-    slot[4] = s.tau_e[0] + c.force_bias[0] + fn * n[4]
-    slot[5] = s.tau_e[1] + c.force_bias[1] + fn * n[5]
+    (slot[0], slot[1], slot[2], slot[3], slot[4], slot[5]) = _sensor_sample(
+        s.q[0], s.q[1], s.dq[0], s.dq[1], s.tau_e[0], s.tau_e[1], c.position_noise,
+        c.velocity_noise, c.force_noise, c.force_bias[0], c.force_bias[1], n)
     count += 1
     s.samples = count
     oldest = count - 1 - c.sensor_delay
@@ -299,17 +297,9 @@ def _measure(s, c, i, noise, samples):
 @_jit
 def _follow(s, c):
     """:meth:`ImpedanceReference.step` under the measured force, then its reference."""
-    e0, e1, de0, de1 = s.e[0], s.e[1], s.de[0], s.de[1]
-    b, k, a = c.damping, c.stiffness, c.inverse_mass
-    tau0, tau1 = s.tau_e_measured[0], s.tau_e_measured[1]
-    dt = c.dt
-    f0 = tau0 - (b[0] * de0 + b[1] * de1) - (k[0] * e0 + k[1] * e1)
-    f1 = tau1 - (b[2] * de0 + b[3] * de1) - (k[2] * e0 + k[3] * e1)
-    dde0 = a[0] * f0 + a[1] * f1
-    dde1 = a[2] * f0 + a[3] * f1
-    de0 = de0 + dt * dde0
-    de1 = de1 + dt * dde1
-    e0, e1 = e0 + dt * de0, e1 + dt * de1
+    e0, e1, de0, de1, dde0, dde1 = _offset_step(
+        s.e[0], s.e[1], s.de[0], s.de[1], s.tau_e_measured[0], s.tau_e_measured[1],
+        c.inverse_mass, c.damping, c.stiffness, c.dt)
     s.e[0], s.e[1], s.de[0], s.de[1], s.dde[0], s.dde[1] = e0, e1, de0, de1, dde0, dde1
     s.x_r[0], s.x_r[1] = s.x_d[0] - e0, s.x_d[1] - e1
     s.xdot_r[0], s.xdot_r[1] = s.xdot_d[0] - de0, s.xdot_d[1] - de1
@@ -319,18 +309,16 @@ def _follow(s, c):
 @_jit
 def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
     """:meth:`ArmWorld.diverged` as a failure code (0: none); the pivot gap (m) in ``gap``."""
-    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1)
-            and math.isfinite(dq2)):
-        return NONFINITE_JOINT_STATE
-    if max(abs(dq1), abs(dq2)) > MAX_JOINT_SPEED:
-        return JOINT_TOO_FAST
+    code = _joint_failure(q1, q2, dq1, dq2)
+    if code != 0:
+        return code
     if pivots:
         # ArmWorld.pivot_gap: link 1's origin, and link 1's (l1, 0) minus link 2's origin
         bx, by = bodies[i, 0, 1], bodies[i, 0, 2]
         angle = bodies[i, 0, 0]
         ex = (math.cos(angle) * l1 + bx) - bodies[i, 1, 1]
         ey = (math.sin(angle) * l1 + by) - bodies[i, 1, 2]
-        gap = max(math.sqrt(bx * bx + by * by), math.sqrt(ex * ex + ey * ey))
+        gap = _pivot_gap_of(bx, by, ex, ey)
         s.gap = gap
         if not gap < MAX_PIVOT_GAP:
             return PIVOT_OPENED
@@ -368,10 +356,8 @@ def score(state, config, active, values, previous, scalars, rewards):
             for k in range(OBSERVATION_SIZE, row.shape[0]):
                 v = row[k]
                 row[k] = v if math.isfinite(v) else 0.0
-        ex = s.x[0] - s.x_r[0]
-        ey = s.x[1] - s.x_r[1]
-        tracking = -c.tracking_weight * (ex * ex + ey * ey)
-        effort = -c.effort_weight * (s.tau[0] * s.tau[0] + s.tau[1] * s.tau[1])
+        tracking, effort = _reward_terms(s.x[0], s.x[1], s.x_r[0], s.x_r[1], s.tau[0],
+                                         s.tau[1], c.tracking_weight, c.effort_weight)
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
             s.failure = NONFINITE_REWARD
@@ -381,7 +367,7 @@ def score(state, config, active, values, previous, scalars, rewards):
         s.reward_tracking = tracking if math.isfinite(tracking) else failure_reward
         s.reward_effort = effort if math.isfinite(effort) else 0.0
         s.terminated = terminated
-        s.truncated = (not terminated) and s.steps * c.dt >= c.duration - 0.5 * c.dt
+        s.truncated = (not terminated) and _reaches_duration(s.steps * c.dt, c.duration, c.dt)
         rewards[i] = s.reward
         scalars[i, SCALAR_T] = s.steps * c.dt
         scalars[i, SCALAR_IN_CONTACT] = s.in_contact
@@ -397,13 +383,9 @@ def _cartesian_force(s, c):
     if c.cartesian and s.unclipped and c.input_delay == 0:
         s.tau[0], s.tau[1] = s.held[0], s.held[1]
         return
-    j11, j12, j21, j22 = s.command_jac[0], s.command_jac[1], s.command_jac[2], s.command_jac[3]
-    det = j11 * j22 - j12 * j21
-    if abs(det) > SINGULAR_DET:
-        a1, a2 = s.torque[0], s.torque[1]
-        s.tau[0], s.tau[1] = (j22 * a1 - j21 * a2) / det, (-j12 * a1 + j11 * a2) / det
-    else:
-        s.tau[0] = s.tau[1] = 0.0
+    jac = s.command_jac
+    s.tau[0], s.tau[1] = _equivalent_force(s.torque[0], s.torque[1], jac[0], jac[1], jac[2],
+                                           jac[3])
 
 
 @_jit
