@@ -155,6 +155,58 @@ def summarise(episodes: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def report(summary: dict[str, Any]) -> str:
+    """The markdown table of ``summary.json``: per task and preset, the geometric-mean v2
+    cost of each method, the constant gains over the per-episode ceiling (paired ratio with
+    its 95 % interval) and what share of the gap from AFFTCFIC to the ceiling the constant
+    gains leave open."""
+    lines = ["| task | preset | AFFTCFIC | constant gains | per-episode gains (ceiling) | "
+             "constant / ceiling [95 %] | best TD3 from scratch | scratch / ceiling | "
+             "gap left open by the constant gains |", "|" + "---|" * 9]
+    for row in summary["rows"]:
+        g = row["geometric_mean"]
+        r = row["constant_over_ceiling"]
+        base, constant, ceiling = (math.log(g["AFFTCFIC"]), math.log(g["ConstantGains-v2"]),
+                                   math.log(g["per-episode gains"]))
+        open_share = (constant - ceiling) / (base - ceiling) if base > ceiling else math.nan
+        lines.append(
+            f"| {row['task'].split('/')[-1]} | {row['preset']} | {g['AFFTCFIC']:.3f} | "
+            f"{g['ConstantGains-v2']:.3f} | {g['per-episode gains']:.3f} | "
+            f"{r['ratio']:.3f} [{r['low']:.3f}, {r['high']:.3f}] | "
+            f"{g[row['best_scratch']]:.3f} ({row['best_scratch']}) | "
+            f"{row['scratch_over_ceiling']:.2f} | {100 * open_share:.1f} % |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(summary: dict[str, Any], path: Path) -> None:
+    """Per preset, the geometric-mean cost of AFFTCFIC, the constant gains, the per-episode
+    ceiling and the best TD3 from scratch (log scale)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = summary["rows"]
+    labels = [f"{r['task'].split('/')[-1].replace('-v0', '')}\n{r['preset']}" for r in rows]
+    series = (("AFFTCFIC", "tab:blue"), ("ConstantGains-v2", "tab:orange"),
+              ("per-episode gains", "tab:green"), ("best TD3 from scratch", "tab:red"))
+    fig, ax = plt.subplots(figsize=(9, 4))
+    width = 0.2
+    for k, (name, color) in enumerate(series):
+        values = [r["geometric_mean"][r["best_scratch"] if name.startswith("best") else name]
+                  for r in rows]
+        ax.bar(np.arange(len(rows)) + (k - 1.5) * width, values, width, label=name,
+               color=color)
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(rows)), labels, fontsize=8)
+    ax.set_ylabel("geometric-mean v2 cost (20 seeds)")
+    ax.set_title("Headroom of a gain-setting residual on AFFTCFIC (protocol v2)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[1],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -165,7 +217,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--presets", nargs="+", default=list(PRESETS), choices=PRESETS)
     p.add_argument("--sampler-seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("results/headroom"))
+    p.add_argument("--report", type=Path, default=None, metavar="SUMMARY",
+                   help="only print the table of a summary.json and draw its figure beside it")
     args = p.parse_args(argv)
+    if args.report is not None:
+        summary = json.loads(args.report.read_text())
+        print(report(summary), end="")
+        figure(summary, args.report.with_name("headroom.png"))
+        return 0
     if any(10_000 <= s < 10_100 for s in args.seeds):
         p.error("--seeds must avoid the protocol's held-out seeds 10000-10099")
     if args.trials < 2:
@@ -194,13 +253,10 @@ def main(argv: list[str] | None = None) -> int:
             "global_gains": {k: global_gains[k] for k in ("kp", "kd", "feedforward")}}
     (args.out / "episodes.json").write_text(json.dumps(jsonable({**meta,
                                                                  "episodes": episodes})))
-    (args.out / "summary.json").write_text(json.dumps(jsonable({**meta, "rows": rows}),
-                                                      indent=1) + "\n")
-    for row in rows:
-        g = row["geometric_mean"]
-        print(f"{row['task']:20s} {row['preset']:7s} AFFTCFIC {g['AFFTCFIC']:.3f} "
-              f"CG {g['ConstantGains-v2']:.3f} ceiling {g['per-episode gains']:.3f} "
-              f"scratch {g[row['best_scratch']]:.3f}")
+    summary = jsonable({**meta, "rows": rows})
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(report(summary), end="")
+    figure(summary, args.out / "headroom.png")
     return 0
 
 

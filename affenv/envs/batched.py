@@ -14,11 +14,24 @@ observation and ``info`` as for the per-env path.
 
 The result is bit for bit what the sub-environments would have returned stepped one by one
 (tested against gymnasium's ``SyncVectorEnv`` through autoresets under ``hard``
-scenarios): the kernels do the single env's float operations in its order (numba, no
-fast-math, no fused multiply-add, the C library's ``cos``, ``sin`` and ``tanh`` as CPython),
-and the formulas that both share are one function each, interpreted by the single env and
-compiled here (:func:`affenv.model.kinematics_scalar`, :func:`affenv.trajectories.circle_state`
-and :func:`~affenv.trajectories.figure_eight_state`).
+scenarios), because the arithmetic is the single env's own: each part of the step is one
+plain function in the module of its concept, which the single env calls and these kernels
+compile (numba, no fast-math, no fused multiply-add, the C library's ``cos``, ``sin`` and
+``tanh`` as CPython): the actuators' :func:`~affenv.actuators.clip_symmetric`,
+:func:`~affenv.actuators.joint_torque_command` and :func:`~affenv.actuators.equivalent_force`,
+the sensors' :func:`~affenv.sensors.sensor_sample`, the reference's
+:func:`~affenv.impedance.offset_step`, the task's :func:`~affenv.task.reward_terms` and
+:func:`~affenv.task.reaches_duration`, the world's :func:`~affenv.world.exerted_force`,
+:func:`~affenv.world.joint_failure` and :func:`~affenv.world.pivot_gap_of`, and
+:func:`affenv.model.kinematics_scalar`, :func:`affenv.trajectories.circle_state` and
+:func:`~affenv.trajectories.figure_eight_state`. The kernels hold only the loop over arms and
+the per-arm record's plumbing (its delay rings, where the single env keeps deques).
+
+numba's on-disk cache of a kernel is invalidated when *this* file changes, not when a
+function it compiles from another module does: after editing one of those functions, remove
+the stale machine code (``find affenv -name '*.nbi' -delete``) or the batched path keeps the
+old arithmetic (the equality tests against ``SyncVectorEnv`` then fail). A fresh clone, as in
+CI, has no cache.
 
 The sub-environment objects stay the authority for everything an episode *starts* with:
 ``reset`` runs on them (the seed, the scenario drawn, the start state, the reset ``info``),
@@ -76,7 +89,7 @@ from affenv.world import (
     pivot_gap_of,
 )
 
-_F8, _B1, _I8 = np.float64, np.bool_, np.int64
+_FLOAT, _BOOL, _INT = np.float64, np.bool_, np.int64
 #: One arm's state after a step: the plant's true joint and end-effector state (``q``,
 #: ``dq``, ``x``, ``xdot``, the Jacobian ``jac`` of ``q`` with the nominal link lengths), what
 #: the sensors report (``obs_*``, ``tau_e_measured``), the true force ``tau_e`` the
@@ -85,30 +98,30 @@ _F8, _B1, _I8 = np.float64, np.bool_, np.int64
 #: equivalent, the step's flags, the physics step count, the failure code (0: none;
 #: :data:`affenv.world.FAILURE_REASONS`) and the reward terms.
 STATE = np.dtype([
-    ("q", _F8, 2), ("dq", _F8, 2), ("x", _F8, 2), ("xdot", _F8, 2), ("jac", _F8, 4),
-    ("obs_q", _F8, 2), ("obs_dq", _F8, 2), ("obs_x", _F8, 2), ("obs_xdot", _F8, 2),
-    ("tau_e", _F8, 2), ("tau_e_measured", _F8, 2),
-    ("x_d", _F8, 2), ("xdot_d", _F8, 2), ("xddot_d", _F8, 2),
-    ("e", _F8, 2), ("de", _F8, 2), ("dde", _F8, 2),
-    ("x_r", _F8, 2), ("xdot_r", _F8, 2), ("xddot_r", _F8, 2),
-    ("held", _F8, 2), ("tau", _F8, 2), ("torque", _F8, 2), ("command_jac", _F8, 4),
-    ("unclipped", _B1), ("saturated", _B1), ("in_contact", _B1),
-    ("steps", _I8), ("failure", _I8), ("gap", _F8),
-    ("command_head", _I8), ("samples", _I8),
-    ("reward", _F8), ("reward_tracking", _F8), ("reward_effort", _F8),
-    ("terminated", _B1), ("truncated", _B1),
+    ("q", _FLOAT, 2), ("dq", _FLOAT, 2), ("x", _FLOAT, 2), ("xdot", _FLOAT, 2), ("jac", _FLOAT, 4),
+    ("obs_q", _FLOAT, 2), ("obs_dq", _FLOAT, 2), ("obs_x", _FLOAT, 2), ("obs_xdot", _FLOAT, 2),
+    ("tau_e", _FLOAT, 2), ("tau_e_measured", _FLOAT, 2),
+    ("x_d", _FLOAT, 2), ("xdot_d", _FLOAT, 2), ("xddot_d", _FLOAT, 2),
+    ("e", _FLOAT, 2), ("de", _FLOAT, 2), ("dde", _FLOAT, 2),
+    ("x_r", _FLOAT, 2), ("xdot_r", _FLOAT, 2), ("xddot_r", _FLOAT, 2),
+    ("held", _FLOAT, 2), ("tau", _FLOAT, 2), ("torque", _FLOAT, 2), ("command_jac", _FLOAT, 4),
+    ("unclipped", _BOOL), ("saturated", _BOOL), ("in_contact", _BOOL),
+    ("steps", _INT), ("failure", _INT), ("gap", _FLOAT),
+    ("command_head", _INT), ("samples", _INT),
+    ("reward", _FLOAT), ("reward_tracking", _FLOAT), ("reward_effort", _FLOAT),
+    ("terminated", _BOOL), ("truncated", _BOOL),
 ])
 #: One arm's episode configuration, copied from its sub-environment at each reset.
 CONFIG = np.dtype([
-    ("cartesian", _B1), ("max_force", _F8), ("torque_limit", _F8), ("input_delay", _I8),
-    ("perturbed", _B1), ("noisy", _B1), ("position_noise", _F8), ("velocity_noise", _F8),
-    ("force_noise", _F8), ("force_bias", _F8, 2), ("sensor_delay", _I8),
-    ("link_lengths", _F8, 2),
-    ("inverse_mass", _F8, 4), ("damping", _F8, 4), ("stiffness", _F8, 4),
-    ("trajectory", _I8), ("center", _F8, 2), ("radius", _F8), ("rate", _F8),
-    ("amplitude", _F8, 2),
-    ("tracking_weight", _F8), ("effort_weight", _F8), ("duration", _F8), ("dt", _F8),
-    ("pushed", _B1), ("pivot_every", _I8),
+    ("cartesian", _BOOL), ("max_force", _FLOAT), ("torque_limit", _FLOAT), ("input_delay", _INT),
+    ("perturbed", _BOOL), ("noisy", _BOOL), ("position_noise", _FLOAT), ("velocity_noise", _FLOAT),
+    ("force_noise", _FLOAT), ("force_bias", _FLOAT, 2), ("sensor_delay", _INT),
+    ("link_lengths", _FLOAT, 2),
+    ("inverse_mass", _FLOAT, 4), ("damping", _FLOAT, 4), ("stiffness", _FLOAT, 4),
+    ("trajectory", _INT), ("center", _FLOAT, 2), ("radius", _FLOAT), ("rate", _FLOAT),
+    ("amplitude", _FLOAT, 2),
+    ("tracking_weight", _FLOAT), ("effort_weight", _FLOAT), ("duration", _FLOAT), ("dt", _FLOAT),
+    ("pushed", _BOOL), ("pivot_every", _INT),
 ])
 _CIRCLE, _FIGURE_EIGHT, _FIXED_POINT = range(3)
 _TRAJECTORIES = {Circle: _CIRCLE, FigureEight: _FIGURE_EIGHT, FixedPoint: _FIXED_POINT}
