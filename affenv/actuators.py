@@ -127,7 +127,9 @@ class Actuators:
                       jac: tuple[float, float, float, float]) -> tuple[float, float]:
         """The joint torques (N m) to apply this physics step for the held command
         ``(u0, u1)``, with ``jac = (J11, J12, J21, J22)`` (m) of the current joint angles."""
-        c1, c2, unclipped = joint_torque_command(u0, u1, *jac, self.cartesian, self.limit)
+        j11, j12, j21, j22 = jac
+        c1, c2, unclipped = joint_torque_command(u0, u1, j11, j12, j21, j22, self.cartesian,
+                                                 self.limit)
         if not unclipped:
             self.saturated = True
         commands = self._commands

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import shutil
@@ -33,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from affenv.benchmark import cli
-from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped, table
+from affenv.benchmark.leaderboard import LEADERBOARD_FILES, REFERENCE_TOLERANCE, shipped, table
 from affenv.benchmark.methods import registered
 from affenv.benchmark.protocol import DEFAULT_PROTOCOL, EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import components_section, write_figures
@@ -60,16 +61,18 @@ def runs_log(protocol: str) -> Path:
 
 def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecord]:
     """The shipped records with ``new``'s methods replaced by ``new``. The references that
-    every run scores (the protocol's base and top) must reproduce the shipped costs
-    exactly."""
+    every run scores (the protocol's base and top) must reproduce the shipped costs within
+    :data:`affenv.benchmark.leaderboard.REFERENCE_TOLERANCE` (relative)."""
     old = shipped(protocol)
     old_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in old}
     spec = get_protocol(protocol)
     for r in new:
         key = (r.method, r.task, r.preset, r.seed)
-        if r.method in (spec.base, spec.top) and old_cost.get(key, r.cost) != r.cost:
+        if r.method in (spec.base, spec.top) and not math.isclose(
+                old_cost.get(key, r.cost), r.cost, rel_tol=REFERENCE_TOLERANCE):
             raise SystemExit(f"{key}: cost {r.cost!r} differs from the shipped "
-                             f"{old_cost[key]!r}")
+                             f"{old_cost[key]!r} by more than {REFERENCE_TOLERANCE:g} "
+                             f"(relative): rescore every shipped method")
     methods = {r.method for r in new}
     return [r for r in old if r.method not in methods] + new
 

@@ -39,6 +39,10 @@ def shipped(protocol: str) -> list[EpisodeRecord]:
 #: a user's record of a shipped method's name is that method if its cost is ours within this
 #: (relative): the pinned costs' tolerance
 SAME_COST = 1e-9
+#: how far (relative) a reference's cost scored anew may lie from its shipped record
+#: (``scripts/leaderboard.py --add``, ``scripts/rescore_references.py``): a refactor may move
+#: costs by round-off, a change of behaviour moves them more and asks for a full rescore
+REFERENCE_TOLERANCE = 1e-6
 
 
 def _same_cost(a: float, b: float) -> bool:

@@ -56,7 +56,7 @@ from affenv.scenarios import (
     make_distribution,
 )
 from affenv.sensors import Sensors
-from affenv.task import ImpedanceTask
+from affenv.task import ImpedanceTask, reaches_duration, reward_terms
 from affenv.trajectories import Trajectory
 from affenv.validation import check_choice, check_number
 from affenv.world import (
@@ -727,7 +727,9 @@ class ArmContactEnv(gym.Env):
         else:
             state.last_values = values
         task = self._task
-        tracking, effort = task.reward_terms(state.x, state.reference[0], state.tau)
+        x, x_r, tau = state.x, state.reference[0], state.tau
+        tracking, effort = reward_terms(x[0], x[1], x_r[0], x_r[1], tau[0], tau[1],
+                                        task.tracking_weight, task.effort_weight)
         reward = tracking + effort
         if not terminated and not math.isfinite(reward):
             state.failure = failure_reason(NONFINITE_REWARD)
@@ -737,7 +739,7 @@ class ArmContactEnv(gym.Env):
         state.reward_terms = (tracking if math.isfinite(tracking) else task.failure_reward,
                               effort if math.isfinite(effort) else 0.0)
         t = state.steps * self.dt_physics
-        truncated = (not terminated) and task.truncated(t, self.dt_physics)
+        truncated = (not terminated) and reaches_duration(t, task.duration, self.dt_physics)
         if self.render_mode is not None and state.steps % self._trace_every == 0:
             self._record_traces()
         return values, float(reward), terminated, truncated
