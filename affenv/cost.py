@@ -102,16 +102,17 @@ def trace_costs(signals: dict[str, np.ndarray], impedance: NDArray[np.float64], 
 
 
 @_jit
-def add_row_costs(values, columns, in_contact, running, impedance, dt, error_scale,
-                  force_scale, force_weight, cost_clip, xdot_prev, tracking, force,
-                  clipped):  # pragma: no cover - compiled
+def add_row_costs(values, columns, in_contact, running, t, startup_window, impedance, dt,
+                  error_scale, force_scale, force_weight, cost_clip, xdot_prev, tracking,
+                  force, clipped):  # pragma: no cover - compiled
     """One physics step's cost (:func:`physics_step_cost`) of each running row of
     ``values`` (rows whose ``columns`` are the first columns of ``x``, ``x_r``, ``x_d``,
     ``xdot_d``, ``xddot_d``, ``xdot`` and ``tau_e``: the true state), added to the row's sums
     of an agent step: ``tracking``, ``force`` and ``clipped``, ``min(tracking +
-    force_weight * force, cost_clip)`` (NaN passes). ``xdot_prev`` (m/s, ``(n, 2)``) is
-    each row's velocity of the step before, moved on here. Both residual envs call it, the
-    single one with one row."""
+    force_weight * force, cost_clip)`` (NaN passes); a row whose time ``t`` (s) lies within
+    ``startup_window`` s of the episode's start adds nothing (protocol v2's start-up rule).
+    ``xdot_prev`` (m/s, ``(n, 2)``) is each row's velocity of the step before, moved on
+    here. Both residual envs call it, the single one with one row."""
     cx, cr, cd, cvd, cad, cv, cf = (columns[0], columns[1], columns[2], columns[3],
                                     columns[4], columns[5], columns[6])
     for i in range(values.shape[0]):
@@ -123,6 +124,8 @@ def add_row_costs(values, columns, in_contact, running, impedance, dt, error_sca
             v[cad], v[cad + 1], v[cv], v[cv + 1], xdot_prev[i, 0], xdot_prev[i, 1],
             v[cf], v[cf + 1], in_contact[i] != 0, impedance, dt, error_scale, force_scale)
         xdot_prev[i, 0], xdot_prev[i, 1] = v[cv], v[cv + 1]
+        if not t[i] > startup_window + 1e-12:  # the protocol's start-up window
+            continue
         total = track + force_weight * forced
         tracking[i] += track
         force[i] += forced

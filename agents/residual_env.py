@@ -90,16 +90,31 @@ COST_COLUMNS = np.array([INFO_SLICES[key].start for key in
 OBSERVATION_CLIP = 10.0
 
 
+def protocol_env_kwargs(version: str, preset: str = "train") -> dict[str, Any]:
+    """The residual env's kwargs that make its episodes and its cost a benchmark protocol's
+    (``"v1"`` or ``"v2"``) on ``preset``: the task env's start, actuation and scenario, and the
+    start-up window its cost leaves uncharged. With them and a zero correction, the mean
+    ``info["cost"]`` per agent step plus the protocol's resolution floor is the protocol's
+    cost of the episode (tested)."""
+    from affenv.benchmark.protocol import get_protocol
+
+    protocol = get_protocol(version)
+    kwargs = {k: v for k, v in protocol.env_kwargs(preset).items() if k != "dt"}
+    return {**kwargs, "startup_window": protocol.startup_window}
+
+
 @dataclass(frozen=True)
 class ResidualSettings:
     """The residual env's scales and weights, in one place.
 
     Cost and reward (:func:`affenv.cost.physics_step_cost`): ``error_scale`` (m) and
     ``force_scale`` (N) are the tracking error and impedance-force error of cost 1,
-    ``force_weight`` weighs the force term, ``residual_weight`` and ``change_weight`` the
-    effort terms, ``deviation_weight`` the training pull towards the zero action (the
-    impedance space only), ``failure_cost`` the evaluation cost and ``cost_clip`` the
-    clipped training cost per agent step left on a failure.
+    ``force_weight`` weighs the force term, ``startup_window`` (s) is the start of an
+    episode that is not charged (protocol v2's 0.5 s; 0 charges every step, v1's rule),
+    ``residual_weight`` and ``change_weight`` the effort terms, ``deviation_weight`` the
+    training pull towards the zero action (the impedance space only), ``failure_cost`` the
+    evaluation cost and ``cost_clip`` the clipped training cost per agent step left on a
+    failure.
 
     Observation: the tracking error over ``error_scale`` and its rate over
     ``velocity_error_factor * error_scale`` (m/s); the position relative to
@@ -118,6 +133,7 @@ class ResidualSettings:
     deviation_weight: float = 0.0
     failure_cost: float = V1.failure_cost
     cost_clip: float = 50.0
+    startup_window: float = V1.startup_window
     velocity_error_factor: float = 10.0
     workspace_centre: tuple[float, float] = (0.7, 0.7)
     position_scale: float = 0.3
@@ -130,7 +146,7 @@ class ResidualSettings:
             object.__setattr__(self, name, check_number(name, getattr(self, name),
                                                         positive=True))
         for name in ("force_weight", "residual_weight", "change_weight", "deviation_weight",
-                     "failure_cost"):
+                     "failure_cost", "startup_window"):
             object.__setattr__(self, name, check_number(name, getattr(self, name),
                                                         nonnegative=True))
 
@@ -259,10 +275,11 @@ class ArmResidualEnv(gym.Env):
     ``"impedance"``; 0 with ``base_only``). On a failure (the plant or the base
     diverges) the episode terminates with reward ``-cost_clip * (agent steps left + 1)``.
     ``info["cost"]`` is the unclipped evaluation cost of the step (failure:
-    ``failure_cost * (agent steps left + 1)``); ``info["cost_tracking"]``,
-    ``info["cost_force"]`` its mean terms, ``info["peak_contact_force"]`` the largest
-    ``|tau_e|`` (N, the true contact force) of its physics steps (what training-time safety
-    counts), ``info["reward_effort"]`` ``-effort``. With
+    ``failure_cost * (agent steps left + 1)``; physics steps within ``startup_window`` s of
+    the start add nothing: :func:`protocol_env_kwargs` makes it protocol v2's);
+    ``info["cost_tracking"]``, ``info["cost_force"]`` its mean terms,
+    ``info["peak_contact_force"]`` the largest ``|tau_e|`` (N, the true contact force) of its
+    physics steps (what training-time safety counts), ``info["reward_effort"]`` ``-effort``. With
     ``"impedance"``, ``deviation_weight |a|^2`` (default 0) is subtracted from the reward
     too (``info["reward_deviation"]``): a pull towards the centre gains for training, not
     part of the cost.
@@ -305,6 +322,7 @@ class ArmResidualEnv(gym.Env):
         deviation_weight: float = 0.0,
         failure_cost: float = V1.failure_cost,
         cost_clip: float = 50.0,
+        startup_window: float = V1.startup_window,
         record: bool = False,
         render_mode: str | None = None,
         **env_kwargs: Any,
@@ -327,7 +345,8 @@ class ArmResidualEnv(gym.Env):
         self.settings = ResidualSettings(
             error_scale=error_scale, force_scale=force_scale, force_weight=force_weight,
             residual_weight=residual_weight, change_weight=change_weight,
-            deviation_weight=deviation_weight, failure_cost=failure_cost, cost_clip=cost_clip)
+            deviation_weight=deviation_weight, failure_cost=failure_cost, cost_clip=cost_clip,
+            startup_window=startup_window)
         self.actions: ActionSpace = action_space_of(residual, self.base_only,
                                                     self.residual_bound, self.impedance,
                                                     self.constant_correction)
@@ -416,7 +435,8 @@ class ArmResidualEnv(gym.Env):
             "observe_base_state": self.observe_base_state, "observe_phase": self.observe_phase,
             **{name: getattr(self.settings, name) for name in (
                 "error_scale", "force_scale", "force_weight", "residual_weight",
-                "change_weight", "deviation_weight", "failure_cost", "cost_clip")},
+                "change_weight", "deviation_weight", "failure_cost", "cost_clip",
+                "startup_window")},
             "action_space": repr(self.actions),
             "env_kwargs": dict(self._env_kwargs), "inner": self.inner.config(),
         }
@@ -606,9 +626,9 @@ class ArmResidualEnv(gym.Env):
             pack_values(values, 0, *record.values)
             obs = values[:OBSERVATION_SIZE].astype(np.float32)  # what inner.step returns
             add_row_costs(values[None], COST_COLUMNS, np.array([record.in_contact]), one,
-                          impedance, dt, w.error_scale, w.force_scale, w.force_weight,
-                          w.cost_clip, xdot_prev, run.track_sum, run.force_sum,
-                          run.clipped_sum)
+                          np.array([record.t]), w.startup_window, impedance, dt,
+                          w.error_scale, w.force_scale, w.force_weight, w.cost_clip,
+                          xdot_prev, run.track_sum, run.force_sum, run.clipped_sum)
             tau_e = values[_V_TAU_E]
             run.peak_force = max(run.peak_force, math.hypot(tau_e[0], tau_e[1]))
             if self.record:

@@ -302,9 +302,9 @@ class ArmResidualVectorEnv(VectorEnv):
                 running &= ~batch.terminations
             values = batch.values
             add_row_costs(values, COST_COLUMNS, batch.scalars[:, SCALAR_IN_CONTACT], running,
-                           self._impedance, dt, w.error_scale, w.force_scale,
-                           w.force_weight, w.cost_clip, rows.xdot_prev, run.track,
-                           run.force, run.clipped)
+                          batch.scalars[:, SCALAR_T], w.startup_window, self._impedance, dt,
+                          w.error_scale, w.force_scale, w.force_weight, w.cost_clip,
+                          rows.xdot_prev, run.track, run.force, run.clipped)
             tau_e = values[:, _TAU_E]
             obs = values[:, :OBSERVATION_SIZE].astype(np.float32)
             np.copyto(rows.inner_obs, obs, where=running[:, None])

@@ -69,6 +69,46 @@ def test_residual_env_cost_with_zero_correction_is_the_protocol_cost(task):
         cost.cost, rel=1e-12)
 
 
+@pytest.mark.parametrize("task", [WALL, HUMAN])
+def test_the_residual_env_made_with_v2s_kwargs_costs_v2s_cost(task):
+    """With ``protocol_env_kwargs("v2", preset)`` and the base alone, the residual env's mean
+    ``info["cost"]`` plus v2's resolution floor is v2's cost of its trace: the first 0.5 s
+    uncharged, the rest as v1, in the single and in the vectorised env."""
+    from affenv.benchmark.protocol import V2
+    from agents.residual_env import protocol_env_kwargs
+
+    residual_id = {WALL: "affenv/ArmWallResidual-v0", HUMAN: "affenv/ArmHumanResidual-v0"}
+    kwargs = {**protocol_env_kwargs("v2", "medium"), "base_only": True, "record": True}
+    assert kwargs["startup_window"] == 0.5 and kwargs["start_position"] == V2.start_position
+    env = gym.make(residual_id[task], **kwargs)
+    env.reset(seed=10001, options={"task_seed": 10001})
+    venv = gym.make_vec(residual_id[task], num_envs=2, vectorization_mode="vector_entry_point",
+                        **kwargs)
+    venv.reset(seed=[10001, 10002], options={"task_seed": [10001, 10002]})
+    total, rows, done = 0.0, np.zeros(2), False
+    while not done:
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        _, _, _, _, vinfo = venv.step(np.zeros((2, *env.action_space.shape)))
+        total += info["cost"]
+        rows += vinfo["cost"]
+        done = terminated or truncated
+    unwrapped = env.unwrapped
+    cost = episode_cost(unwrapped.physics_rollout(), unwrapped.target_impedance, V2)
+    mean = total / unwrapped.episode_steps
+    assert not terminated and cost.startup > 0
+    assert mean + V2.cost_floor == pytest.approx(cost.cost, rel=1e-12)
+    assert rows[0] == total  # row 0 of the vectorised env: the same episode, bit for bit
+    v1 = gym.make(residual_id[task], **{**kwargs, "startup_window": 0.0})
+    v1.reset(seed=10001, options={"task_seed": 10001})
+    v1_total, done = 0.0, False
+    while not done:
+        _, _, terminated, truncated, info = v1.step(np.zeros(env.action_space.shape))
+        v1_total += info["cost"]
+        done = terminated or truncated
+    assert v1_total / unwrapped.episode_steps == pytest.approx(
+        mean + cost.startup, rel=1e-12)
+
+
 def test_the_residual_comparison_reports_the_protocol_cost():
     """affenv-eval-residual's per-seed ``benchmark_cost`` is the protocol's cost of the same
     episode (the base alone: AFFTCFIC's protocol record), and its ratios are the protocol's
