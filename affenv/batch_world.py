@@ -32,6 +32,8 @@ import pymunk.batch as pb
 from numba import njit
 from numba.extending import register_jitable
 
+from affenv import world
+from affenv.compiled import drop_stale_machine_code
 from affenv.model import ArmParameters
 from affenv.world import WallParameters, viscous_torques, wall_penalty
 
@@ -333,6 +335,7 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
 
 # compiled lazily at the first call and cached on disk (error_model="numpy": a division by
 # zero gives inf or NaN, as float arithmetic does), with the world's shared arithmetic
+drop_stale_machine_code(__name__, (world,))  # arm_inputs compiles world's functions
 register_jitable(viscous_torques)
 register_jitable(wall_penalty)
 _compiled_arm_inputs = njit(cache=True, error_model="numpy")(arm_inputs)

@@ -60,14 +60,22 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
 def resolve_env_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
     """The residual-env kwargs of a run: ``scenario`` defaults to ``"train"``, and
     ``impedance: tuned`` (``constant_correction: tuned``) becomes the tuned constant gains
-    (``agents/pretrained/constant_gains.json``) as the centre of the impedance correction
-    (as the constant correction under a force residual)."""
-    kwargs = {"scenario": "train", **kwargs}
-    for key in ("impedance", "constant_correction"):
-        if kwargs.get(key) == "tuned":
-            from agents.constant_gain import constant_gain_env_kwargs
+    (``agents/pretrained/constant_gains.json``; ``tuned-v2``: those retuned under protocol v2,
+    ``constant_gains_v2.json``) as the centre of the impedance correction (as the constant
+    correction under a force residual)."""
+    from agents.constant_gain import GAINS_FILE, GAINS_FILE_V2
 
-            kwargs[key] = constant_gain_env_kwargs()["impedance"]
+    kwargs = {"scenario": "train", **kwargs}
+    files = {"tuned": GAINS_FILE, "tuned-v2": GAINS_FILE_V2}
+    for key in ("impedance", "constant_correction"):
+        if isinstance(kwargs.get(key), str):
+            if kwargs[key] not in files:
+                raise ValueError(f"{key}: {kwargs[key]!r} names no gains; use 'tuned', "
+                                 f"'tuned-v2' or the gains themselves (kp, kd, feedforward)")
+            from agents.constant_gain import constant_gain_env_kwargs, load_constant_gains
+
+            kwargs[key] = constant_gain_env_kwargs(
+                load_constant_gains(files[kwargs[key]]))["impedance"]
     return kwargs
 
 

@@ -157,3 +157,28 @@ def test_pickled_controller_continues_identically():
         for key, value in ctrl.internal_state().items():
             assert np.array_equal(value, clone.internal_state()[key]), key
         obs, *_ = env.step(a1)
+
+
+def test_a_kernel_cache_older_than_a_module_it_compiles_from_is_dropped(tmp_path, monkeypatch):
+    """numba keys a kernel's cache on its own file only: the index of ``kernels.py``'s
+    machine code goes when ``parts.py`` (whose functions it compiles) is newer."""
+    import importlib
+
+    from affenv.compiled import drop_stale_machine_code
+
+    (tmp_path / "parts.py").write_text("def f(x):\n    return x\n")
+    (tmp_path / "kernels.py").write_text("")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    old = cache / "kernels.hold-10.py311.nbi"
+    other = cache / "somethingelse.hold-10.py311.nbi"
+    for path in (old, other):
+        path.write_text("")
+        os.utime(path, (1_000_000, 1_000_000))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    parts, kernels = importlib.import_module("parts"), importlib.import_module("kernels")
+    assert drop_stale_machine_code(kernels.__name__, (parts,)) == 1
+    assert not old.exists() and other.exists()
+    fresh = cache / "kernels.hold-10.py311.nbi"
+    fresh.write_text("")  # written after parts.py: kept
+    assert drop_stale_machine_code(kernels.__name__, (parts,)) == 0 and fresh.exists()

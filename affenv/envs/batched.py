@@ -28,10 +28,8 @@ the sensors' :func:`~affenv.sensors.sensor_sample`, the reference's
 the per-arm record's plumbing (its delay rings, where the single env keeps deques).
 
 numba's on-disk cache of a kernel is invalidated when *this* file changes, not when a
-function it compiles from another module does: after editing one of those functions, remove
-the stale machine code (``find affenv -name '*.nbi' -delete``) or the batched path keeps the
-old arithmetic (the equality tests against ``SyncVectorEnv`` then fail). A fresh clone, as in
-CI, has no cache.
+function it compiles from another module does: at import this module drops its cached
+machine code if one of those modules is newer (:func:`affenv.compiled.drop_stale_machine_code`).
 
 The sub-environment objects stay the authority for everything an episode *starts* with:
 ``reset`` runs on them (the seed, the scenario drawn, the start state, the reset ``info``),
@@ -55,8 +53,10 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from affenv import actuators, impedance, model, sensors, task, trajectories, world
 from affenv.actuators import clip_symmetric, equivalent_force, joint_torque_command
 from affenv.batch_world import BatchArmWorld
+from affenv.compiled import drop_stale_machine_code
 from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
@@ -129,6 +129,9 @@ _BATCHABLE_CLASSES = (ArmWallEnv, ArmFreeEnv, ArmHumanEnv)
 # Compiled lazily at the first call and cached on disk; error_model="numpy": a division by
 # zero gives inf or NaN, as float arithmetic does, instead of raising.
 _jit = njit(cache=True, error_model="numpy")
+# the kernels compile functions of these modules: a cache older than any of them is stale
+drop_stale_machine_code(__name__, (actuators, impedance, model, sensors, task, trajectories,
+                                   world))
 # the shared functions that other shared functions call, compiled where they are called
 register_jitable(clip_symmetric)
 _kinematics = _jit(kinematics_scalar)
