@@ -1,0 +1,65 @@
+"""Round 3 (issue 35): trained residual runs against the constant gains on protocol v2.
+
+    python scripts/round3_compare.py runs/round3/ppo16-v2-seed0 [more run folders]
+
+Scores each run folder's final model (``model.zip`` with its ``config.json``) on protocol
+v2's held-out seeds of the wall's ``train``, ``medium`` and ``hard`` and ArmHuman's
+``train`` (the presets of the issue's bar) and pairs it, seed by seed, with the shipped v2
+records of ``ConstantGains-v2``: the geometric-mean cost ratio with its 95 % Student-t
+interval, the mean of each, failures, and the mean of the worst 10 % of episodes (CVaR).
+Writes ``OUT/<run>.json`` (every record) and prints a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from affenv.benchmark.leaderboard import shipped
+from affenv.benchmark.protocol import V2
+from affenv.benchmark.scoring import score
+from affenv.execution import Execution
+from affenv.reporting import jsonable
+from affenv.statistics import cvar, paired_ratio
+
+PRESETS = (("affenv/ArmWall-v0", "train"), ("affenv/ArmWall-v0", "medium"),
+           ("affenv/ArmWall-v0", "hard"), ("affenv/ArmHuman-v0", "train"))
+REFERENCE = "ConstantGains-v2"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=Path("results/round3"))
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    reference = {(r.task, r.preset, r.seed): r for r in shipped("v2") if r.method == REFERENCE}
+    episodes = [(task, preset, seed) for task, preset in PRESETS for seed in V2.seeds_of(preset)]
+    execution = Execution(backend="processes", workers=args.workers)
+    print("| run | task | preset | ratio to the constant gains [95 %] | mean (run / CG) | "
+          "worst 10 % (run / CG) | failures (run / CG) |")
+    print("|---|---|---|---|---|---|---|")
+    for run in args.runs:
+        records = score([str(run)], V2, episodes, execution)
+        (args.out / f"{run.name}.json").write_text(json.dumps(jsonable(
+            [r.as_dict() for r in records])))
+        for task, preset in PRESETS:
+            mine = [r for r in records if (r.task, r.preset) == (task, preset)]
+            cost = np.array([r.cost for r in mine])
+            ref = np.array([reference[(task, preset, r.seed)].cost for r in mine])
+            ratio = paired_ratio(cost, ref)
+            fails = sum(r.failure for r in mine), sum(
+                reference[(task, preset, r.seed)].failure for r in mine)
+            print(f"| {run.name} | {task.split('/')[-1]} | {preset} | {ratio['ratio']:.3f} "
+                  f"[{ratio['low']:.3f}, {ratio['high']:.3f}] | {cost.mean():.3f} / "
+                  f"{ref.mean():.3f} | {cvar(cost):.3f} / {cvar(ref):.3f} | "
+                  f"{fails[0]} / {fails[1]} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
