@@ -65,5 +65,5 @@ def test_bench_table_case_reports_every_row_as_a_ratio():
 def test_bench_first_call_case_compiles_then_loads():
     result = bench.run_case_in_subprocess("first_call", steps=1, repeats=1)
     assert "error" not in result, result
-    assert result["warm_cache_hits"] == 2
+    assert result["warm_cache_hits"] == 1  # the one AFFTCFIC kernel, loaded from the cache
     assert result["cold_s_median"] > result["warm_s_median"] > 0
