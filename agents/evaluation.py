@@ -26,7 +26,7 @@ from agents.residual_env import ArmResidualEnv
 #: below TRAIN_SEED_LIMIT); each preset of PRESET_NAMES is scored on them.
 TEST_SEEDS = tuple(range(10_000, 10_020))
 #: validation scenarios for the EvalCallback (model selection), disjoint from TEST_SEEDS
-VALIDATION_SEEDS = tuple(range(20_000, 20_010))
+VALIDATION_SEEDS = tuple(range(20_000, 20_100))
 TRAIN_SEED_LIMIT = 10_000
 #: the scenario distributions every comparison is reported on
 PRESET_NAMES = ("train", "nominal", "easy", "medium", "hard")

@@ -219,13 +219,15 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if n_test is not None:
         check_range("n_test", n_test, 1, len(TEST_SEEDS), integer=True,
                     why=" (the number of held-out test seeds to score)")
+    n_val = check_range("n_eval_episodes", run_cfg.get("n_eval_episodes", 10), 1,
+                        len(VALIDATION_SEEDS), integer=True,
+                        why=" (validation seeds for model selection)")
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
     check_env_kwargs(kwargs)
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
     run_dir = prepare_run_dir(Path(out) / name, overwrite)
 
     train_env = training_env(kwargs, n_envs, seed)
-    n_val = int(run_cfg.get("n_eval_episodes", 10))
     val_seeds = VALIDATION_SEEDS[:n_val]
     eval_env = gym.make(ENV_ID, **kwargs)
     model = make_model(algo, train_env, hp, seed,

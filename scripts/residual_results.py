@@ -395,8 +395,9 @@ def _validation_references() -> tuple[float, float]:
     from agents.evaluation import VALIDATION_SEEDS, evaluate_on_seeds
 
     kwargs = constant_gain_env_kwargs()
-    base = evaluate_on_seeds(*base_reference(kwargs), VALIDATION_SEEDS)
-    const = evaluate_on_seeds(kwargs, constant_gain_policy(), VALIDATION_SEEDS)
+    seeds = VALIDATION_SEEDS[:10]  # the 10 that rounds 1 and 2 validated on
+    base = evaluate_on_seeds(*base_reference(kwargs), seeds)
+    const = evaluate_on_seeds(kwargs, constant_gain_policy(), seeds)
     return base["summary"]["cost"], const["summary"]["cost"]
 
 

@@ -426,6 +426,15 @@ def test_held_out_seeds_are_disjoint_from_training():
 
     with pytest.raises(ValueError, match="below"):
         train("sac", seed=TRAIN_SEED_LIMIT, final_eval=False)
+    # round 3 selects models on 50 or more validation seeds; asking for more than there are
+    # is an error naming the setting, never a silent cut
+    assert len(VALIDATION_SEEDS) >= 50
+    from agents.train import load_hyperparams
+
+    hp = load_hyperparams("ppo")
+    hp["run"]["n_eval_episodes"] = len(VALIDATION_SEEDS) + 1
+    with pytest.raises(ValueError, match=r"n_eval_episodes must be an integer in \[1, 100\]"):
+        train("ppo", hyperparams=hp, final_eval=False)
 
 
 def test_validation_callback_scores_the_evaluation_cost_on_fixed_seeds(tmp_path):

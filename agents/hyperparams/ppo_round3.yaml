@@ -7,7 +7,7 @@ run:
   total_timesteps: 1000000
   n_envs: 16
   eval_freq: 100000
-  n_eval_episodes: 20
+  n_eval_episodes: 10        # the pilot's (then the cap); selection proper wants 50+
   checkpoint_freq: 200000
 env:
   residual: impedance
