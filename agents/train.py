@@ -187,26 +187,12 @@ def _cpu_seconds() -> tuple[float, float]:
     return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
 
 
-def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
-          name: str | None = None, hyperparams: dict[str, Any] | None = None,
-          total_timesteps: int | None = None, env_kwargs: dict[str, Any] | None = None,
-          no_base: bool = False, tensorboard: bool = False, progress_bar: bool = True,
-          final_eval: bool = True, n_test: int | None = None, overwrite: bool = False,
-          verbose: int = 0) -> dict[str, Any]:
-    """Train one agent and write its run folder; returns the report (``report.json``).
-
-    A run folder that already holds files is refused unless ``overwrite`` (then it is
-    emptied first), so that two runs never mix in one folder."""
-    import gymnasium as gym
-    import torch
-
-    import affenv  # noqa: F401  (registers the IDs)
+def _run_settings(hp: dict[str, Any], total_timesteps: int | None, seed: int,
+                  n_test: int | None) -> tuple[dict[str, Any], int, int]:
+    """The run section of ``hp`` with ``total_timesteps`` applied, the number of envs and of
+    validation seeds, each checked (a ``ValueError`` naming the setting)."""
     from agents.evaluation import TEST_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
 
-    torch.set_num_threads(1)
-    if algo not in ("sac", "td3", "ppo"):
-        raise ValueError(f"algo must be sac, td3 or ppo, got {algo!r}")
-    hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
     run_cfg = dict(hp.get("run", {}))
     if total_timesteps is not None:
         run_cfg["total_timesteps"] = total_timesteps
@@ -222,6 +208,30 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     n_val = check_range("n_eval_episodes", run_cfg.get("n_eval_episodes", 10), 1,
                         len(VALIDATION_SEEDS), integer=True,
                         why=" (validation seeds for model selection)")
+    return run_cfg, n_envs, n_val
+
+
+def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
+          name: str | None = None, hyperparams: dict[str, Any] | None = None,
+          total_timesteps: int | None = None, env_kwargs: dict[str, Any] | None = None,
+          no_base: bool = False, tensorboard: bool = False, progress_bar: bool = True,
+          final_eval: bool = True, n_test: int | None = None, overwrite: bool = False,
+          verbose: int = 0) -> dict[str, Any]:
+    """Train one agent and write its run folder; returns the report (``report.json``).
+
+    A run folder that already holds files is refused unless ``overwrite`` (then it is
+    emptied first), so that two runs never mix in one folder."""
+    import gymnasium as gym
+    import torch
+
+    import affenv  # noqa: F401  (registers the IDs)
+    from agents.evaluation import TEST_SEEDS, VALIDATION_SEEDS
+
+    torch.set_num_threads(1)
+    if algo not in ("sac", "td3", "ppo"):
+        raise ValueError(f"algo must be sac, td3 or ppo, got {algo!r}")
+    hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
+    run_cfg, n_envs, n_val = _run_settings(hp, total_timesteps, seed, n_test)
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
     check_env_kwargs(kwargs)
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
