@@ -78,10 +78,8 @@ RESIDUAL_MODES = ("force", "impedance")
 _TAU_E = FIELD_SLICES["tau_e"]
 _X, _X_R, _X_D = FIELD_SLICES["x"], FIELD_SLICES["x_r"], FIELD_SLICES["x_d"]
 _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
-# The inner env's true values in its step record (affenv.record), what the cost charges.
-_V_X, _V_XDOT, _V_TAU_E = INFO_SLICES["x"], INFO_SLICES["xdot"], INFO_SLICES["tau_e"]
-_V_X_R, _V_X_D = INFO_SLICES["x_r"], INFO_SLICES["x_d"]
-_V_XDOT_D, _V_XDDOT_D = INFO_SLICES["xdot_d"], INFO_SLICES["xddot_d"]
+# the inner env's true contact force in its step record (affenv.record): the peak force
+_V_TAU_E = INFO_SLICES["tau_e"]
 #: the first columns of x, x_r, x_d, xdot_d, xddot_d, xdot and tau_e in a values row, as the
 #: compiled cost reads them (affenv.cost.add_row_costs)
 COST_COLUMNS = np.array([INFO_SLICES[key].start for key in

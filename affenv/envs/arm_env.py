@@ -75,6 +75,7 @@ __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 #: calls, so every this many physics steps (joint speeds are checked every step).
 PIVOT_CHECK_EVERY = 10
 _TRACE_LENGTH = 1000
+_NO_PUSH = (0.0, 0.0)  # the external force of a step that nobody pushes (N)
 #: The layout of a pickled environment (its private attributes); a snapshot of another
 #: layout is refused at load. 1: before the per-step record ``StepState`` (affenv before
 #: commit 8177970, untagged, without ``_state``); 2: with it (tagged from this layout on);
@@ -686,12 +687,9 @@ class ArmContactEnv(gym.Env):
             # observe
             # the force the end-effector exerts (tau_e) and the contact flag
             cx, cy = world.contact_force
-            if external is None:
-                tau_x, tau_y, state.in_contact = exerted_force(cx, cy, 0.0, 0.0, False,
-                                                               world.in_contact)
-            else:
-                tau_x, tau_y, state.in_contact = exerted_force(cx, cy, *external, True,
-                                                               world.in_contact)
+            ex, ey = _NO_PUSH if external is None else external
+            tau_x, tau_y, state.in_contact = exerted_force(cx, cy, ex, ey, external is not None,
+                                                           world.in_contact)
             state.tau_e = (tau_x, tau_y)
             self._read_state(state)
             self._measure(state)

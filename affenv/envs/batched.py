@@ -526,13 +526,14 @@ class BatchedGroup:
         self.commands[i] = 0.0
         for k, sample in enumerate(arm.samples):
             self.samples[i, k] = sample
-        self._copy_noise(i, env)
+        self._copy_noise(i)
         q, dq = arm.start_joint_state
         return (i, episode.plant, episode.wall, q, dq)
 
-    def _copy_noise(self, i: int, env: ArmContactEnv) -> None:
-        """Arm ``i``'s sensor noise for a full episode, from its sub-environment."""
-        rows = env.sensor_noise()
+    def _copy_noise(self, i: int, steps: int | None = None) -> None:
+        """Arm ``i``'s sensor noise for its physics steps ``0 .. steps`` (default: a full
+        episode), from its sub-environment (:meth:`ArmContactEnv.sensor_noise`)."""
+        rows = self.envs[i].sensor_noise(steps)
         if rows is not None:
             self.noise_rows = _grown(self.noise_rows, len(rows))
             self.noise_rows[i, :len(rows)] = rows
@@ -616,9 +617,7 @@ class BatchedGroup:
                 steps = state["steps"][rows] + 1  # the step about to be taken
                 if steps.max() >= self.noise_rows.shape[1]:  # past a full episode
                     for i in rows[steps >= self.noise_rows.shape[1]].tolist():
-                        extra = self.envs[i].sensor_noise(int(state["steps"][i]) + 1)
-                        self.noise_rows = _grown(self.noise_rows, len(extra))
-                        self.noise_rows[i, :len(extra)] = extra
+                        self._copy_noise(i, int(state["steps"][i]) + 1)
                 noise[rows] = self.noise_rows[rows, steps]
         for i in pushed:
             if running[i]:
@@ -647,7 +646,7 @@ class BatchedGroup:
             setattr(env, name, value)
         for i, env in enumerate(self.envs):  # a weight or the duration may have changed
             self._configure(i, env)
-            self._copy_noise(i, env)
+            self._copy_noise(i)
 
     def close(self) -> None:
         for env in self.envs:
