@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=20, help="held-out test seeds per preset")
     p.add_argument("--test-seeds", type=parse_seeds, default=None, metavar="A-B",
                    help="score these held-out seeds instead of the first --seeds of "
-                        "10000-10019 (each >= 10000 and not a validation seed 20000-20009), "
+                        "10000-10019 (each >= 10000 and not a validation seed 20000-20099), "
                         "e.g. 10000-10099 for a larger test set")
     p.add_argument("--no-figure", action="store_true", help="do not redraw the learning curve")
     p.add_argument("--workers", type=int, default=2)
