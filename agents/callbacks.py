@@ -8,6 +8,7 @@ import csv
 import multiprocessing
 import shutil
 from collections import deque
+from collections.abc import Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -33,29 +34,39 @@ def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
 _WORKER_ENVS: dict[str, gym.Env] = {}
 
 
-def _snapshot_costs(model_path: str, algorithm: type, env_spec: Any,
+def _snapshot_costs(model_path: str, algorithm: type, env_specs: list[Any],
                     seeds: list[int]) -> list[float]:
-    """In a validation worker process: the summed evaluation cost of each seed for the
-    model saved at ``model_path`` (the worker keeps its env between calls)."""
+    """In a validation worker process: the summed evaluation cost of each seed of each env
+    for the model saved at ``model_path`` (the worker keeps its envs between calls)."""
     import torch
 
     import affenv  # noqa: F401  (registers the IDs in a spawned process)
 
     torch.set_num_threads(1)
-    key = repr(env_spec)
-    if key not in _WORKER_ENVS:
-        _WORKER_ENVS[key] = gym.make(env_spec)
     model = algorithm.load(model_path, device="cpu")
-    return [episode_cost(_WORKER_ENVS[key], model, s)[0] for s in seeds]
+    costs = []
+    for spec in env_specs:
+        key = repr(spec)
+        if key not in _WORKER_ENVS:
+            _WORKER_ENVS[key] = gym.make(spec)
+        costs += [episode_cost(_WORKER_ENVS[key], model, s)[0] for s in seeds]
+    return costs
 
 
 class ValidationCostCallback(BaseCallback):
     """Every ``eval_freq`` calls, score the policy on ``seeds`` of ``env`` by the
     *evaluation cost* (``info["cost"]``, what the docs report) and keep the best model.
 
+    ``env`` may be several envs (one per task of a mixture, the same episode length): each
+    is scored on every seed, and the model kept is the one with the least geometric mean
+    over the envs of their mean episode cost, so that each task counts by its relative
+    improvement, not by its scale (the wall's costs are ten times the human's); with one
+    env that is its mean episode cost.
+
     Writes ``<log_path>/evaluations.npz`` in :class:`EvalCallback`'s layout (``timesteps``;
-    ``results`` = minus each episode's summed cost, so ``-results / agent steps`` is the
-    cost per agent step; ``ep_lengths``) and ``<best_model_save_path>/best_model.zip``.
+    ``results`` = minus each episode's summed cost, env by env, so ``-results / agent
+    steps`` is the cost per agent step; ``ep_lengths``; and ``tasks``, each env's residual
+    task) and ``<best_model_save_path>/best_model.zip``.
 
     ``asynchronous=True`` scores each snapshot in a separate worker process while training
     goes on (the model is saved at the evaluation step and scored by a rebuilt copy of
@@ -67,17 +78,19 @@ class ValidationCostCallback(BaseCallback):
     last ones.
     """
 
-    def __init__(self, env: gym.Env, seeds: Any, eval_freq: int, log_path: str | Path,
-                 best_model_save_path: str | Path, verbose: int = 0,
+    def __init__(self, env: gym.Env | Sequence[gym.Env], seeds: Any, eval_freq: int,
+                 log_path: str | Path, best_model_save_path: str | Path, verbose: int = 0,
                  asynchronous: bool = False) -> None:
         super().__init__(verbose)
-        if asynchronous and getattr(env, "spec", None) is None:
+        self.envs = [env] if isinstance(env, gym.Env) else list(env)
+        if not self.envs:
+            raise ValueError("ValidationCostCallback needs at least one env")
+        if asynchronous and any(getattr(e, "spec", None) is None for e in self.envs):
             raise ValueError("asynchronous validation rebuilds the env from env.spec: make "
                              "the env with gym.make")
         self.asynchronous = bool(asynchronous)
         self._pool: ProcessPoolExecutor | None = None
         self._pending: deque[tuple[int, Path, Future]] = deque()
-        self.env = env
         self.seeds = [int(s) for s in seeds]
         if not self.seeds:
             raise ValueError("ValidationCostCallback needs at least one seed")
@@ -94,7 +107,7 @@ class ValidationCostCallback(BaseCallback):
         if self.asynchronous:
             self._submit()
             return None
-        costs = [episode_cost(self.env, self.model, s)[0] for s in self.seeds]
+        costs = [episode_cost(env, self.model, s)[0] for env in self.envs for s in self.seeds]
         return self._record(int(self.num_timesteps), costs, None)
 
     def _submit(self) -> None:
@@ -106,7 +119,7 @@ class ValidationCostCallback(BaseCallback):
         path = snapshots / f"model_{int(self.num_timesteps)}.zip"
         self.model.save(path)
         future = self._pool.submit(_snapshot_costs, str(path), type(self.model),
-                                   self.env.spec, self.seeds)
+                                   [env.spec for env in self.envs], self.seeds)
         self._pending.append((int(self.num_timesteps), path, future))
 
     def _collect(self, wait: bool) -> None:
@@ -119,11 +132,13 @@ class ValidationCostCallback(BaseCallback):
         self.timesteps.append(timesteps)
         self.results.append([-c for c in costs])
         self.log_path.mkdir(parents=True, exist_ok=True)
-        steps = int(self.env.unwrapped.episode_steps)
+        steps = int(self.envs[0].unwrapped.episode_steps)
         np.savez(self.log_path / "evaluations.npz", timesteps=np.array(self.timesteps),
                  results=np.array(self.results),
-                 ep_lengths=np.full((len(self.timesteps), len(self.seeds)), steps))
-        mean = float(np.mean(costs))
+                 ep_lengths=np.full((len(self.timesteps), len(costs)), steps),
+                 tasks=np.array([str(getattr(e.unwrapped, "task", "")) for e in self.envs]))
+        means = np.mean(np.reshape(costs, (len(self.envs), -1)), axis=1)
+        mean = float(means[0]) if len(means) == 1 else float(np.exp(np.mean(np.log(means))))
         self.logger.record("eval/validation_cost", mean / steps)
         if mean < self.best_cost:
             self.best_cost = mean

@@ -34,6 +34,7 @@ rendering; otherwise use ``vectorization_mode="sync"``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -110,13 +111,17 @@ class ArmResidualVectorEnv(VectorEnv):
 
     Args:
         num_envs: number of sub-environments (>= 1).
-        task: ``"wall"`` or ``"human"``.
+        task: ``"wall"`` or ``"human"`` for every sub-environment, or a mixture: a sequence
+            of tasks that sub-environment ``i`` takes ``task[i % len(task)]`` from
+            (``("wall", "human")`` alternates them). The tasks share the residual env's
+            settings, the base and the time steps, so that one batch steps them all.
         **kwargs: the residual env's keyword arguments (every sub-environment the same).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, task: str = "wall", **kwargs: Any) -> None:
+    def __init__(self, num_envs: int = 1, task: str | Sequence[str] = "wall",
+                 **kwargs: Any) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if kwargs.get("render_mode"):
@@ -125,8 +130,19 @@ class ArmResidualVectorEnv(VectorEnv):
         self.num_envs = n = int(num_envs)
         #: keep each row's physics-rate trace of its current episode (:meth:`physics_rollout`)
         self.record = bool(kwargs.pop("record", False))
-        self.envs = [ArmResidualEnv(task=task, **kwargs) for _ in range(n)]
+        tasks = [task] if isinstance(task, str) else list(task)
+        if not tasks:
+            raise ValueError("task must name a task or be a non-empty sequence of tasks")
+        #: each sub-environment's task
+        self.tasks = tuple(tasks[i % len(tasks)] for i in range(n))
+        self.envs = [ArmResidualEnv(task=t, **kwargs) for t in self.tasks]
         first = self.envs[0]
+        for env in self.envs[1:]:
+            if (env.episode_steps, env.n_inner, env.inner.dt_physics) != (
+                    first.episode_steps, first.n_inner, first.inner.dt_physics):
+                raise NotBatchable(f"tasks {first.task!r} and {env.task!r} have different "
+                                   f"episode lengths or time steps; one batch cannot step "
+                                   f"them")
         reason = batchable(first.inner)
         if reason is not None:
             raise NotBatchable(f"the vectorised residual env cannot batch these environments: "

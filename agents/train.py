@@ -31,6 +31,8 @@ from affenv.validation import check_range
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ENV_ID = "affenv/ArmWallResidual-v0"
+#: the residual env of each task a run may train on (``run.tasks``; default the wall's)
+TASK_ENV_IDS = {"wall": ENV_ID, "human": "affenv/ArmHumanResidual-v0"}
 #: environment kwargs of a run without a base: the agent's action is the whole command,
 #: up to +-100 N per axis
 NO_BASE_KWARGS = {"base": None, "residual": "force", "residual_scale": 1.0}
@@ -124,21 +126,28 @@ def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
                             tensorboard_log=tensorboard_log, **kwargs)
 
 
-def training_env(kwargs: dict[str, Any], n_envs: int, seed: int) -> Any:
+def training_env(kwargs: dict[str, Any], n_envs: int, seed: int,
+                 tasks: tuple[str, ...] = ("wall",)) -> Any:
     """The SB3 ``VecEnv`` an agent trains on: ``make_vec_env`` of the single residual env
     for one env (as every shipped run), else the vectorised residual env
     (:mod:`agents.residual_vector`: one batched world and base for all ``n_envs``) through
     :class:`agents.sb3_vec.GymnasiumVecEnv`; env ``i`` is reset with seed ``seed + i``
-    either way (and the two give the same transitions, tested)."""
-    if n_envs == 1:
-        from stable_baselines3.common.env_util import make_vec_env
-
-        return make_vec_env(ENV_ID, n_envs=1, seed=seed, env_kwargs=kwargs)
+    either way (and the two give the same transitions, tested). Several ``tasks`` make a
+    mixture: env ``i`` trains on ``tasks[i % len(tasks)]``."""
     import gymnasium as gym
 
     from agents.sb3_vec import GymnasiumVecEnv
 
-    env = GymnasiumVecEnv(gym.make_vec(ENV_ID, num_envs=n_envs, **kwargs))
+    if len(tasks) > 1:
+        from agents.residual_vector import ArmResidualVectorEnv
+
+        env = GymnasiumVecEnv(ArmResidualVectorEnv(n_envs, task=tasks, **kwargs))
+    elif n_envs == 1:
+        from stable_baselines3.common.env_util import make_vec_env
+
+        return make_vec_env(TASK_ENV_IDS[tasks[0]], n_envs=1, seed=seed, env_kwargs=kwargs)
+    else:
+        env = GymnasiumVecEnv(gym.make_vec(TASK_ENV_IDS[tasks[0]], num_envs=n_envs, **kwargs))
     env.seed(seed)
     return env
 
@@ -188,9 +197,10 @@ def _cpu_seconds() -> tuple[float, float]:
 
 
 def _run_settings(hp: dict[str, Any], total_timesteps: int | None, seed: int,
-                  n_test: int | None) -> tuple[dict[str, Any], int, int]:
-    """The run section of ``hp`` with ``total_timesteps`` applied, the number of envs and of
-    validation seeds, each checked (a ``ValueError`` naming the setting)."""
+                  n_test: int | None) -> tuple[dict[str, Any], int, int, tuple[str, ...]]:
+    """The run section of ``hp`` with ``total_timesteps`` applied, the number of envs, of
+    validation seeds (per task) and the tasks trained on, each checked (a ``ValueError``
+    naming the setting)."""
     from agents.evaluation import TEST_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
 
     run_cfg = dict(hp.get("run", {}))
@@ -208,7 +218,15 @@ def _run_settings(hp: dict[str, Any], total_timesteps: int | None, seed: int,
     n_val = check_range("n_eval_episodes", run_cfg.get("n_eval_episodes", 10), 1,
                         len(VALIDATION_SEEDS), integer=True,
                         why=" (validation seeds for model selection)")
-    return run_cfg, n_envs, n_val
+    tasks = run_cfg.get("tasks", ["wall"])
+    tasks = (tasks,) if isinstance(tasks, str) else tuple(tasks)
+    if not tasks or any(t not in TASK_ENV_IDS for t in tasks) or len(set(tasks)) < len(tasks):
+        raise ValueError(f"run.tasks must be distinct tasks of {sorted(TASK_ENV_IDS)}, got "
+                         f"{run_cfg.get('tasks')!r}")
+    if len(tasks) > 1 and n_envs < len(tasks):
+        raise ValueError(f"run.tasks {list(tasks)}: a mixture needs n_envs >= {len(tasks)} "
+                         f"(env i trains on task i mod {len(tasks)}), got n_envs={n_envs}")
+    return run_cfg, n_envs, n_val, tasks
 
 
 def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
@@ -231,21 +249,22 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if algo not in ("sac", "td3", "ppo"):
         raise ValueError(f"algo must be sac, td3 or ppo, got {algo!r}")
     hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
-    run_cfg, n_envs, n_val = _run_settings(hp, total_timesteps, seed, n_test)
+    run_cfg, n_envs, n_val, tasks = _run_settings(hp, total_timesteps, seed, n_test)
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
     check_env_kwargs(kwargs)
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
     run_dir = prepare_run_dir(Path(out) / name, overwrite)
 
-    train_env = training_env(kwargs, n_envs, seed)
+    train_env = training_env(kwargs, n_envs, seed, tasks)
     val_seeds = VALIDATION_SEEDS[:n_val]
-    eval_env = gym.make(ENV_ID, **kwargs)
+    eval_envs = [gym.make(TASK_ENV_IDS[task], **kwargs) for task in tasks]
     model = make_model(algo, train_env, hp, seed,
                        tensorboard_log=str(run_dir / "tb") if tensorboard else None,
                        verbose=verbose)
-    callbacks = _callbacks(run_cfg, n_envs, eval_env, val_seeds, run_dir)
+    callbacks = _callbacks(run_cfg, n_envs, eval_envs, val_seeds, run_dir)
     config = {
-        "algo": algo, "seed": seed, "env_id": ENV_ID, "env_kwargs": kwargs,
+        "algo": algo, "seed": seed, "env_id": TASK_ENV_IDS[tasks[0]], "tasks": list(tasks),
+        "env_kwargs": kwargs,
         "no_base": no_base, "hyperparams": hp, "run": run_cfg,
         "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
                            f"{seed}..{seed + n_envs - 1} then continuing streams",
@@ -263,7 +282,8 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     train_cpu, validation_cpu = np.subtract(_cpu_seconds(), cpu_start).tolist()
     model.save(run_dir / "model.zip")
     train_env.close()
-    eval_env.close()
+    for env in eval_envs:
+        env.close()
 
     report: dict[str, Any] = {
         "name": name, "algo": algo, "seed": seed, "no_base": no_base,
@@ -274,23 +294,28 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "training_safety": callbacks.callbacks[-1].summary(),  # TrainingSafetyCallback
     }
     if final_eval:
-        report.update(held_out_report(kwargs, model, TEST_SEEDS[: n_test or len(TEST_SEEDS)],
-                                      progress_bar))
+        test_seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
+        if len(tasks) == 1:
+            report.update(held_out_report(kwargs, model, test_seeds, progress_bar,
+                                          TASK_ENV_IDS[tasks[0]]))
+        else:
+            report["tasks"] = {task: held_out_report(kwargs, model, test_seeds, progress_bar,
+                                                     TASK_ENV_IDS[task]) for task in tasks}
     (run_dir / "report.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     return report
 
 
-def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_env: Any, val_seeds: Any,
+def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_envs: list[Any], val_seeds: Any,
                run_dir: Path) -> Any:
-    """Model selection on the validation seeds, periodic checkpoints and the training
-    episodes' safety log (last)."""
+    """Model selection on the validation seeds of each task's env, periodic checkpoints and
+    the training episodes' safety log (last)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     from agents.callbacks import TrainingSafetyCallback, ValidationCostCallback
 
     eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
     return CallbackList([
-        ValidationCostCallback(eval_env, val_seeds, eval_freq=eval_freq,
+        ValidationCostCallback(eval_envs, val_seeds, eval_freq=eval_freq,
                                log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
                                asynchronous=bool(run_cfg.get("async_validation", True))),
         CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
@@ -300,19 +325,21 @@ def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_env: Any, val_seeds: A
 
 
 def held_out_report(kwargs: dict[str, Any], model: Any, seeds: Any,
-                    progress_bar: bool = False) -> dict[str, Any]:
+                    progress_bar: bool = False, env_id: str = ENV_ID) -> dict[str, Any]:
     """The trained model against the base alone on held-out test ``seeds`` and on the
-    nominal case (the ``report.json`` entries of a run)."""
+    nominal case of the residual env ``env_id`` (the ``report.json`` entries of a run)."""
     from agents.compare import base_reference
     from agents.evaluation import evaluate_on_seeds, paired_comparison
 
     t0 = time.perf_counter()
-    agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent")
+    run = dict(env_id=env_id)
+    agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent", **run)
     base_kwargs, zero = base_reference(kwargs)
-    base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base")
+    base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base", **run)
     nominal = {
-        "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal")["per_seed"][0],
-        "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal")["per_seed"][0],
+        "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal", **run)["per_seed"][0],
+        "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal",
+                                  **run)["per_seed"][0],
     }
     return {"test_seeds": list(seeds), "agent": agent, "base": base, "nominal": nominal,
             "paired_cost": paired_comparison(agent["per_seed"], base["per_seed"]),
@@ -393,11 +420,13 @@ def summary_line(report: dict[str, Any]) -> str:
     cost against the base."""
     line = (f"{report['name']}: {report['total_timesteps']} steps in "
             f"{report['train_seconds']:.0f} s ({report['agent_steps_per_second']:.0f} steps/s)")
-    if "paired_cost" in report:
-        pc = report["paired_cost"]
-        line += (f"; test cost agent {report['agent']['summary']['cost']:.3f} vs base "
-                 f"{report['base']['summary']['cost']:.3f}, paired diff {pc['mean_diff']:+.3f} "
-                 f"± {pc['ci95']:.3f}, win rate {pc['win_rate']:.2f}")
+    for task, part in report.get("tasks", {"": report}).items():
+        if "paired_cost" in part:
+            pc = part["paired_cost"]
+            line += (f"; {task + ' ' if task else ''}test cost agent "
+                     f"{part['agent']['summary']['cost']:.3f} vs base "
+                     f"{part['base']['summary']['cost']:.3f}, paired diff "
+                     f"{pc['mean_diff']:+.3f} ± {pc['ci95']:.3f}, win rate {pc['win_rate']:.2f}")
     return line
 
 

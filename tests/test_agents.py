@@ -556,6 +556,36 @@ def test_hyperparameter_files_build_every_algorithm():
 
 
 @pytest.mark.slow  # a short training run; no mutation is killed only here
+def test_train_on_a_mixture_of_tasks_validates_and_tests_on_each(tmp_path):
+    """``run.tasks: [wall, human]``: the training envs alternate the tasks in one vectorised
+    residual env, validation scores every seed on each task and keeps the model with the
+    least geometric mean over the tasks of their mean cost, and the report tests each."""
+    from agents.train import load_hyperparams, train
+
+    hp = load_hyperparams("ppo")
+    hp["run"].update(eval_freq=40, n_eval_episodes=2, checkpoint_freq=1000, n_envs=2,
+                     tasks=["wall", "human"], async_validation=False)
+    hp["algorithm"].update(n_steps=20, batch_size=20, n_epochs=1)
+    report = train("ppo", out=tmp_path, name="mix", hyperparams=hp, total_timesteps=80,
+                   env_kwargs={"duration": 0.4}, progress_bar=False, n_test=1)
+    assert sorted(report["tasks"]) == ["human", "wall"]
+    for part in report["tasks"].values():
+        assert part["paired_cost"]["n"] == 1
+    config = json.loads((tmp_path / "mix" / "config.json").read_text())
+    assert config["tasks"] == ["wall", "human"]
+    assert config["env_config"]["task"] == "wall"
+    evals = np.load(tmp_path / "mix" / "eval" / "evaluations.npz")
+    assert evals["tasks"].tolist() == ["wall", "human"]
+    assert evals["results"].shape == (3, 4)  # the start, 40 and 80 steps; 2 tasks x 2 seeds
+    wall, human = -evals["results"][0, :2], -evals["results"][0, 2:]
+    assert not np.array_equal(wall, human)  # each task's own episodes
+    for bad, match in ((["wall", "wall"], "distinct"), (["sea"], "distinct"),
+                       (["wall", "human"], "n_envs >= 2")):
+        hp["run"].update(tasks=bad, n_envs=1)
+        with pytest.raises(ValueError, match=match):
+            train("ppo", out=tmp_path, name="bad", hyperparams=hp, total_timesteps=80)
+
+
 def test_train_writes_run_folder(tmp_path):
     from agents.train import load_hyperparams, main
 

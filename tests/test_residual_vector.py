@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import affenv  # noqa: F401
+from agents.residual_env import ArmResidualEnv
 from agents.residual_vector import ArmResidualVectorEnv
 from baselines.afftcfic import AFFTCFICConfig
 
@@ -27,11 +28,15 @@ def _equal_info(a: dict, b: dict) -> None:
             np.testing.assert_array_equal(va[rows], vb[rows], err_msg=key)
 
 
-def _compare(env_id: str, kwargs: dict, steps: int, scale: float = 1.0) -> tuple[int, int]:
-    """Random actions on both; every output bit for bit; (resets, failures) seen."""
+def _compare(env_id: str, kwargs: dict, steps: int, scale: float = 1.0,
+             envs: tuple | None = None) -> tuple[int, int]:
+    """Random actions on both (or on the pair ``envs``, native and sync); every output bit
+    for bit; (resets, failures) seen."""
     n = 3
-    native = gym.make_vec(env_id, num_envs=n, **kwargs)
-    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
+    if envs is None:
+        envs = (gym.make_vec(env_id, num_envs=n, **kwargs),
+                gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs))
+    native, sync = envs
     assert isinstance(native.unwrapped, ArmResidualVectorEnv)
     a, b = native.reset(seed=7), sync.reset(seed=7)
     np.testing.assert_array_equal(a[0], b[0])
@@ -66,6 +71,21 @@ def test_vectorised_residual_env_equals_sync(env_id, kwargs):
     autoresets (0.2 s episodes: 10 agent steps)."""
     resets, _ = _compare(env_id, dict(kwargs, duration=0.2), steps=25)
     assert resets >= 3
+
+
+def test_a_mixture_of_tasks_in_one_batch_equals_each_tasks_single_env():
+    """``task=("wall", "human")``: the sub-environments alternate the tasks (wall, human,
+    wall), one batched world and one batched AFFTCFIC step both, and each row returns its
+    own task's single env's numbers through autoresets."""
+    kwargs = {"residual": "impedance", "scenario": "train", "duration": 0.2}
+    native = ArmResidualVectorEnv(3, task=("wall", "human"), **kwargs)
+    assert native.tasks == ("wall", "human", "wall")
+    sync = gym.vector.SyncVectorEnv(
+        [lambda t=t: ArmResidualEnv(task=t, **kwargs) for t in native.tasks])
+    resets, _ = _compare("", {}, steps=25, envs=(native, sync))
+    assert resets >= 3
+    with pytest.raises(ValueError, match="non-empty"):
+        ArmResidualVectorEnv(2, task=())
 
 
 def test_vectorised_residual_env_failures_equal_sync():
