@@ -17,8 +17,10 @@ Conventions, stated once:
   ``b`` blows up, so it reads the typical seed of a heavy-tailed cost; it supplements the
   paired difference and never replaces it.
 - **CVaR**: the mean of the worst ``fraction`` of values (largest costs).
-- **Interquartile mean** across training runs, with a percentile-bootstrap interval
-  (rliable's convention).
+- **Interquartile mean** (:func:`iqm`), its **stratified bootstrap** interval and the
+  **probability of improvement**: rliable's definitions (Agarwal et al. 2021), written
+  out with numpy and scipy so that the core install needs neither rliable nor its arch and
+  pandas; a test checks them against rliable where it is installed.
 """
 
 from __future__ import annotations
@@ -114,15 +116,67 @@ def cvar(values: Any, fraction: float = 0.1) -> float:
     return float(np.mean(v[:k]))
 
 
-def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
-    """Interquartile mean (the mean of the middle 50 %, ``scipy.stats.trim_mean(v, 0.25)``)
-    and a 95 % percentile-bootstrap interval over runs (rliable's convention for results
-    across training seeds)."""
-    from scipy import stats
+def iqm(scores: Any) -> float:
+    """The interquartile mean of every value of ``scores`` (any shape): the mean of the
+    middle 50 %, the ``int(n / 4)`` smallest and largest of the ``n`` values cut
+    (``scipy.stats.trim_mean(scores, 0.25, axis=None)``, rliable's ``aggregate_iqm``;
+    written out because scipy's argument handling costs 1 ms a call, 50x the arithmetic,
+    and a bootstrap calls it thousands of times)."""
+    v = np.asarray(scores, dtype=float).ravel()
+    if v.size == 0:
+        return math.nan
+    low = int(0.25 * v.size)
+    high = v.size - low
+    return float(np.mean(np.partition(v, (low, high - 1))[low:high]))
 
+
+def stratified_bootstrap(scores: Any, statistic: Any = iqm, reps: int = 2000,
+                         seed: int = 0) -> tuple[float, float]:
+    """The 95 % percentile-bootstrap interval of ``statistic(scores)``, ``scores`` a
+    ``(runs, strata)`` matrix whose columns are resampled independently (each stratum keeps
+    its number of runs, so each weighs the same in every resample): rliable's
+    ``get_interval_estimates`` with its stratified bootstrap, written out (equal to it,
+    tested where rliable is installed). The draws come from ``numpy.random.RandomState
+    (seed)`` (the legacy generator rliable draws from), a ``(runs, strata)`` matrix of row
+    indices per resample."""
+    scores = np.asarray(scores, dtype=float)
+    if scores.ndim != 2 or 0 in scores.shape:
+        raise ValueError(f"scores must be a non-empty (runs, strata) matrix, got shape "
+                         f"{scores.shape}")
+    reps = int(reps)
+    if reps < 1:
+        raise ValueError(f"reps must be >= 1 (bootstrap resamples), got {reps}")
+    runs, strata = scores.shape
+    generator = np.random.RandomState(seed)  # noqa: NPY002  (rliable's generator, kept)
+    columns = np.arange(strata)[None, :]
+    values = [statistic(scores[generator.choice(runs, (runs, strata), replace=True),
+                               columns]) for _ in range(reps)]
+    alpha = (1.0 - CONFIDENCE) / 2
+    low, high = np.percentile(values, [100 * alpha, 100 * (1.0 - alpha)])
+    return float(low), float(high)
+
+
+def probability_of_improvement(a: Any, b: Any) -> float:
+    """``P(A < B)`` for costs ``a`` and ``b`` (lower is better) over all pairs of their
+    values, ties counting half (the Mann-Whitney U statistic over ``len(a) * len(b)``;
+    rliable's probability of improvement of one task, equal values giving 0.5)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size == 0 or b.size == 0:
+        raise ValueError("probability_of_improvement needs at least one value of each")
+    if np.array_equal(a, b):
+        return 0.5
+    less = np.sum(a[:, None] < b[None, :])
+    ties = np.sum(a[:, None] == b[None, :])
+    return float((less + 0.5 * ties) / (a.size * b.size))
+
+
+def interquartile_mean(values: Any, n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
+    """:func:`iqm` of ``values`` across training runs and a 95 % percentile-bootstrap
+    interval over runs (rliable's convention for results across training seeds; the
+    resamples drawn by ``numpy.random.default_rng(seed)``, as the residual studies'
+    shipped numbers were)."""
     v = np.asarray(values, dtype=float)
-    iqm = float(stats.trim_mean(v, 0.25))
     rng = np.random.default_rng(seed)
-    boot = [stats.trim_mean(rng.choice(v, v.size), 0.25) for _ in range(n_boot)]
+    boot = [iqm(rng.choice(v, v.size)) for _ in range(n_boot)]
     lo, hi = np.percentile(boot, [2.5, 97.5])
-    return {"iqm": iqm, "ci_low": float(lo), "ci_high": float(hi), "n": int(v.size)}
+    return {"iqm": iqm(v), "ci_low": float(lo), "ci_high": float(hi), "n": int(v.size)}

@@ -58,10 +58,13 @@ class ValidationCostCallback(BaseCallback):
     *evaluation cost* (``info["cost"]``, what the docs report) and keep the best model.
 
     ``env`` may be several envs (one per task of a mixture, the same episode length): each
-    is scored on every seed, and the model kept is the one with the least geometric mean
-    over the envs of their mean episode cost, so that each task counts by its relative
-    improvement, not by its scale (the wall's costs are ten times the human's); with one
-    env that is its mean episode cost.
+    is scored on every seed. ``selection`` says which model is kept: ``"mean"`` the least
+    mean episode cost over every episode (as every shipped run); ``"geometric"`` the least
+    geometric mean over every episode of the cost per agent step plus protocol v2's
+    resolution floor (v2's episode cost when the env has v2's start-up window), the
+    statistic the benchmark judges by: the mean is ruled by a few heavy-tailed episodes and,
+    in a mixture, by the task of the larger costs (the wall's are ten times the human's),
+    where the geometric mean counts each episode by its relative change.
 
     Writes ``<log_path>/evaluations.npz`` in :class:`EvalCallback`'s layout (``timesteps``;
     ``results`` = minus each episode's summed cost, env by env, so ``-results / agent
@@ -80,8 +83,11 @@ class ValidationCostCallback(BaseCallback):
 
     def __init__(self, env: gym.Env | Sequence[gym.Env], seeds: Any, eval_freq: int,
                  log_path: str | Path, best_model_save_path: str | Path, verbose: int = 0,
-                 asynchronous: bool = False) -> None:
+                 asynchronous: bool = False, selection: str = "mean") -> None:
         super().__init__(verbose)
+        if selection not in ("mean", "geometric"):
+            raise ValueError(f"selection must be 'mean' or 'geometric', got {selection!r}")
+        self.selection = selection
         self.envs = [env] if isinstance(env, gym.Env) else list(env)
         if not self.envs:
             raise ValueError("ValidationCostCallback needs at least one env")
@@ -137,9 +143,14 @@ class ValidationCostCallback(BaseCallback):
                  results=np.array(self.results),
                  ep_lengths=np.full((len(self.timesteps), len(costs)), steps),
                  tasks=np.array([str(getattr(e.unwrapped, "task", "")) for e in self.envs]))
-        means = np.mean(np.reshape(costs, (len(self.envs), -1)), axis=1)
-        mean = float(means[0]) if len(means) == 1 else float(np.exp(np.mean(np.log(means))))
-        self.logger.record("eval/validation_cost", mean / steps)
+        if self.selection == "mean":
+            mean = float(np.mean(costs))
+            self.logger.record("eval/validation_cost", mean / steps)
+        else:
+            from affenv.benchmark.protocol import V2
+
+            mean = float(np.exp(np.mean(np.log(np.asarray(costs) / steps + V2.cost_floor))))
+            self.logger.record("eval/validation_geometric_cost", mean)
         if mean < self.best_cost:
             self.best_cost = mean
             self.best_path.mkdir(parents=True, exist_ok=True)

@@ -103,7 +103,7 @@ def learning_curve_table(curves: dict[str, tuple[np.ndarray, np.ndarray]]) -> st
 def base_reference(env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     """``(env kwargs, policy)`` of the base alone in the env of ``env_kwargs``
     (``base_only=True``; the zero action of that env's action space)."""
-    from agents.algorithms import ZeroPolicy
+    from agents.policies import ZeroPolicy
 
     kwargs = base_kwargs_of(env_kwargs)
     return kwargs, ZeroPolicy(2 if kwargs.get("residual", "force") == "force" else 6)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from agents.action_spaces import ImpedanceCorrection
-from agents.algorithms import ZeroPolicy
+from agents.policies import ZeroPolicy
 
 GAINS_FILE = Path(__file__).resolve().parent / "pretrained" / "constant_gains.json"
 #: the gains retuned under protocol v2's start and actuation (``ConstantGains-v2``)

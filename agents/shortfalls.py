@@ -16,8 +16,8 @@ import argparse
 import gymnasium as gym
 
 from affenv.metrics import trace_step_costs
-from agents.algorithms import ZeroPolicy
 from agents.evaluation import run_scored_episode
+from agents.policies import ZeroPolicy
 
 FACTORS: tuple[tuple[str, dict], ...] = (
     ("nominal (paper)", {}),

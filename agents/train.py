@@ -226,6 +226,10 @@ def _run_settings(hp: dict[str, Any], total_timesteps: int | None, seed: int,
     if len(tasks) > 1 and n_envs < len(tasks):
         raise ValueError(f"run.tasks {list(tasks)}: a mixture needs n_envs >= {len(tasks)} "
                          f"(env i trains on task i mod {len(tasks)}), got n_envs={n_envs}")
+    if run_cfg.get("selection", "mean") not in ("mean", "geometric"):
+        raise ValueError(f"run.selection must be 'mean' or 'geometric' (the validation "
+                         f"statistic that picks the best model), got "
+                         f"{run_cfg['selection']!r}")
     return run_cfg, n_envs, n_val, tasks
 
 
@@ -317,7 +321,8 @@ def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_envs: list[Any], val_s
     return CallbackList([
         ValidationCostCallback(eval_envs, val_seeds, eval_freq=eval_freq,
                                log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
-                               asynchronous=bool(run_cfg.get("async_validation", True))),
+                               asynchronous=bool(run_cfg.get("async_validation", True)),
+                               selection=str(run_cfg.get("selection", "mean"))),
         CheckpointCallback(max(int(run_cfg.get("checkpoint_freq", 20_000)) // n_envs, 1),
                            str(run_dir / "checkpoints"), name_prefix="model"),
         TrainingSafetyCallback(run_dir / "training_episodes.csv"),

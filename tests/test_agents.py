@@ -13,14 +13,7 @@ from gymnasium.utils import seeding
 
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
-from agents.algorithms import (
-    ConstantPolicy,
-    ResidualPPO,
-    ResidualSAC,
-    ResidualTD3,
-    ZeroInitSACPolicy,
-    ZeroPolicy,
-)
+from agents.algorithms import ResidualPPO, ResidualSAC, ResidualTD3, ZeroInitSACPolicy
 from agents.evaluation import (
     TEST_SEEDS,
     TRAIN_SEED_LIMIT,
@@ -31,6 +24,7 @@ from agents.evaluation import (
     rollout_cost,
     run_scored_episode,
 )
+from agents.policies import ConstantPolicy, ZeroPolicy
 from agents.residual_env import ArmResidualEnv, ImpedanceCorrection
 from baselines import CONTROLLERS
 
@@ -558,13 +552,13 @@ def test_hyperparameter_files_build_every_algorithm():
 @pytest.mark.slow  # a short training run; no mutation is killed only here
 def test_train_on_a_mixture_of_tasks_validates_and_tests_on_each(tmp_path):
     """``run.tasks: [wall, human]``: the training envs alternate the tasks in one vectorised
-    residual env, validation scores every seed on each task and keeps the model with the
-    least geometric mean over the tasks of their mean cost, and the report tests each."""
+    residual env, validation scores every seed on each task (the best model by the
+    geometric mean cost, ``run.selection``), and the report tests each."""
     from agents.train import load_hyperparams, train
 
     hp = load_hyperparams("ppo")
     hp["run"].update(eval_freq=40, n_eval_episodes=2, checkpoint_freq=1000, n_envs=2,
-                     tasks=["wall", "human"], async_validation=False)
+                     tasks=["wall", "human"], async_validation=False, selection="geometric")
     hp["algorithm"].update(n_steps=20, batch_size=20, n_epochs=1)
     report = train("ppo", out=tmp_path, name="mix", hyperparams=hp, total_timesteps=80,
                    env_kwargs={"duration": 0.4}, progress_bar=False, n_test=1)
@@ -579,11 +573,14 @@ def test_train_on_a_mixture_of_tasks_validates_and_tests_on_each(tmp_path):
     assert evals["results"].shape == (3, 4)  # the start, 40 and 80 steps; 2 tasks x 2 seeds
     wall, human = -evals["results"][0, :2], -evals["results"][0, 2:]
     assert not np.array_equal(wall, human)  # each task's own episodes
-    for bad, match in ((["wall", "wall"], "distinct"), (["sea"], "distinct"),
-                       (["wall", "human"], "n_envs >= 2")):
-        hp["run"].update(tasks=bad, n_envs=1)
+    assert (tmp_path / "mix" / "best" / "best_model.zip").exists()
+    for bad, match in ((dict(tasks=["wall", "wall"]), "distinct"),
+                       (dict(tasks=["sea"]), "distinct"),
+                       (dict(tasks=["wall", "human"], n_envs=1), "n_envs >= 2"),
+                       (dict(selection="median"), "run.selection must be")):
         with pytest.raises(ValueError, match=match):
-            train("ppo", out=tmp_path, name="bad", hyperparams=hp, total_timesteps=80)
+            train("ppo", out=tmp_path, name="bad", total_timesteps=80,
+                  hyperparams={**hp, "run": {**hp["run"], **bad}})
 
 
 def test_train_writes_run_folder(tmp_path):

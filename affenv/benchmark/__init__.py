@@ -8,12 +8,12 @@
 - :mod:`affenv.benchmark.scoring`: one episode runner for every method, as jobs of
   :mod:`affenv.execution`, and ``scores.json``;
 - :mod:`affenv.benchmark.scorecard`: geometric-mean cost ratios, win rates, probability of
-  improvement and the headline score (rliable), the scorecard and its figures;
+  improvement and the headline score (rliable's statistics, from :mod:`affenv.statistics`),
+  the scorecard and its figures;
 - :mod:`affenv.benchmark.cli`: ``affenv-eval --protocol v1``.
 
 Nothing here imports a controller or an agent: methods reach the scorer only through the
-registry. rliable and matplotlib are imported only by the statistics and figures that use
-them.
+registry. matplotlib is imported only by the figures.
 """
 
 from affenv.benchmark.methods import Method, register, resolve

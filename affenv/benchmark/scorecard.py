@@ -3,7 +3,7 @@
 Per task and preset, every method against a reference on the same seeds
 (:func:`compare`): the **geometric-mean cost ratio** (the mean of the paired log ratios
 mapped back, with its 95 % Student-t interval; below 1 favours the method), the win rate
-(ties count half), the failures and rliable's **probability of improvement** (the share of
+(ties count half), the failures and the **probability of improvement** (the share of
 (method seed, reference seed) pairs where the method costs less, ties counting half).
 
 **The headline** (:func:`headline`): per episode, the normalised score
@@ -11,7 +11,7 @@ mapped back, with its 95 % Student-t interval; below 1 favours the method), the 
 cost on that seed, 100 = an improvement as large as the top reference's typical one in that
 task and preset; the top is the protocol's, :func:`headline_references`: v2's
 ``Oracle-true-plant``, v1's ``Oracle``); the method's headline is the interquartile mean
-of these scores over every task, preset and seed, with rliable's stratified bootstrap
+of these scores over every task, preset and seed, with a stratified bootstrap (rliable's)
 interval (strata: task x preset, each weighted equally; the deterministic ``nominal``
 episode stands for its stratum).
 Why it is robust to the heavy tail: a seed where a cost blows up by 50x moves its log ratio
@@ -30,7 +30,14 @@ import numpy as np
 
 from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, Protocol, get_protocol
 from affenv.reporting import format_number as num
-from affenv.statistics import mean_ci, paired_difference, paired_ratio
+from affenv.statistics import (
+    iqm,
+    mean_ci,
+    paired_difference,
+    paired_ratio,
+    probability_of_improvement,
+    stratified_bootstrap,
+)
 
 #: the reference every method is compared with (every protocol's ``base``)
 BASE = "AFFTCFIC"
@@ -60,15 +67,6 @@ def _paired(costs: dict[str, dict[int, float]], a: str, b: str
             ) -> tuple[np.ndarray, np.ndarray]:
     seeds = sorted(set(costs[a]) & set(costs[b]))
     return (np.array([costs[a][s] for s in seeds]), np.array([costs[b][s] for s in seeds]))
-
-
-def probability_of_improvement(a: np.ndarray, b: np.ndarray) -> float:
-    """rliable's probability of improvement of cost ``a`` over cost ``b``: ``P(A < B)``
-    (ties count half), over all pairs of their seeds."""
-    from rliable import metrics
-
-    # rliable scores are better when higher: negate the costs; (runs, tasks) = (n, 1)
-    return float(metrics.probability_of_improvement(-a[:, None], -b[:, None]))
 
 
 def compare(records: list[EpisodeRecord], reference: str) -> dict[tuple[str, str], Any]:
@@ -125,27 +123,16 @@ def normalised_scores(records: list[EpisodeRecord]) -> tuple[dict[str, np.ndarra
 def headline(records: list[EpisodeRecord], reps: int = BOOTSTRAP_REPS, seed: int = 0
              ) -> dict[str, dict[str, float]]:
     """Per method: the IQM of the normalised scores and its 95 % stratified-bootstrap
-    interval (rliable), ``{"iqm", "low", "high"}``; methods missing an episode of a kept
-    stratum get NaN."""
-    from rliable import library, metrics
-
+    interval (:func:`affenv.statistics.stratified_bootstrap`), ``{"iqm", "low", "high"}``;
+    methods missing an episode of a kept stratum get NaN."""
     scores, _ = normalised_scores(records)
-    complete = {m: s for m, s in scores.items() if np.all(np.isfinite(s))}
     out = {m: {"iqm": math.nan, "low": math.nan, "high": math.nan} for m in scores}
-    if complete:
-        # rliable's stratified bootstrap draws its indices from numpy's global generator
-        # (its random_state reaches arch only): seed it per method, so that a method's
-        # interval depends on its own scores alone, and restore it afterwards
-        saved = np.random.get_state()  # noqa: NPY002  (rliable uses the legacy generator)
-        try:
-            for m, matrix in complete.items():
-                np.random.seed(seed)  # noqa: NPY002
-                point, interval = library.get_interval_estimates(
-                    {m: matrix}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps)
-                out[m] = {"iqm": float(point[m][0]), "low": float(interval[m][0, 0]),
-                          "high": float(interval[m][1, 0])}
-        finally:
-            np.random.set_state(saved)  # noqa: NPY002
+    for m, matrix in scores.items():
+        if np.all(np.isfinite(matrix)):
+            # each method's own draws from the same seed: its interval depends on its
+            # scores alone
+            low, high = stratified_bootstrap(matrix, iqm, reps=reps, seed=seed)
+            out[m] = {"iqm": iqm(matrix), "low": low, "high": high}
     return out
 
 

@@ -1,14 +1,15 @@
 # Round 3 (issue 35), step 3: the pilot's PPO (ppo_round3.yaml) trained on a mixture of both
 # tasks: the 16 envs alternate the wall's and the human's `train` preset in one vectorised
 # residual env (run.tasks), and model selection scores 50 validation seeds (20000-20049) of
-# each task, keeping the least geometric mean over the tasks of their mean cost
-# (agents.callbacks.ValidationCostCallback). Everything else is the pilot's.
+# each task, keeping the least geometric mean cost over those 100 episodes (selection:
+# geometric, agents.callbacks.ValidationCostCallback). Everything else is the pilot's.
 run:
   total_timesteps: 1000000
   n_envs: 16
   eval_freq: 200000          # 100 validation episodes a time: every 200,000 steps
   n_eval_episodes: 50        # per task
   tasks: [wall, human]
+  selection: geometric       # the statistic the benchmark judges by
   checkpoint_freq: 200000
 env:
   residual: impedance
