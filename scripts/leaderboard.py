@@ -1,5 +1,5 @@
 """Make the leaderboard: the full protocol for the shipped methods, docs/leaderboard.md and
-the records that ship with the package (``affenv/benchmark/data/leaderboard_v1.json``).
+the records that ship with the package (``affenv/benchmark/data/leaderboard_v1.json.gz``).
 
     python scripts/leaderboard.py                      # every registered method
     python scripts/leaderboard.py --methods PD AFFTCFIC Oracle --workers 2

@@ -2,7 +2,7 @@
 
     python scripts/residual_on_protocol.py
 
-reads ``affenv/benchmark/data/leaderboard_v1.json`` (``scripts/leaderboard.py``: 100
+reads ``affenv/benchmark/data/leaderboard_v1.json.gz`` (``scripts/leaderboard.py``: 100
 held-out seeds per preset, both tasks) and writes the block ``protocol_v1`` of
 docs/residual.md: for every learned method and the constant gains, per task and preset, the
 geometric-mean cost ratio to AFFTCFIC and to the constant gains with their intervals and

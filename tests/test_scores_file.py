@@ -128,6 +128,24 @@ def test_a_diverged_policys_record_is_valid(tmp_path):
     assert math.isnan(records[0].cost_tracking)
 
 
+def test_a_gz_scores_file_holds_the_same_records_in_the_same_bytes(tmp_path):
+    """The shipped leaderboards are gzip-compressed scores files: the same records read
+    back, the same bytes for the same records (no time stamp), a broken file named."""
+    records = _records("AFFTCFIC", BASE_COSTS) + _records("PD", BASE_COSTS * 2)
+    a, b = tmp_path / "a.json.gz", tmp_path / "b.json.gz"
+    write_scores(a, V1, records, complete=False)
+    write_scores(b, V1, records, complete=False)
+    assert a.read_bytes() == b.read_bytes()
+    assert read_scores(a) == ("v1", False, records)
+    (tmp_path / "c.json.gz").write_bytes(b"not gzip")
+    with pytest.raises(ScoresFileError, match="c.json.gz: not JSON"):
+        read_scores(tmp_path / "c.json.gz")
+    from affenv.benchmark.leaderboard import LEADERBOARD_FILES, shipped
+
+    assert all(path.suffix == ".gz" and path.is_file() for path in LEADERBOARD_FILES.values())
+    assert "td3-scratch-seed2" not in {r.method for r in shipped("v2")}  # the duplicate
+
+
 @pytest.fixture
 def shipped_small(tmp_path, monkeypatch):
     ours = (_records("AFFTCFIC", BASE_COSTS) + _records("Oracle", BASE_COSTS / 4)

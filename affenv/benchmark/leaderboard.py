@@ -1,7 +1,7 @@
 """The leaderboard: every shipped method under the full protocol, and yours ranked in.
 
 The records of the committed leaderboard run ship with the package
-(:data:`LEADERBOARD_FILES`, a ``scores.json`` per protocol, made by
+(:data:`LEADERBOARD_FILES`, a gzip-compressed ``scores.json`` per protocol, made by
 ``python scripts/leaderboard.py --protocol ...``). ``affenv-eval --protocol v2 --leaderboard
 my_scores.json`` ranks the methods of a user's ``scores.json`` among them without running
 any of ours again: on the episodes the user's file holds (all of the protocol's for a full
@@ -22,7 +22,7 @@ from affenv.reporting import format_number as num
 
 DATA = Path(__file__).resolve().parent / "data"
 #: the shipped leaderboard records of each protocol
-LEADERBOARD_FILES = {"v1": DATA / "leaderboard_v1.json", "v2": DATA / "leaderboard_v2.json"}
+LEADERBOARD_FILES = {"v1": DATA / "leaderboard_v1.json.gz", "v2": DATA / "leaderboard_v2.json.gz"}
 
 
 def shipped(protocol: str) -> list[EpisodeRecord]:

@@ -1,5 +1,7 @@
 """``scores.json``: the one file format of scored episodes, written and read (and checked).
 
+A path ending in ``.gz`` is the same JSON gzip-compressed (the shipped leaderboards).
+
 Every scores file a command reads (``affenv-eval --leaderboard``, the shipped leaderboard,
 ``scripts/leaderboard.py --import``) passes :func:`check_scores` first: a leaderboard that
 people compare themselves on ranks nothing it has not checked. The rules, each error
@@ -26,6 +28,7 @@ naming the record (its index and its method, task, preset and seed) and the rule
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import json
 import math
 from pathlib import Path
@@ -55,15 +58,23 @@ def write_scores(path: Path, protocol: Protocol, records: list[EpisodeRecord],
 
     payload = {"protocol": protocol.version, "seeds_complete": bool(complete),
                "records": [{k: clean(v) for k, v in r.as_dict().items()} for r in records]}
-    Path(path).write_text(json.dumps(payload, indent=1) + "\n")
+    path = Path(path)
+    if path.suffix == ".gz":
+        # compact and without a time stamp: the same records make the same bytes
+        text = json.dumps(payload, separators=(",", ":")) + "\n"
+        path.write_bytes(gzip.compress(text.encode(), compresslevel=9, mtime=0))
+    else:
+        path.write_text(json.dumps(payload, indent=1) + "\n")
 
 
 def read_scores(path: Path) -> tuple[str, bool, list[EpisodeRecord]]:
     """``(protocol, seeds_complete, records)`` of a ``scores.json`` (null as NaN), after
     :func:`check_scores`; a :class:`ScoresFileError` names what is wrong."""
+    path = Path(path)
     try:
-        data = json.loads(Path(path).read_text())
-    except json.JSONDecodeError as err:
+        data = json.loads(gzip.decompress(path.read_bytes()) if path.suffix == ".gz"
+                          else path.read_text())
+    except (json.JSONDecodeError, gzip.BadGzipFile, UnicodeDecodeError) as err:
         raise ScoresFileError(f"{path}: not JSON ({err})") from None
     return check_scores(data, str(path))
 
