@@ -16,7 +16,8 @@ from affenv.impedance import TargetImpedance
 from affenv.model import ArmParameters
 from affenv.observation import OBSERVATION_FIELDS, Observation, unpack_observation
 
-__version__ = "0.1.0"
+#: the package version (CHANGELOG.md says what bumps it; pyproject.toml reads it from here)
+__version__ = "0.2.0"
 
 # Registered variants: ID -> entry point. Every test over environments is parametrised
 # over ENV_IDS, so a new variant is tested by adding it here.

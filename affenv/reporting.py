@@ -38,6 +38,14 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+def provenance(protocol: str | None = None) -> str:
+    """What made an output, for its first or last line: ``"affenv 0.2.0"``, with the
+    benchmark protocol's version when it scores under one (``"affenv 0.2.0, protocol v2"``)."""
+    from affenv import __version__
+
+    return f"affenv {__version__}" + (f", protocol {protocol}" if protocol else "")
+
+
 def package_versions(packages: tuple[str, ...] = CORE_PACKAGES,
                      with_platform: bool = False) -> dict[str, str]:
     """Python's and each package's installed version ("not installed" if absent)."""

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from affenv import execution as ex
-from affenv.reporting import format_estimate, format_number, jsonable
+from affenv.reporting import format_estimate, format_number, jsonable, provenance
 from affenv.statistics import paired_ratio
 from agents.evaluation import (
     PRESET_NAMES,
@@ -301,9 +301,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ex.SweepError, KeyboardInterrupt) as err:
         return ex.report_stopped("affenv-eval-residual", err, store)
     meta = {"seeds": args.seeds, "presets": args.scenario,
-            "eval_seconds": time.perf_counter() - start}
+            "eval_seconds": time.perf_counter() - start, "made_by": provenance()}
     text = "".join(f"\n### scenario `{preset}`\n\n" + results_table(rows)
-                   for preset, rows in results.items())
+                   for preset, rows in results.items()) + f"\nMade by {provenance()}.\n"
     payload = json.dumps(jsonable({"meta": meta, "results": results}), indent=1) + "\n"
     print(text)
     if args.out is not None:

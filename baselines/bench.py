@@ -50,6 +50,8 @@ from typing import Any
 
 import numpy as np
 
+from affenv.reporting import provenance
+
 CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual",
          "table", "first_call", "batch_world")
 CLOSED_LOOP_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "Oracle")
@@ -754,7 +756,8 @@ def main(argv: list[str] | None = None) -> int:
         steps = args.batched_steps if case == "batched" else args.steps
         results[case] = run_case_in_subprocess(case, steps, args.repeats, args.n_envs,
                                                args.batched_steps)
-    report = {"machine": _machine(), "steps": args.steps, "batched_steps": args.batched_steps,
+    report = {"made_by": provenance(), "machine": _machine(), "steps": args.steps,
+              "batched_steps": args.batched_steps,
               "repeats": args.repeats, "n_envs": args.n_envs,
               "results": results, "summary": summarise(results)}
     print(format_table(results))

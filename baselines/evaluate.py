@@ -40,6 +40,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
     jsonable,
     package_versions,
     parse_seeds,
+    provenance,
     write_marked_block,
 )
 from affenv.rollout import PolicyDiverged, Rollout
@@ -299,7 +300,7 @@ def write_table(results: dict[str, Any], path: Path, title: str) -> str:
               "(negative: better than the reference), win rate the share of seeds where the "
               "controller is lower (ties count half); CVaR10 is the mean of the worst 10 % "
               "of seeds; impacts: times contact begins after at least "
-              f"{1e3 * IMPACT_GAP:g} ms off the wall."]
+              f"{1e3 * IMPACT_GAP:g} ms off the wall.", "", f"Made by {provenance()}."]
     notes = variant_notes(results)
     if notes:
         lines += ["", *notes]

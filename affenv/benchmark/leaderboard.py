@@ -19,6 +19,7 @@ from affenv.benchmark.protocol import EpisodeRecord
 from affenv.benchmark.scorecard import BASE, compare, headline, headline_references
 from affenv.benchmark.scores import read_scores
 from affenv.reporting import format_number as num
+from affenv.reporting import provenance
 
 DATA = Path(__file__).resolve().parent / "data"
 #: the shipped leaderboard records of each protocol
@@ -100,11 +101,12 @@ def table(records: list[EpisodeRecord], highlight: set[str] = frozenset()) -> st
                      f"[{num(h['low'], spec='.1f')}, {num(h['high'], spec='.1f')}] | "
                      + " | ".join(cells) + " |")
     _, top = headline_references(records)
+    protocols = sorted({r.protocol for r in records})
     return "\n".join(lines) + (
         f"\n\nHeadline: interquartile mean of the per-episode normalised score (0 = {BASE}, "
         f"100 = {top}'s typical improvement), stratified bootstrap interval; cells: "
         f"geometric-mean cost ratio to {BASE} on the same seeds [95 % interval], below 1 "
-        f"is better.\n")
+        f"is better. Protocol {', '.join(protocols)}; ranked by {provenance()}.\n")
 
 
 def rank_user_scores(path: Path, protocol: str) -> str:

@@ -30,6 +30,7 @@ import numpy as np
 
 from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, Protocol, get_protocol
 from affenv.reporting import format_number as num
+from affenv.reporting import provenance
 from affenv.statistics import (
     iqm,
     mean_ci,
@@ -154,7 +155,7 @@ def write_scorecard(path: Path, records: list[EpisodeRecord], protocol: str, com
         lines += ["**Not the full protocol**: a subset of its tasks, presets or seeds "
                   f"(`--tasks`, `--presets`, `--seeds`); no number here is a {protocol} "
                   "result.", ""]
-    lines += [f"Command: `{command}`", ""]
+    lines += [f"Command: `{command}` ({provenance(protocol)})", ""]
     try:
         base, top_name = headline_references(records)
         top = headline(records)

@@ -7,8 +7,9 @@ Every scores file a command reads (``affenv-eval --leaderboard``, the shipped le
 people compare themselves on ranks nothing it has not checked. The rules, each error
 naming the record (its index and its method, task, preset and seed) and the rule:
 
-- the file is ``{"protocol", "seeds_complete", "records": [...]}``, its protocol a known
-  version, every record of that protocol;
+- the file is ``{"protocol", "seeds_complete", "records": [...]}`` and may say which
+  ``"affenv_version"`` wrote it (a string), its protocol a known version, every record of
+  that protocol;
 - every record has exactly the fields of :class:`~affenv.benchmark.protocol.EpisodeRecord`
   (``wall_seconds`` may be left out), each of its type (a float field may be ``null``: NaN);
 - its task, preset and seed are among the protocol's (a deterministic preset: its one seed);
@@ -50,13 +51,17 @@ class ScoresFileError(ValueError):
 
 def write_scores(path: Path, protocol: Protocol, records: list[EpisodeRecord],
                  complete: bool) -> None:
-    """``scores.json``: ``{"protocol", "seeds_complete", "records": [...]}`` (NaN as null)."""
+    """``scores.json``: ``{"protocol", "affenv_version", "seeds_complete", "records": [...]}``
+    (NaN as null)."""
     def clean(value: Any) -> Any:
         if isinstance(value, float) and not math.isfinite(value):
             return None
         return value
 
-    payload = {"protocol": protocol.version, "seeds_complete": bool(complete),
+    from affenv import __version__
+
+    payload = {"protocol": protocol.version, "affenv_version": __version__,
+               "seeds_complete": bool(complete),
                "records": [{k: clean(v) for k, v in r.as_dict().items()} for r in records]}
     path = Path(path)
     if path.suffix == ".gz":
@@ -182,9 +187,12 @@ def check_scores(data: Any, source: str = "scores") -> tuple[str, bool, list[Epi
     if not isinstance(data, dict) or "records" not in data or "protocol" not in data:
         raise ScoresFileError(f"{source}: not a scores.json (an object with 'protocol' and "
                               f"'records')")
-    unknown = sorted(set(data) - {"protocol", "seeds_complete", "records"})
+    unknown = sorted(set(data) - {"protocol", "affenv_version", "seeds_complete", "records"})
     if unknown:
         raise ScoresFileError(f"{source}: unknown top-level keys {unknown}")
+    if not isinstance(data.get("affenv_version", ""), str):
+        raise ScoresFileError(f"{source}: 'affenv_version' must be a string (the version that "
+                              f"wrote the file), got {data['affenv_version']!r}")
     try:
         protocol = get_protocol(data["protocol"])
     except (ValueError, TypeError) as err:
