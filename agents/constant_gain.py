@@ -3,7 +3,7 @@
 The same impedance correction that the agents set (``residual="impedance"``,
 :class:`agents.action_spaces.ImpedanceCorrection`), with gains that never change:
 ``K_p``, ``K_d`` and ``f_ff`` per axis, tuned once on training seeds by optuna's TPE
-sampler (seeded) to minimise the mean evaluation cost. ``scripts/tune_constant_gains.py``
+sampler (seeded) to minimise the mean evaluation cost. ``studies/tune_constant_gains.py``
 runs the tuning and writes ``agents/pretrained/constant_gains.json``, which
 :func:`load_constant_gains` reads. It runs as the zero action of an impedance env centred
 on those gains (:func:`constant_gain_env_kwargs`), the same env the recommended agent
@@ -51,7 +51,7 @@ def load_constant_gains(path: str | Path | None = None) -> dict[str, Any]:
     """The tuned gains (``kp``, ``kd``, ``feedforward``) and how they were found."""
     path = Path(path) if path is not None else GAINS_FILE
     if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist: run scripts/tune_constant_gains.py")
+        raise FileNotFoundError(f"{path} does not exist: run studies/tune_constant_gains.py")
     return json.loads(path.read_text())
 
 

@@ -78,7 +78,7 @@ _SPECS = (
             "the paper's R1 = 20, R2 = 0.6 to R1 = 50, R2 = 5, the fix documented in "
             "docs/reproduction.md ('The differentiator gains'): with the paper's gains x_1c "
             "lags alpha through the contact transients and the arm bounces off the wall.")),
-    # The tuned variants: `python scripts/tune_baselines.py` (40 optuna trials each on
+    # The tuned variants: `python studies/tune_baselines.py` (40 optuna trials each on
     # seeds 0-11 of both tasks' train preset under protocol v2; every trial in
     # docs/tuning/baselines_v2*.json), gains rounded to three significant digits.
     ControllerSpec(

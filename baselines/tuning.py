@@ -4,7 +4,7 @@ The objective is what the protocol's statistics judge: the mean log episode cost
 the geometric mean) over ``seeds`` of the ``train`` preset of every task, each seed's
 episodes run side by side in the task's native vector env (the scorer's
 :func:`affenv.benchmark.scoring.score_batch`). Seeds must lie below 10000: the held-out
-protocol seeds start there. ``scripts/tune_baselines.py`` is the command; the tuned gains
+protocol seeds start there. ``studies/tune_baselines.py`` is the command; the tuned gains
 are the variants of :data:`baselines.registry.VARIANTS`, with the run's record in
 ``docs/tuning/baselines_<protocol>.json``.
 """

@@ -901,7 +901,7 @@ def test_every_hyperparameter_file_builds_its_env_and_model(path):
 
 @pytest.mark.slow  # two short training runs
 def test_round2_summary_of_run_folders(tmp_path):
-    """scripts/residual_round2.py on two tiny runs of two configurations: the tables, the
+    """studies/residual_round2.py on two tiny runs of two configurations: the tables, the
     figure and the JSON, with the references measured on the runs' validation seeds."""
     import importlib.util
 
@@ -916,9 +916,7 @@ def test_round2_summary_of_run_folders(tmp_path):
         train("td3", seed=0, out=tmp_path / "runs", name=f"{name}_seed0", hyperparams=hp,
               total_timesteps=80, env_kwargs={"duration": 0.4}, progress_bar=False,
               final_eval=False)
-    spec = importlib.util.spec_from_file_location("round2", root / "scripts" / "residual_round2.py")
-    round2 = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(round2)
+    round2 = importlib.import_module("studies.residual_round2")
     assert round2.main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]) == 0
     data = json.loads((tmp_path / "out" / "round2.json").read_text())
     assert set(data["configurations"]) == {"prior", "jump"}

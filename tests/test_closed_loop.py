@@ -25,7 +25,7 @@ MEASURED = {
 }
 
 # Not marked slow: the seven runs take about 10 s, and they belong in the quick loop (the
-# mutation check, scripts/mutation_check.py, runs only that).
+# mutation check, tools/mutation_check.py, runs only that).
 
 
 @pytest.mark.parametrize("name", list(MEASURED))

@@ -489,7 +489,7 @@ def test_readme_shows_a_figure_and_an_episode_gif():
     assert "docs/arm_wall_episode.gif" in readme and gif.exists()
     assert gif.stat().st_size < 2_000_000
     assert "docs/fig6_force.png" in readme or "docs/fig4_tracking.png" in readme
-    assert (ROOT / "scripts" / "make_episode_gif.py").exists()
+    assert (ROOT / "tools" / "make_episode_gif.py").exists()
     from PIL import Image
 
     with Image.open(gif) as image:

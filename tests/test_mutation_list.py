@@ -1,11 +1,10 @@
-"""The committed mutation list (scripts/mutations.py) still fits the code: every mutation's
-text occurs exactly once in its file, so ``scripts/mutation_check.py`` can plant it. When
+"""The committed mutation list (tools/mutations.py) still fits the code: every mutation's
+text occurs exactly once in its file, so ``tools/mutation_check.py`` can plant it. When
 this fails after an edit, update the entry's ``old`` (and ``new``) to the edited code."""
 
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
@@ -13,15 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(name, module)
-    spec.loader.exec_module(module)
-    return module
-
-
-MUTATIONS = _load("mutations").MUTATIONS
+MUTATIONS = importlib.import_module("tools.mutations").MUTATIONS
 
 
 def test_names_are_unique_and_entries_change_something():
@@ -38,11 +29,11 @@ def test_mutation_text_occurs_exactly_once(mutation):
     text = (ROOT / mutation.path).read_text()
     assert text.count(mutation.old) == 1, (
         f"{mutation.name}: {mutation.old!r} occurs {text.count(mutation.old)} times in "
-        f"{mutation.path}; update scripts/mutations.py to the current code")
+        f"{mutation.path}; update tools/mutations.py to the current code")
 
 
 def test_failure_parsing():
-    check = _load("mutation_check")
+    check = importlib.import_module("tools.mutation_check")
     out = ("....F\n=== short test summary info ===\n"
            "FAILED tests/test_a.py::test_b[1] - AssertionError: x\n!!! stopping !!!\n")
     assert check.first_failure(out) == "tests/test_a.py::test_b[1]"

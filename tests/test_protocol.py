@@ -317,20 +317,16 @@ def test_leaderboard_ranks_a_users_scores_among_the_shipped_ones(tmp_path, monke
 
 def test_imported_records_are_renamed_only_if_the_new_name_reproduces_them(tmp_path,
                                                                          monkeypatch):
-    """scripts/leaderboard.py --import: records scored under a run folder's name join the
-    leaderboard under the shipped name after a stratum's first seed is scored again under
-    that name and matches; any difference refuses the import."""
+    """The leaderboard's import (tools/leaderboard.py --import): records scored under a run
+    folder's name join the leaderboard under the shipped name after a stratum's first seed
+    is scored again under that name and matches; any difference refuses the import."""
     import dataclasses
-    import importlib.util
 
     import affenv.benchmark.scoring as scoring
+    from affenv.benchmark.leaderboard import imported_records
     from affenv.benchmark.protocol import V1
     from affenv.benchmark.scores import write_scores
 
-    spec = importlib.util.spec_from_file_location("leaderboard_script",
-                                                  ROOT / "scripts" / "leaderboard.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
     old = _records("runs/x/best_model.zip", [3.0, 2.0, 1.0]) + _records("Other", [1.0])
     path = tmp_path / "scores.json"
     write_scores(path, V1, old, complete=False)
@@ -343,16 +339,16 @@ def test_imported_records_are_renamed_only_if_the_new_name_reproduces_them(tmp_p
                                    wall_seconds=9.0).as_dict()
 
     monkeypatch.setattr(scoring, "score_episode", rescore)
-    new, checked = script.imported(path, ["runs/x/best_model.zip=agent-seed0"])
+    new, checked = imported_records(path, ["runs/x/best_model.zip=agent-seed0"])
     assert checked == 1 and asked == [("agent-seed0", "hard", 10_000)]
     assert [r.method for r in new] == ["agent-seed0"] * 3
     assert [r.cost for r in new] == [3.0, 2.0, 1.0]
     monkeypatch.setattr(scoring, "score_episode",
                         lambda *a: rescore(*a, shift=1e-12))
-    with pytest.raises(SystemExit, match="not the same method"):
-        script.imported(path, ["runs/x/best_model.zip=agent-seed0"])
-    with pytest.raises(SystemExit, match="not among"):
-        script.imported(path, ["runs/y.zip=agent-seed0"])
+    with pytest.raises(ValueError, match="not the same method"):
+        imported_records(path, ["runs/x/best_model.zip=agent-seed0"])
+    with pytest.raises(ValueError, match="not among"):
+        imported_records(path, ["runs/y.zip=agent-seed0"])
 
 
 @pytest.mark.slow  # 16 whole episodes

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import importlib.util
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -379,15 +378,7 @@ def test_rule_base_is_the_documented_one():
 # --------------------------------------------------------------------------------------
 
 
-def _reference_module():
-    path = Path(__file__).resolve().parents[1] / "scripts" / "make_reference_trajectories.py"
-    spec = importlib.util.spec_from_file_location("make_reference_trajectories", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-REFERENCE = _reference_module()
+REFERENCE = importlib.import_module("tools.make_reference_trajectories")
 #: tolerances (m for x, N for the forces). Measured (docs/testing.md): one float32 ulp added
 #: to a single action moves PD's, AFIC's and the Oracle's 10 s trajectories by at most
 #: 1.3e-9 m and 1.2e-4 N, so 1e-7 m and 1e-3 N leave a margin of ~10-100 for numerics that
@@ -399,7 +390,7 @@ TOLERANCE = {"x": 1e-7, "tau": 1e-3, "tau_e": 1e-3}
 AFFTCFIC_TIGHT_UNTIL = 3.0  # s
 AFFTCFIC_TIGHT = {"x": 1e-5, "tau": 0.05, "tau_e": 0.05}
 AFFTCFIC_LOOSE = {"x": 0.02, "tau": 100.0, "tau_e": 100.0}
-REGENERATE = ("python scripts/make_reference_trajectories.py --reason '...' (only when the "
+REGENERATE = ("python tools/make_reference_trajectories.py --reason '...' (only when the "
               "change is meant to move the trajectories; see docs/testing.md)")
 
 

@@ -244,18 +244,13 @@ def test_checkers_pass_under_the_hard_preset(env_id):
 
 def test_drawn_scenarios_are_pinned():
     """Every field of the scenario that each preset and ``train`` draws for a few seeds, on
-    both tasks, exactly as in tests/data/pinned_scenarios.json (scripts/pin_scenarios.py):
+    both tasks, exactly as in tests/data/pinned_scenarios.json (tools/pin_scenarios.py):
     a change to how a preset draws (the order, the shape of a draw, the mixture's pick)
     moves every robustness, residual and protocol number and must fail here."""
-    import importlib.util
+    import importlib
     import json
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("pin_scenarios",
-                                                  root / "scripts" / "pin_scenarios.py")
-    pin = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(pin)
+    pin = importlib.import_module("tools.pin_scenarios")
     stored = json.loads(pin.PATH.read_text())
     drawn = pin.drawn_scenarios()
     assert pin.differences(stored, drawn) == []

@@ -146,6 +146,22 @@ def test_a_gz_scores_file_holds_the_same_records_in_the_same_bytes(tmp_path):
     assert "td3-scratch-seed2" not in {r.method for r in shipped("v2")}  # the duplicate
 
 
+def test_shipping_a_leaderboard_needs_every_episode_of_every_method(tmp_path, monkeypatch):
+    from affenv.benchmark import leaderboard
+
+    monkeypatch.setitem(leaderboard.LEADERBOARD_FILES, "v1", tmp_path / "board.json.gz")
+    full = [EpisodeRecord(protocol="v1", method=m, task=t, preset=p, seed=s, cost=1.0,
+                          cost_tracking=1.0, cost_force=0.0, failure=False,
+                          failure_reason=None, completed_steps=V1.physics_steps,
+                          rms_error_x_after_2s=0.0, rms_error_y_after_2s=0.0,
+                          peak_contact_force=0.0, impacts=0, contact_time=0.0)
+            for m in ("A", "B") for t, p, s in V1.episodes()]
+    assert leaderboard.ship("v1", full) == tmp_path / "board.json.gz"
+    assert read_scores(tmp_path / "board.json.gz") == ("v1", True, full)
+    with pytest.raises(ValueError, match=r"not complete: \['B'\]"):
+        leaderboard.ship("v1", full[:-1])
+
+
 @pytest.fixture
 def shipped_small(tmp_path, monkeypatch):
     ours = (_records("AFFTCFIC", BASE_COSTS) + _records("Oracle", BASE_COSTS / 4)

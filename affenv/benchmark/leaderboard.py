@@ -2,7 +2,7 @@
 
 The records of the committed leaderboard run ship with the package
 (:data:`LEADERBOARD_FILES`, a gzip-compressed ``scores.json`` per protocol, made by
-``python scripts/leaderboard.py --protocol ...``). ``affenv-eval --protocol v2 --leaderboard
+``python tools/leaderboard.py --protocol ...``). ``affenv-eval --protocol v2 --leaderboard
 my_scores.json`` ranks the methods of a user's ``scores.json`` among them without running
 any of ours again: on the episodes the user's file holds (all of the protocol's for a full
 run), with the same AFFTCFIC and top-reference records for every method. The file is
@@ -12,10 +12,12 @@ checked first (:mod:`affenv.benchmark.scores`).
 from __future__ import annotations
 
 import dataclasses
+import gzip
+import json
 import math
 from pathlib import Path
 
-from affenv.benchmark.protocol import EpisodeRecord
+from affenv.benchmark.protocol import EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import BASE, compare, headline, headline_references
 from affenv.benchmark.scores import read_scores
 from affenv.reporting import format_number as num
@@ -41,7 +43,7 @@ def shipped(protocol: str) -> list[EpisodeRecord]:
 #: (relative): the pinned costs' tolerance
 SAME_COST = 1e-9
 #: how far (relative) a reference's cost scored anew may lie from its shipped record
-#: (``scripts/leaderboard.py --add``, ``scripts/rescore_references.py``): a refactor may move
+#: (``tools/leaderboard.py --add``, ``tools/rescore_references.py``): a refactor may move
 #: costs by round-off, a change of behaviour moves them more and asks for a full rescore
 REFERENCE_TOLERANCE = 1e-6
 
@@ -124,3 +126,66 @@ def rank_user_scores(path: Path, protocol: str) -> str:
         note += (f"Your method {name!r} is not the shipped {name} (its costs differ on the "
                  f"same episodes): ranked as {new!r}.\n\n")
     return note + table(records, highlight=mine)
+
+
+def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecord]:
+    """The shipped records with ``new``'s methods replaced by ``new`` (``tools/leaderboard.py
+    --add``). The references that every run scores (the protocol's base and top) must
+    reproduce the shipped costs within :data:`REFERENCE_TOLERANCE` (relative), else a
+    ``ValueError``."""
+    old = shipped(protocol)
+    old_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in old}
+    spec = get_protocol(protocol)
+    for r in new:
+        key = (r.method, r.task, r.preset, r.seed)
+        if r.method in (spec.base, spec.top) and not math.isclose(
+                old_cost.get(key, r.cost), r.cost, rel_tol=REFERENCE_TOLERANCE):
+            raise ValueError(f"{key}: cost {r.cost!r} differs from the shipped "
+                             f"{old_cost[key]!r} by more than {REFERENCE_TOLERANCE:g} "
+                             f"(relative): rescore every shipped method")
+    methods = {r.method for r in new}
+    return [r for r in old if r.method not in methods] + new
+
+
+def imported_records(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord], int]:
+    """``tools/leaderboard.py --import``: the records of ``path`` whose method ``renames``
+    (``OLD=NEW``) names, renamed to NEW, and the number of episodes checked: NEW's first
+    seed of every task and preset, scored now, must give the imported record (all but
+    ``wall_seconds``), else a ``ValueError``."""
+    from affenv.benchmark.scoring import score_episode
+
+    mapping = dict(pair.split("=", 1) for pair in renames)
+    _, _, records = read_scores(path)
+    unknown = set(mapping) - {r.method for r in records}
+    if unknown:
+        raise ValueError(f"--rename: {sorted(unknown)} not among {path}'s methods")
+    new = [dataclasses.replace(r, method=mapping[r.method]) for r in records
+           if r.method in mapping]
+    first: dict[tuple[str, str, str], EpisodeRecord] = {}
+    for r in sorted(new, key=lambda r: r.seed):
+        first.setdefault((r.method, r.task, r.preset), r)
+    for r in first.values():
+        again = EpisodeRecord.from_dict(score_episode(r.method, r.task, r.preset, r.seed))
+        if dataclasses.replace(again, wall_seconds=r.wall_seconds) != r:
+            raise ValueError(f"{r.method} {r.task} {r.preset} seed {r.seed}: scored now "
+                             f"{again}, imported {r}; not the same method")
+    return new, len(first)
+
+
+def ship(protocol: str, records: list[EpisodeRecord]) -> Path:
+    """Write ``records`` (a complete run of ``protocol``) as the shipped leaderboard
+    (:data:`LEADERBOARD_FILES`, package data); returns the file."""
+    from affenv.benchmark.scores import check_scores, write_scores
+
+    path = LEADERBOARD_FILES[protocol]
+    spec = get_protocol(protocol)
+    episodes: dict[str, set] = {}
+    for r in records:
+        episodes.setdefault(r.method, set()).add((r.task, r.preset, r.seed))
+    short = sorted(m for m, held in episodes.items() if held != set(spec.episodes()))
+    if not records or short:
+        raise ValueError(f"the shipped {protocol} leaderboard needs every episode of the "
+                         f"protocol for every method; not complete: {short}")
+    write_scores(path, spec, records, True)
+    check_scores(json.loads(gzip.decompress(path.read_bytes())), str(path))
+    return path

@@ -3,7 +3,7 @@
 A path ending in ``.gz`` is the same JSON gzip-compressed (the shipped leaderboards).
 
 Every scores file a command reads (``affenv-eval --leaderboard``, the shipped leaderboard,
-``scripts/leaderboard.py --import``) passes :func:`check_scores` first: a leaderboard that
+``tools/leaderboard.py --import``) passes :func:`check_scores` first: a leaderboard that
 people compare themselves on ranks nothing it has not checked. The rules, each error
 naming the record (its index and its method, task, preset and seed) and the rule:
 

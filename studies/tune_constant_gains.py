@@ -1,8 +1,8 @@
 """Tune the constant-gain correction (the non-learning reference of docs/residual.md).
 
-    python scripts/tune_constant_gains.py           # writes agents/pretrained/constant_gains.json
-    python scripts/tune_constant_gains.py --protocol v2   # ... constant_gains_v2.json
-    python scripts/tune_constant_gains.py --trials 10 --seeds 0-3 --out /tmp/gains.json
+    python studies/tune_constant_gains.py           # writes agents/pretrained/constant_gains.json
+    python studies/tune_constant_gains.py --protocol v2   # ... constant_gains_v2.json
+    python studies/tune_constant_gains.py --trials 10 --seeds 0-3 --out /tmp/gains.json
 
 Seeded (optuna TPE, --sampler-seed), on training seeds of scenario="train" (below 10000, so
 never a held-out test or validation seed).
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--trials must be >= 1, got {args.trials}")
     result = tune(args.seeds, n_trials=args.trials, sampler_seed=args.sampler_seed,
                   progress=True, task_kwargs=task_kwargs)
-    result["command"] = ("python scripts/tune_constant_gains.py --seeds "
+    result["command"] = ("python studies/tune_constant_gains.py --seeds "
                          f"{args.seeds[0]}-{args.seeds[-1]} --trials {args.trials} "
                          f"--sampler-seed {args.sampler_seed} --protocol {args.protocol}")
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Mutation check: does the quick test suite kill every planted bug of ``scripts/mutations.py``?
+"""Mutation check: does the quick test suite kill every planted bug of ``tools/mutations.py``?
 
 For each mutation (one exact textual replacement in one package file) the repository is
 copied to a temporary directory (without ``.git``, ``results``, ``runs``, caches), the
@@ -15,9 +15,9 @@ unmutated suite must pass (else every "kill" would mean nothing).
 
 Usage (from the repository root; ``docs/testing.md`` has timings and the latest table)::
 
-    python scripts/mutation_check.py --list                # the mutations, nothing run
-    python scripts/mutation_check.py --only levant_phi2_sign compensation_h1_sign
-    nohup python scripts/mutation_check.py --markdown /tmp/mutation.md > /tmp/mutation.log 2>&1 &
+    python tools/mutation_check.py --list                # the mutations, nothing run
+    python tools/mutation_check.py --only levant_phi2_sign compensation_h1_sign
+    nohup python tools/mutation_check.py --markdown /tmp/mutation.md > /tmp/mutation.log 2>&1 &
 
 Options: ``--jobs N`` mutations in parallel (default 1: the quick suite is single-threaded
 and others share the machine), ``--timeout S`` per mutation (a timeout counts as killed, and is
@@ -46,8 +46,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mutations import MUTATIONS, Mutation  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository root
+from tools.mutations import MUTATIONS, Mutation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXCLUDE = {".git", "results", "runs", "build", "dist", "__pycache__", ".pytest_cache",

@@ -1,7 +1,7 @@
 """Tune the gains of the baselines a control engineer tries first, on training seeds.
 
-    python scripts/tune_baselines.py                      # PD-tuned and CT-tuned, protocol v2
-    python scripts/tune_baselines.py --variants PD-tuned --trials 10 --seeds 0-3 --out /tmp/t.json
+    python studies/tune_baselines.py                      # PD-tuned and CT-tuned, protocol v2
+    python studies/tune_baselines.py --variants PD-tuned --trials 10 --seeds 0-3 --out /tmp/t.json
 
 Each variant gets the same budget: ``--trials`` optuna TPE trials (the untuned law first), each
 scoring ``--seeds`` of both tasks' ``train`` preset under the protocol (see
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{result['start_objective']:.3f}), {result['params']}, "
               f"{result['tune_seconds']:.0f} s", flush=True)
     given = sys.argv[1:] if argv is None else argv
-    payload = {"command": "python scripts/tune_baselines.py " + " ".join(given),
+    payload = {"command": "python studies/tune_baselines.py " + " ".join(given),
                "machine": f"{platform.processor() or platform.machine()}",
                "results": results}
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,11 +1,11 @@
 """Score one ablation run (a run folder under runs/ablation/) on the 20 held-out seeds of a
 preset, paired against seed 0 of the full configuration, the constant gains and the base
-(read from the cache of scripts/residual_results.py):
+(read from the cache of studies/residual_results.py):
 
     affenv-train --algo td3 --hyperparams agents/hyperparams/td3_impedance.yaml --seed 0 \
         --out runs/ablation --name no_base_state_seed0 \
         --env-kwargs '{"observe_base_state": false}' --no-final-eval
-    python scripts/residual_ablation.py no_base_state_seed0 train
+    python studies/residual_ablation.py no_base_state_seed0 train
 """
 import json
 import sys

@@ -9,7 +9,7 @@ Times, in one process and alternating (median of ``--repeats``), per env step:
 - 64 envs of the native vector env: the batched ``predict`` on recorded ``(64, 22)``
   observations and the vector ``step`` alone.
 
-Run: ``python scripts/controller_share.py`` (about a minute).
+Run: ``python studies/controller_share.py`` (about a minute).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Make the leaderboard: the full protocol for the shipped methods, docs/leaderboard.md and
 the records that ship with the package (``affenv/benchmark/data/leaderboard_v1.json.gz``).
 
-    python scripts/leaderboard.py                      # every registered method
-    python scripts/leaderboard.py --methods PD AFFTCFIC Oracle --workers 2
-    python scripts/leaderboard.py --add --methods td3-impedance-seed0 --workers 2
+    python tools/leaderboard.py                      # every registered method
+    python tools/leaderboard.py --methods PD AFFTCFIC Oracle --workers 2
+    python tools/leaderboard.py --add --methods td3-impedance-seed0 --workers 2
 
 runs ``affenv-eval --protocol v1 --methods ... --out results/leaderboard_v1`` (resumable:
 ``--resume``), logs the command, its running time and the machine in
@@ -12,7 +12,7 @@ that last part, from the shipped records). ``--add`` keeps the shipped records o
 method it does not run: a new method costs its own episodes (and AFFTCFIC's and the
 Oracle's, which every run scores and which must reproduce the shipped records exactly).
 
-    python scripts/leaderboard.py --import docs/residual_round2/protocol_v1_jump_start.json \
+    python tools/leaderboard.py --import docs/residual_round2/protocol_v1_jump_start.json \
         --rename runs/round2/td3_jump_start_seed0/best/best_model.zip=td3-jump-start-seed0
 
 adds records scored earlier under another name (a run folder's checkpoint, since shipped
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import shutil
@@ -34,11 +33,18 @@ from pathlib import Path
 from typing import Any
 
 from affenv.benchmark import cli
-from affenv.benchmark.leaderboard import LEADERBOARD_FILES, REFERENCE_TOLERANCE, shipped, table
+from affenv.benchmark.leaderboard import (
+    LEADERBOARD_FILES,
+    add_to_shipped,
+    imported_records,
+    ship,
+    shipped,
+    table,
+)
 from affenv.benchmark.methods import registered
 from affenv.benchmark.protocol import DEFAULT_PROTOCOL, EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import components_section, write_figures
-from affenv.benchmark.scores import read_scores, write_scores
+from affenv.benchmark.scores import read_scores
 from affenv.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,50 +63,6 @@ def page(protocol: str) -> Path:
 def runs_log(protocol: str) -> Path:
     """The protocol's run log (``docs/leaderboard_runs.json`` for v1)."""
     return ROOT / "docs" / f"leaderboard_runs{_suffix(protocol)}.json"
-
-
-def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecord]:
-    """The shipped records with ``new``'s methods replaced by ``new``. The references that
-    every run scores (the protocol's base and top) must reproduce the shipped costs within
-    :data:`affenv.benchmark.leaderboard.REFERENCE_TOLERANCE` (relative)."""
-    old = shipped(protocol)
-    old_cost = {(r.method, r.task, r.preset, r.seed): r.cost for r in old}
-    spec = get_protocol(protocol)
-    for r in new:
-        key = (r.method, r.task, r.preset, r.seed)
-        if r.method in (spec.base, spec.top) and not math.isclose(
-                old_cost.get(key, r.cost), r.cost, rel_tol=REFERENCE_TOLERANCE):
-            raise SystemExit(f"{key}: cost {r.cost!r} differs from the shipped "
-                             f"{old_cost[key]!r} by more than {REFERENCE_TOLERANCE:g} "
-                             f"(relative): rescore every shipped method")
-    methods = {r.method for r in new}
-    return [r for r in old if r.method not in methods] + new
-
-
-def imported(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord], int]:
-    """The records of ``path`` whose method ``renames`` (``OLD=NEW``) names, renamed to NEW,
-    and the number of episodes checked: NEW's first seed of every task and preset, scored
-    now, must give the imported record (all but ``wall_seconds``)."""
-    import dataclasses
-
-    from affenv.benchmark.scoring import score_episode
-
-    mapping = dict(pair.split("=", 1) for pair in renames)
-    _, _, records = read_scores(path)
-    unknown = set(mapping) - {r.method for r in records}
-    if unknown:
-        raise SystemExit(f"--rename: {sorted(unknown)} not among {path}'s methods")
-    new = [dataclasses.replace(r, method=mapping[r.method]) for r in records
-           if r.method in mapping]
-    first: dict[tuple[str, str, str], EpisodeRecord] = {}
-    for r in sorted(new, key=lambda r: r.seed):
-        first.setdefault((r.method, r.task, r.preset), r)
-    for r in first.values():
-        again = EpisodeRecord.from_dict(score_episode(r.method, r.task, r.preset, r.seed))
-        if dataclasses.replace(again, wall_seconds=r.wall_seconds) != r:
-            raise SystemExit(f"{r.method} {r.task} {r.preset} seed {r.seed}: scored now "
-                             f"{again}, imported {r}; not the same method")
-    return new, len(first)
 
 
 def run_entry(command: str, methods: Any, episodes: int, start: float, workers: int,
@@ -153,7 +115,7 @@ def main() -> int:
     argv = ["--protocol", args.protocol, "--methods", *methods, "--out", str(args.out)]
     argv += ["--workers", str(args.workers)] if args.workers else []
     argv += ["--resume"] if args.resume else []
-    command = " ".join(["python scripts/leaderboard.py", f"--protocol {args.protocol}",
+    command = " ".join(["python tools/leaderboard.py", f"--protocol {args.protocol}",
                         *(["--add"] if args.add else []),
                         *(["--methods", *args.methods] if args.methods else []),
                         *([f"--workers {args.workers}"] if args.workers else [])])
@@ -167,12 +129,14 @@ def main() -> int:
         protocol, complete, scored = read_scores(args.out / "scores.json")
         if not complete:
             raise SystemExit("the leaderboard needs the full protocol")
-        records = add_to_shipped(protocol, scored) if args.add else scored
+        try:
+            records = add_to_shipped(protocol, scored) if args.add else scored
+        except ValueError as err:
+            raise SystemExit(str(err)) from None
         run = run_entry(command, methods, len(scored), start, args.workers or os.cpu_count())
         runs = ([] if not args.add else runs) + [run]
         runs_path.write_text(json.dumps(runs, indent=1) + "\n")
-        write_scores(LEADERBOARD_FILES[args.protocol], get_protocol(args.protocol), records,
-                     True)
+        ship(args.protocol, records)
     write_outputs(records, runs, args.out, args.protocol)
     return 0
 
@@ -181,18 +145,21 @@ def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> 
     """``--import``: the shipped records with ``path``'s renamed methods added, logged as a
     run whose note says that its episodes were imported, not scored again."""
     start = time.perf_counter()
-    new, checked = imported(path, renames)
-    records = add_to_shipped(protocol, new)
+    try:
+        new, checked = imported_records(path, renames)
+        records = add_to_shipped(protocol, new)
+    except ValueError as err:
+        raise SystemExit(str(err)) from None
     runs_path = runs_log(protocol)
     runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
     names = {r.method for r in new}
-    command = (f"python scripts/leaderboard.py --import "
+    command = (f"python tools/leaderboard.py --import "
                f"{os.path.relpath(path.resolve(), ROOT)} --rename {' '.join(renames)}")
     runs.append(run_entry(command, names, len(new), start, 1,
                           note=f"imported, not scored again: {checked} of the episodes scored "
                                f"anew under the shipped names reproduced the imported records"))
     runs_path.write_text(json.dumps(runs, indent=1) + "\n")
-    write_scores(LEADERBOARD_FILES[protocol], get_protocol(protocol), records, True)
+    ship(protocol, records)
     write_outputs(records, runs, out, protocol)
     return 0
 

@@ -8,8 +8,8 @@ schedule (:func:`agents.train.per_env_schedule`: the same gradient updates per a
 or ``--update-ratio`` updates per agent step), alternating repeat by repeat; prints the
 median agent steps per second of each and their ratio, and writes them to ``--json``.
 
-    python scripts/bench_training.py --n-envs 4 --steps 3000 --repeats 3
-    python scripts/bench_training.py --n-envs 4 --update-ratio 0.5   # half the updates
+    python studies/bench_training.py --n-envs 4 --steps 3000 --repeats 3
+    python studies/bench_training.py --n-envs 4 --update-ratio 0.5   # half the updates
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """docs/residual.md's comparisons restated on protocol v1, from the shipped leaderboard.
 
-    python scripts/residual_on_protocol.py
+    python studies/residual_on_protocol.py
 
-reads ``affenv/benchmark/data/leaderboard_v1.json.gz`` (``scripts/leaderboard.py``: 100
+reads ``affenv/benchmark/data/leaderboard_v1.json.gz`` (``tools/leaderboard.py``: 100
 held-out seeds per preset, both tasks) and writes the block ``protocol_v1`` of
 docs/residual.md: for every learned method and the constant gains, per task and preset, the
 geometric-mean cost ratio to AFFTCFIC and to the constant gains with their intervals and
@@ -58,7 +58,7 @@ def main() -> int:
         "held-out seeds per preset (10000-10099; `nominal` one), both tasks, the protocol's "
         "cost (no correction-effort term). A bar is met where the geometric-mean cost ratio's "
         "95 % interval lies entirely below 1 (`base`: against AFFTCFIC; `constant`: against "
-        "the tuned constant gains). Made by `python scripts/residual_on_protocol.py`.", "",
+        "the tuned constant gains). Made by `python studies/residual_on_protocol.py`.", "",
         *lines])
     write_marked_block(ROOT / "docs" / "residual.md", block, "protocol_v1")
     print(block)

@@ -1,6 +1,6 @@
 """Copy trained residual agents into agents/pretrained/ (package data).
 
-    python scripts/ship_pretrained.py runs/final/td3_impedance_seed{0,1,2} \
+    python tools/ship_pretrained.py runs/final/td3_impedance_seed{0,1,2} \
         --prefix td3-impedance
 
 For each run folder: the model chosen on the validation seeds (``best/best_model.zip``,
@@ -11,9 +11,9 @@ command, its cost and the validation cost of the chosen model. ``index.json`` li
 shipped agent with its validation cost (validation seeds, never a test seed) and names the
 recommended one: the highest headline score of protocol v1 among the shipped agents on the
 shipped leaderboard (docs/leaderboard.md), whichever kind it is. A newly shipped agent
-joins the leaderboard with ``scripts/leaderboard.py --add`` (or ``--import``); then
+joins the leaderboard with ``tools/leaderboard.py --add`` (or ``--import``); then
 
-    python scripts/ship_pretrained.py          # no run: choose the recommended agent again
+    python tools/ship_pretrained.py          # no run: choose the recommended agent again
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def recommend(agents: list[str]) -> tuple[str, dict[str, float]]:
     scored = {r.method for r in records}
     missing = [a for a in agents if a not in scored]
     if missing:
-        print(f"not on the leaderboard (add them with scripts/leaderboard.py --add): "
+        print(f"not on the leaderboard (add them with tools/leaderboard.py --add): "
               f"{missing}")
     scores = headline(records)
     ranked = sorted((a for a in agents if a in scored), key=lambda a: -scores[a]["iqm"])

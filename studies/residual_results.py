@@ -1,6 +1,6 @@
 """The residual-RL results of docs/residual.md, from trained run folders, in one command.
 
-    python scripts/residual_results.py --runs runs/final --workers 2
+    python studies/residual_results.py --runs runs/final --workers 2
 
 For each scenario preset (``train``, ``nominal``, ``easy``, ``medium``, ``hard``) and each
 method (the base alone, the tuned constant-gain correction, every run folder under
@@ -355,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     for preset in presets:  # keep the method order
         results[preset] = {label: results[preset][label] for label in methods}
     across = summarise(results, configs)
-    meta = {"command": "python scripts/residual_results.py "
+    meta = {"command": "python studies/residual_results.py "
                        + " ".join(sys.argv[1:] if argv is None else argv),
             "runs": [str(r) for r in runs], "model": args.which,
             "test_seeds": test_seeds,

@@ -1,7 +1,7 @@
 """Score the protocol's references anew and compare them with the shipped leaderboard.
 
-    python scripts/rescore_references.py v1 v2              # AFFTCFIC and the Oracle, serial
-    python scripts/rescore_references.py v2 --methods Oracle-true-plant --workers 2
+    python tools/rescore_references.py v1 v2              # AFFTCFIC and the Oracle, serial
+    python tools/rescore_references.py v2 --methods Oracle-true-plant --workers 2
 
 After a refactor that must not change behaviour (issue 34): every episode of each method on
 the full protocol, its cost against the shipped record. Prints, per protocol and method, how

@@ -3,8 +3,8 @@
 A refactoring that must not change behaviour is checked by recording before and comparing
 after, on the same machine::
 
-    python scripts/closed_loop_snapshot.py --save /tmp/before.npz     # on the old code
-    python scripts/closed_loop_snapshot.py --compare /tmp/before.npz  # on the new code
+    python tools/closed_loop_snapshot.py --save /tmp/before.npz     # on the old code
+    python tools/closed_loop_snapshot.py --compare /tmp/before.npz  # on the new code
 
 Each loop stores, at every step, the observation, reward, termination, truncation and every
 numeric ``info`` entry, as float64 (float32 observations are stored exactly). ``--compare``

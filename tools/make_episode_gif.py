@@ -1,7 +1,7 @@
 """Make the README's animation: one episode of affenv/ArmWall-v0 as a real-time GIF.
 
-    python scripts/make_episode_gif.py                      # docs/arm_wall_episode.gif
-    python scripts/make_episode_gif.py --controller PD --fps 25 --out /tmp/pd.gif
+    python tools/make_episode_gif.py                      # docs/arm_wall_episode.gif
+    python tools/make_episode_gif.py --controller PD --fps 25 --out /tmp/pd.gif
 
 The frames come from the environment's own ``rgb_array`` rendering through
 :class:`affenv.wrappers.RenderEvery`, which draws one frame every ``1 / fps`` s of simulated

@@ -1,7 +1,7 @@
 """The headroom of a gain-setting residual: constant gains tuned per episode, under protocol v2.
 
-    python scripts/headroom.py                        # results/headroom/ (about 25 min, 2 cores)
-    python scripts/headroom.py --trials 4 --seeds 21000-21001 --presets hard --out /tmp/h
+    python studies/headroom.py                        # results/headroom/ (about 25 min, 2 cores)
+    python studies/headroom.py --trials 4 --seeds 21000-21001 --presets hard --out /tmp/h
 
 A residual that sets the impedance correction's gains once per episode can do no better
 than the gains tuned for that one episode knowing its scenario. This study tunes them so:
@@ -245,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
             episodes[f"{task}|{preset}"] = {"methods": methods, "optimum": optimum}
             print(f"{task} {preset}: {time.perf_counter() - t0:.0f} s", flush=True)
     rows = summarise(episodes)
-    command = ("python scripts/headroom.py --seeds "
+    command = ("python studies/headroom.py --seeds "
                f"{args.seeds[0]}-{args.seeds[-1]} --trials {args.trials} --tasks "
                f"{' '.join(args.tasks)} --presets {' '.join(args.presets)} "
                f"--sampler-seed {args.sampler_seed}")

@@ -3,7 +3,7 @@
 Each entry plants one deliberate bug as one exact textual replacement in one file of the
 package: ``old`` must occur exactly once in ``path`` (``tests/test_mutation_list.py`` checks
 this for the current code, so the list cannot rot silently when the code is edited: update
-the entry's text with the code). ``scripts/mutation_check.py`` applies them one at a time to a
+the entry's text with the code). ``tools/mutation_check.py`` applies them one at a time to a
 copy of the repository and runs the quick suite; ``docs/testing.md`` has the latest table.
 
 Entries are grouped by subject; ``why`` says what the bug means physically. The first 20

@@ -4,9 +4,9 @@ checkpoints, ``runs/round2/td3_<design>_seed<N>/best/best_model.zip`` with the r
 leaderboard's AFFTCFIC and ConstantGains records (the same episodes, identical by
 construction) and ranked with the leaderboard.
 
-    python scripts/residual_round2_protocol.py                 # design B (jump_start)
-    python scripts/residual_round2_protocol.py --design prior_kept --workers 1
-    python scripts/residual_round2_protocol.py --report        # the report of a finished run
+    python studies/residual_round2_protocol.py                 # design B (jump_start)
+    python studies/residual_round2_protocol.py --design prior_kept --workers 1
+    python studies/residual_round2_protocol.py --report        # the report of a finished run
 
 Scores: ``docs/residual_round2/protocol_v1_<design>.json``; the methods are named
 ``<design with dashes>-seed<N>``. About 16 min of wall time per design on the 2 cores

@@ -1,6 +1,6 @@
 """Round 3 (issue 35): trained residual runs against the constant gains on protocol v2.
 
-    python scripts/round3_compare.py runs/round3/ppo16-v2-seed0 [more run folders]
+    python studies/round3_compare.py runs/round3/ppo16-v2-seed0 [more run folders]
 
 Scores each run folder's final model (``model.zip`` with its ``config.json``) on protocol
 v2's held-out seeds of the wall's ``train``, ``medium`` and ``hard`` and ArmHuman's

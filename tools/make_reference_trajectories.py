@@ -11,8 +11,8 @@ Regenerate only on purpose, when a change is *meant* to move the trajectories (a
 control law, the plant or the contact model), never to make a failing test pass without
 knowing why, and say why in the commit that updates the file::
 
-    python scripts/make_reference_trajectories.py --reason "wall damping now ..."
-    python scripts/make_reference_trajectories.py --check    # compare only, write nothing
+    python tools/make_reference_trajectories.py --reason "wall damping now ..."
+    python tools/make_reference_trajectories.py --check    # compare only, write nothing
 
 ``--check`` prints, per controller and signal, the largest difference from the stored file.
 """

@@ -3,7 +3,7 @@
 # recommended force residual on top of the constant-gain correction, the impedance-gain
 # residual, and TD3 from scratch; the same TD3 hyperparameters and budget), two runs at a
 # time on 2 cores, then every table, the learning curve and docs/residual_results.json.
-#   bash scripts/residual_study.sh [OUT]      (default OUT=runs/final; about 3 h here)
+#   bash studies/residual_study.sh [OUT]      (default OUT=runs/final; about 3 h here)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/final}
@@ -22,4 +22,4 @@ for ((i = 0; i < ${#runs[@]}; i += 2)); do
   done
   wait
 done
-python scripts/residual_results.py --runs "$out" --workers 2
+python studies/residual_results.py --runs "$out" --workers 2

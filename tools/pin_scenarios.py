@@ -11,8 +11,8 @@ float's shortest repr, which reads back to the same double).
 
 Rewrite only on purpose (a new draw is a new protocol version), saying why in the commit::
 
-    python scripts/pin_scenarios.py --check      # differences only, writes nothing
-    python scripts/pin_scenarios.py --write
+    python tools/pin_scenarios.py --check      # differences only, writes nothing
+    python tools/pin_scenarios.py --write
 """
 
 from __future__ import annotations

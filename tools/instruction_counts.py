@@ -4,8 +4,8 @@ Wall-clock medians on a shared 2-core VM move by 5 to 10 % between runs of the s
 more than the differences a refactor makes. The number of instructions a step executes is
 deterministic (``PYTHONHASHSEED=0``, seeded actions), so two trees are compared exactly:
 
-    python scripts/instruction_counts.py                       # this tree
-    python scripts/instruction_counts.py --pythonpath /tmp/old  # another tree (an export)
+    python tools/instruction_counts.py                       # this tree
+    python tools/instruction_counts.py --pythonpath /tmp/old  # another tree (an export)
 
 Each case runs in its own process under ``valgrind --tool=callgrind``; ``zlib.crc32`` calls
 mark the measured section (``--dump-before=crc32`` writes one profile part per marker), so

@@ -4,7 +4,7 @@ training-time safety of every configuration, from its run folders.
     affenv-train --algo td3 --hyperparams agents/hyperparams/td3_prior_kept.yaml \\
         --seeds 0-2 --out runs/round2 --name td3_prior_kept --workers 2
     ...                                           # one such command per configuration
-    python scripts/residual_round2.py --runs runs/round2
+    python studies/residual_round2.py --runs runs/round2
 
 reads every run folder ``<configuration>_seed<N>`` under ``--runs`` (its
 ``eval/evaluations.npz``, ``report.json`` and ``config.json``), measures the two

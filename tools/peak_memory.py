@@ -4,7 +4,7 @@ Peak PSS (proportional set size, summed over the command and all its descendants
 daemons and workers included) and peak summed RSS, sampled every ``--interval`` s from
 ``/proc`` (Linux)::
 
-    python scripts/peak_memory.py -- python scripts/robustness_study.py --seeds 0-9
+    python tools/peak_memory.py -- python studies/robustness_study.py --seeds 0-9
 
 Used for the measured figures of docs/scale.md; ``/usr/bin/time -v`` reports only the
 largest single process, which for a Ray run is not the run's footprint.
