@@ -85,7 +85,7 @@ def _trace_costs(x, x_r, x_d, xdot_d, xddot_d, xdot, tau_e, in_contact, impedanc
 def trace_costs(signals: dict[str, np.ndarray], impedance: NDArray[np.float64], dt: float,
                 error_scale: float = 1.0, force_scale: float = 1.0
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`physics_step_cost` for samples ``1 .. n - 1`` of a trace recorded every ``dt``
+    """:func:`physics_step_cost` for samples ``1`` to ``n - 1`` of a trace recorded every ``dt``
     s (``signals``: ``x``, ``x_r``, ``x_d``, ``xdot_d``, ``xddot_d``, ``xdot``, ``tau_e``
     of shape ``(n, 2)`` and ``in_contact`` ``(n,)``; ``impedance``: ``M_d``, ``B_d``, ``K_d``
     stacked, :attr:`affenv.impedance.TargetImpedance.stacked`): the residual ``(n - 1, 2)`` (N) and

@@ -82,7 +82,7 @@ def force_overshoot(t: np.ndarray, normal_force: np.ndarray, in_contact: np.ndar
 
 def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarray:
     """``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (N) for samples
-    ``1 .. n - 1`` (shape ``(n - 1, 2)``), as the cost computes it
+    ``1`` to ``n - 1`` (shape ``(n - 1, 2)``), as the cost computes it
     (:func:`affenv.cost.physics_step_cost`: the end-effector's acceleration is the
     backward difference of its velocity)."""
     return trace_costs(rollout.signals, impedance.stacked, rollout.dt)[0]
@@ -91,7 +91,7 @@ def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarr
 def trace_step_costs(rollout: Rollout, impedance: TargetImpedance, error_scale: float,
                      force_scale: float) -> tuple[np.ndarray, np.ndarray]:
     """The tracking and force terms of :func:`affenv.cost.physics_step_cost` for
-    samples ``1 .. n - 1`` of a physics-rate trace: what a recorded episode is charged (the
+    samples ``1`` to ``n - 1`` of a physics-rate trace: what a recorded episode is charged (the
     protocol's cost, the residual evaluation's terms)."""
     _, tracking, force = trace_costs(rollout.signals, impedance.stacked, rollout.dt, error_scale,
                                      force_scale)
@@ -102,12 +102,12 @@ def episode_metrics(rollout: Rollout, impedance: TargetImpedance) -> dict[str, A
     """All metrics of one episode as plain floats (JSON-ready).
 
     Keys: ``rms_error_{x,y}``, ``max_error_{x,y}`` (m, whole run), the same with suffix
-    ``_after_2s``, ``rms_error_after_2s`` (m, of |x - x_r|), ``settling_time`` (s after
-    which |x - x_r| stays inside 5 mm),
+    ``_after_2s``, ``rms_error_after_2s`` (m, of ``|x - x_r|``), ``settling_time`` (s after
+    which ``|x - x_r|`` stays inside 5 mm),
     ``first_within_5mm`` (s at which it first enters that band: convergence speed),
-    ``peak_contact_force``, ``mean_contact_force`` (N, |tau_e| in contact),
+    ``peak_contact_force``, ``mean_contact_force`` (N, ``|tau_e|`` in contact),
     ``force_overshoot`` (N), ``rms_impedance_residual`` (N, norm, in contact),
-    ``rms_control``, ``peak_control`` (N, |tau|), ``saturation_count`` (steps),
+    ``rms_control``, ``peak_control`` (N, ``|tau|``), ``saturation_count`` (steps),
     ``contact_fraction``, ``failure`` (reason or None), ``wall_seconds_per_sim_second``.
     """
     t = rollout.t

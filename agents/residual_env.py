@@ -282,16 +282,42 @@ class ArmResidualEnv(gym.Env):
     too (``info["reward_deviation"]``): a pull towards the centre gains for training, not
     part of the cost.
 
-    ## Arguments
-
-    ``task``: ``"wall"`` or ``"human"``. ``base``: a name of :data:`baselines.CONTROLLERS`
-    or ``None`` (no base: the action is the whole command, for learning from scratch).
-    ``base_config``: the controller's config dataclass. ``residual``: ``"force"`` or
-    ``"impedance"``; ``impedance``: an :class:`ImpedanceCorrection` (or a dict of its
-    fields). ``base_only``: no correction whatever the action. ``agent_dt``: agent period
-    in s (a multiple of ``dt``). ``record``: keep the physics-rate trace of each episode for
-    :meth:`physics_rollout`. ``scenario`` and every other keyword argument go to the base
-    environment (``frame_skip`` must stay 1).
+    Args:
+        task: ``"wall"`` (:class:`affenv.envs.arm_wall.ArmWallEnv`) or ``"human"``
+            (:class:`affenv.envs.arm_human.ArmHumanEnv`), the task env the correction acts in.
+        base: a name of :data:`baselines.CONTROLLERS`, or ``None`` (no base: the action is
+            the whole command, for learning from scratch).
+        base_config: the base controller's config dataclass (default: its own).
+        residual: ``"force"`` (a Cartesian force added to the base's) or ``"impedance"``
+            (the gains of an impedance correction set each agent step).
+        impedance: the impedance correction's centre gains and bounds, an
+            :class:`ImpedanceCorrection` or a dict of its fields.
+        constant_correction: with ``residual="force"``, constant gains applied under the
+            force residual (an :class:`ImpedanceCorrection`; only its centre used).
+        base_only: no correction whatever the action (the base alone, in the same env).
+        agent_dt: the agent's period in s, a multiple of the physics ``dt``.
+        residual_scale: the force residual's share of ``force_bound``: an action of 1 is
+            ``residual_scale * force_bound`` N per axis.
+        force_bound: N per axis, the scale of the force residual and of the observed base
+            command.
+        observe_base_command: observe the base's next command (over ``force_bound``).
+        observe_base_state: observe the base's adaptive state (scaled).
+        observe_phase: observe the phase of the desired trajectory (cos, sin).
+        error_scale: m, the tracking error of cost 1 (the protocol's).
+        force_scale: N, the impedance-force error of cost 1 (the protocol's).
+        force_weight: the weight of the force term in the cost.
+        residual_weight: the reward's weight on the squared action (effort).
+        change_weight: the reward's weight on the squared change of the action.
+        deviation_weight: the impedance space's training pull towards the zero action.
+        failure_cost: the evaluation cost per agent step left when an episode fails.
+        cost_clip: the training cost per physics step is clipped here, and a failure costs
+            it per agent step left.
+        startup_window: s at an episode's start that are not charged (0: v1's rule, every
+            step; 0.5: protocol v2's).
+        record: keep the physics-rate trace of each episode for :meth:`physics_rollout`.
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"`` (the task env's drawing).
+        env_kwargs: ``scenario`` and every other keyword argument go to the task env
+            (``frame_skip`` must stay 1).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

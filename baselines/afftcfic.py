@@ -1,6 +1,6 @@
 """AFFTCFIC: the paper's adaptive fuzzy finite-time command-filtered impedance controller.
 
-Per step, with ``sig(v)^beta = |v|^beta sign(v)`` (:func:`baselines.common.signed_power`):
+Per step, with ``sig(v)^beta = |v|^beta sign(v)`` (:func:`baselines.common.signed_power`)::
 
     z1 = x - x_r,   v1 = z1 - xi1,
     alpha = -K1 z1 + xdot_r - S1 sig(v1)^beta                                       (11)

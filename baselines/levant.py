@@ -1,4 +1,4 @@
-"""First-order Levant differentiator, the paper's command filter, eq. (7).
+"""First-order Levant differentiator, the paper's command filter, eq. (7)::
 
     phi1_dot = iota1,
     iota1    = -R1 |phi1 - alpha|^(1/2) sign(phi1 - alpha) + phi2,

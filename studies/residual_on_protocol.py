@@ -1,10 +1,10 @@
-"""docs/residual.md's comparisons restated on protocol v1, from the shipped leaderboard.
+"""docs/residual_study.md's comparisons restated on protocol v1, from the shipped leaderboard.
 
     python studies/residual_on_protocol.py
 
 reads ``affenv/benchmark/data/leaderboard_v1.json.gz`` (``tools/leaderboard.py``: 100
 held-out seeds per preset, both tasks) and writes the block ``protocol_v1`` of
-docs/residual.md: for every learned method and the constant gains, per task and preset, the
+docs/residual_study.md: for every learned method and the constant gains, per task and preset, the
 geometric-mean cost ratio to AFFTCFIC and to the constant gains with their intervals and
 win rates, and the bars in the protocol's terms (an interval entirely below 1).
 """
@@ -60,7 +60,7 @@ def main() -> int:
         "95 % interval lies entirely below 1 (`base`: against AFFTCFIC; `constant`: against "
         "the tuned constant gains). Made by `python studies/residual_on_protocol.py`.", "",
         *lines])
-    write_marked_block(ROOT / "docs" / "residual.md", block, "protocol_v1")
+    write_marked_block(ROOT / "docs" / "residual_study.md", block, "protocol_v1")
     print(block)
     return 0
 

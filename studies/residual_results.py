@@ -1,4 +1,4 @@
-"""The residual-RL results of docs/residual.md, from trained run folders, in one command.
+"""The residual-RL results of docs/residual_study.md, from trained run folders, in one command.
 
     python studies/residual_results.py --runs runs/final --workers 2
 
@@ -12,7 +12,7 @@ with 95 % Student-t intervals, win rates, failures, peak forces; across the trai
 of each configuration the interquartile mean of the per-seed mean cost with a 95 %
 bootstrap interval), ``docs/residual_learning_curve.png`` (validation cost, mean and 95 %
 interval over training seeds, against the two references) and the block between
-``<!-- results:start -->`` and ``<!-- results:end -->`` of ``docs/residual.md``.
+``<!-- results:start -->`` and ``<!-- results:end -->`` of ``docs/residual_study.md``.
 """
 
 from __future__ import annotations
@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="+", default=None,
                    help="score only these methods now (with --cache, to fill it in parts)")
     p.add_argument("--json", type=Path, default=ROOT / "docs" / "residual_results.json")
-    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "residual.md")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs" / "residual_study.md")
     p.add_argument("--figure", type=Path, default=ROOT / "docs" / "residual_learning_curve.png")
     args = p.parse_args(argv)
     from agents.compare import BASE, CONSTANT

@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     plot_learning_curves({name: [validation_curve(f) for f in fs] for name, fs in runs.items()},
                          refs, out / "learning_curves.png")
     text = markdown(table, refs)
-    (out / "round2.md").write_text(text)
+    (out / "round2.md").write_text("# Round 2: the equal-budget table\n\n" + text)
     print(text)
     return 0
 

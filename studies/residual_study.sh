@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The residual-RL study of docs/residual.md: 3 training seeds of each configuration (the
+# The residual-RL study of docs/residual_study.md: 3 training seeds of each configuration (the
 # recommended force residual on top of the constant-gain correction, the impedance-gain
 # residual, and TD3 from scratch; the same TD3 hyperparameters and budget), two runs at a
 # time on 2 cores, then every table, the learning curve and docs/residual_results.json.

@@ -2,11 +2,15 @@
 
     python studies/round3_compare.py runs/round3/ppo16-v2-seed0 [more run folders]
 
-Scores each run folder's final model (``model.zip`` with its ``config.json``) on protocol
-v2's held-out seeds of the wall's ``train``, ``medium`` and ``hard`` and ArmHuman's
-``train`` (the presets of the issue's bar) and pairs it, seed by seed, with the shipped v2
-records of ``ConstantGains-v2``: the geometric-mean cost ratio with its 95 % Student-t
-interval, the mean of each, failures, and the mean of the worst 10 % of episodes (CVaR).
+Scores each run folder's final model (``model.zip`` with its ``config.json``; with
+``--select geometric`` the checkpoint of least geometric-mean validation cost instead, from
+``eval/evaluations.npz`` and ``checkpoints/``, copied with the config to ``selected/``; a run
+whose best is its start, the zero-initialised correction, is the constant gains themselves
+and is not scored again) on protocol v2's held-out seeds of the wall's ``train``, ``medium``
+and ``hard`` and ArmHuman's ``train`` (the presets of the issue's bar) and pairs it, seed by
+seed, with the shipped v2 records of ``ConstantGains-v2``: the geometric-mean cost ratio
+with its 95 % Student-t interval, the mean of each, failures, and the mean of the worst 10 %
+of episodes (CVaR).
 Writes ``OUT/<run>.json`` (every record) and prints a markdown table.
 """
 
@@ -35,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("results/round3"))
+    p.add_argument("--select", choices=["final", "geometric"], default="final",
+                   help="the final model, or the checkpoint of least geometric-mean "
+                        "validation cost")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     reference = {(r.task, r.preset, r.seed): r for r in shipped("v2") if r.method == REFERENCE}
@@ -44,7 +51,12 @@ def main(argv: list[str] | None = None) -> int:
           "worst 10 % (run / CG) | failures (run / CG) |")
     print("|---|---|---|---|---|---|---|")
     for run in args.runs:
-        records = score([str(run)], V2, episodes, execution)
+        scored = run if args.select == "final" else selected_checkpoint(run)
+        if scored is None:
+            print(f"| {run.name} | - | - | its start (the constant gains) is its best: "
+                  f"ratio 1 by construction | - | - | - |", flush=True)
+            continue
+        records = score([str(scored)], V2, episodes, execution)
         (args.out / f"{run.name}.json").write_text(json.dumps(jsonable(
             [r.as_dict() for r in records])))
         for task, preset in PRESETS:
@@ -59,6 +71,30 @@ def main(argv: list[str] | None = None) -> int:
                   f"{ref.mean():.3f} | {cvar(cost):.3f} / {cvar(ref):.3f} | "
                   f"{fails[0]} / {fails[1]} |", flush=True)
     return 0
+
+
+def selected_checkpoint(run: Path) -> Path | None:
+    """``run/selected/`` (the checkpoint of least geometric-mean validation cost and the
+    run's config), or ``None`` if that is the start, before any update."""
+    import shutil
+
+    evals = np.load(run / "eval" / "evaluations.npz")
+    per_step = -evals["results"] / evals["ep_lengths"]
+    geometric = np.exp(np.mean(np.log(per_step + V2.cost_floor), axis=1))
+    step = int(evals["timesteps"][int(np.argmin(geometric))])
+    if step == 0:
+        return None
+    checkpoint = run / "checkpoints" / f"model_{step}_steps.zip"
+    if not checkpoint.is_file():
+        raise SystemExit(f"{run}: validation's best is step {step}, and {checkpoint} is "
+                         f"missing (checkpoint_freq must be a multiple of eval_freq)")
+    folder = run / "selected"
+    folder.mkdir(exist_ok=True)
+    shutil.copyfile(checkpoint, folder / "model.zip")
+    shutil.copyfile(run / "config.json", folder / "config.json")
+    (folder / "selected.txt").write_text(f"step {step}, geometric-mean validation cost "
+                                         f"{geometric.min():.5f} per agent step\n")
+    return folder
 
 
 if __name__ == "__main__":

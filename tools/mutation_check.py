@@ -279,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown_table(final)
     print("\n" + table + "\n\n" + summary, flush=True)
     if args.markdown is not None:
-        args.markdown.write_text(table + "\n\n" + summary + "\n")
+        title = f"# Mutation check, {time.strftime('%Y-%m-%d')}"
+        args.markdown.write_text(title + "\n\n" + table + "\n\n" + summary + "\n")
     return 0 if counts["survived"] == counts["not applied"] == 0 else 1
 
 

@@ -1,4 +1,4 @@
-"""``affenv-eval --protocol [v2 | v1]``: score any method under a frozen protocol.
+"""``affenv-eval --protocol [v2 | v1]``: score any method under a frozen protocol. ::
 
     affenv-eval --protocol --methods PD-tuned AFFTCFIC my_ctrl.py:MyController \\
         td3-jump-start-seed1 --out scores/        # v2, the default

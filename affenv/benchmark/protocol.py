@@ -105,7 +105,7 @@ class Protocol:
     #: components) and the time after each contact onset that is ``impact``
     startup_window: float = 0.0
     impact_window: float = 0.0
-    #: N: the safety limit on the contact force |tau_e|
+    #: N: the safety limit on the contact force ``|tau_e|``
     force_limit: float = math.inf
 
     @property
