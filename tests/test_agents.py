@@ -765,6 +765,8 @@ def test_shipped_agent_info_says_what_each_agent_is():
             "ForceOnConstantGains")
         assert i.training_seed == cfg["training_seed"]
         assert 0 < i.selected_at_step <= i.agent_steps == cfg["total_timesteps"]
+        assert set(i.tasks) <= {"wall", "human"} and i.selection in ("mean", "geometric")
+        assert i.validation_cost > 0
     with pytest.raises(ValueError, match="no shipped agent"):
         pretrained.info("no-such-agent")
 

@@ -34,13 +34,24 @@ def ship(run: Path, name: str) -> dict:
     report = json.loads((run / "report.json").read_text()) if (run / "report.json").is_file() \
         else {}
     evals = np.load(run / "eval" / "evaluations.npz")
-    cost = (-evals["results"] / evals["ep_lengths"]).mean(axis=1)
+    per_step = -evals["results"] / evals["ep_lengths"]
+    selection = config.get("run", {}).get("selection", "mean")
+    if selection == "geometric":
+        from affenv.benchmark.protocol import V2
+
+        cost = np.exp(np.mean(np.log(per_step + V2.cost_floor), axis=1))
+    else:
+        cost = per_step.mean(axis=1)
     best = int(np.argmin(cost))
     # a run stopped before its end has no report: it trained up to its last validation
     trained = int(report.get("total_timesteps") or evals["timesteps"][-1])
     folder = PRETRAINED / name
     folder.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(run / "best" / "best_model.zip", folder / "model.zip")
+    # the checkpoint of the selected step when there is one (a run whose best/ was kept by
+    # another statistic), else the callback's best model
+    checkpoint = run / "checkpoints" / f"model_{int(evals['timesteps'][best])}_steps.zip"
+    shutil.copyfile(checkpoint if checkpoint.is_file() else run / "best" / "best_model.zip",
+                    folder / "model.zip")
     env_kwargs = {k: v for k, v in config["env_kwargs"].items() if k != "scenario"}
     entry = {
         "name": name, "algo": config["algo"], "env_kwargs": {**env_kwargs, "scenario": "train"},
@@ -58,6 +69,7 @@ def ship(run: Path, name: str) -> dict:
                                           f"{config['run']['total_timesteps']} agent steps"}),
         "selected_at_step": int(evals["timesteps"][best]),
         "validation_cost": float(cost[best]),
+        "selection": selection, "tasks": config.get("tasks", ["wall"]),
         "validation_seeds": config.get("validation_seeds"),
         "versions": json.loads((run / "versions.json").read_text()),
     }

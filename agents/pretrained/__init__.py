@@ -81,8 +81,13 @@ class AgentInfo:
     selected_at_step: int
     #: the training seed (``affenv-train --seed``)
     training_seed: int
-    #: the mean cost per agent step on the validation seeds at ``selected_at_step``
+    #: the mean cost per agent step on the validation seeds at ``selected_at_step`` (the
+    #: geometric mean, plus protocol v2's floor, for a run selected by it: ``selection``)
     validation_cost: float
+    #: the residual tasks it was trained on (``"wall"``, ``"human"``: a mixture of both)
+    tasks: tuple[str, ...]
+    #: the validation statistic that selected the checkpoint (``"mean"`` or ``"geometric"``)
+    selection: str
     #: whether :func:`recommended` names it
     recommended: bool
 
@@ -102,6 +107,7 @@ def info(name: str) -> AgentInfo:
         action_space=env_cfg["action_space"], algo=cfg["algo"],
         agent_steps=int(cfg["total_timesteps"]), selected_at_step=int(cfg["selected_at_step"]),
         training_seed=int(cfg["training_seed"]), validation_cost=float(cfg["validation_cost"]),
+        tasks=tuple(cfg.get("tasks", ("wall",))), selection=str(cfg.get("selection", "mean")),
         recommended=name == _index().get("recommended"))
 
 

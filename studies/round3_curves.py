@@ -1,0 +1,86 @@
+"""Round 3 (issue 35): learning curves and the training-time safety table of run folders.
+
+    python studies/round3_curves.py runs/round3/ppo16-mix-seed{0,1,2} \
+        --out docs/residual_round3/mixture
+
+For each run folder (``affenv-train``'s ``eval/evaluations.npz``, ``report.json``,
+``training_episodes.csv``): the geometric-mean validation cost per agent step (plus protocol
+v2's resolution floor) of each task against agent steps and against wall-clock time (each
+run's mean rate), in ``OUT.png``; and a Markdown table per run of its training episodes,
+failures, peak force, episodes above 100 N, total training cost, wall-clock and CPU time,
+printed and written to ``OUT.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from affenv.benchmark.protocol import V2
+
+UNSAFE = 100.0  # N, agents.callbacks.UNSAFE_CONTACT_FORCE
+
+
+def task_curves(run: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Agent steps and, per task, the geometric-mean validation cost at each."""
+    evals = np.load(run / "eval" / "evaluations.npz")
+    per_step = -evals["results"] / evals["ep_lengths"]
+    tasks = [str(t) for t in evals["tasks"]] if "tasks" in evals else ["wall"]
+    columns = np.split(per_step, len(tasks), axis=1)
+    return evals["timesteps"], {t: np.exp(np.mean(np.log(c + V2.cost_floor), axis=1))
+                                for t, c in zip(tasks, columns, strict=True)}
+
+
+def safety_row(run: Path) -> str:
+    report = json.loads((run / "report.json").read_text())
+    episodes = list(csv.DictReader((run / "training_episodes.csv").open()))
+    peak = [float(e["peak_contact_force"]) for e in episodes]
+    unsafe = sum(p > UNSAFE for p in peak)
+    failures = sum(e["failure"] == "True" for e in episodes)
+    cost = sum(float(e["cost"]) for e in episodes)
+    return (f"| {run.name} | {len(episodes):,} | {failures} | {max(peak):,.0f} | {unsafe} "
+            f"({100 * unsafe / len(episodes):.0f} %) | {cost:.3g} | "
+            f"{report['train_seconds']:.0f} | {report['train_cpu_seconds']:.0f} + "
+            f"{report['validation_cpu_seconds']:.0f} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="OUT.png and OUT.md are written")
+    args = p.parse_args(argv)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharey="row")
+    for run in args.runs:
+        steps, curves = task_curves(run)
+        rate = json.loads((run / "report.json").read_text())["agent_steps_per_second"]
+        for row, (task, cost) in enumerate(sorted(curves.items(), reverse=True)):
+            for col, x in enumerate((steps, steps / rate / 60)):
+                axes[row, col].plot(x, cost, marker="o", label=run.name)
+                axes[row, col].set_ylabel(f"{task}: geometric-mean validation cost")
+    for ax, label in zip(axes[1], ("agent steps", "wall-clock minutes (mean rate)"),
+                         strict=True):
+        ax.set_xlabel(label)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out.with_suffix(".png"), dpi=110)
+    table = "\n".join([
+        "| run | training episodes | failures | peak force (N) | episodes above 100 N | "
+        "total training cost | wall-clock (s) | CPU: training + validation (s) |",
+        "|---|---|---|---|---|---|---|---|", *(safety_row(run) for run in args.runs)])
+    args.out.with_suffix(".md").write_text(table + "\n")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
