@@ -8,7 +8,7 @@ For each run folder (``affenv-train``'s ``eval/evaluations.npz``, ``report.json`
 v2's resolution floor) of each task against agent steps and against wall-clock time (each
 run's mean rate), in ``OUT.png``; and a Markdown table per run of its training episodes,
 failures, peak force, episodes above 100 N, total training cost, wall-clock and CPU time,
-printed and written to ``OUT.md``.
+printed (to paste into the study page).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="OUT.png and OUT.md are written")
+    p.add_argument("--out", type=Path, required=True, help="OUT.png is written")
     args = p.parse_args(argv)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharey="row")
     for run in args.runs:
@@ -77,7 +77,6 @@ def main(argv: list[str] | None = None) -> int:
         "| run | training episodes | failures | peak force (N) | episodes above 100 N | "
         "total training cost | wall-clock (s) | CPU: training + validation (s) |",
         "|---|---|---|---|---|---|---|---|", *(safety_row(run) for run in args.runs)])
-    args.out.with_suffix(".md").write_text(table + "\n")
     print(table)
     return 0
 
