@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import affenv
 from affenv.benchmark import V1
 from affenv.benchmark.methods import resolve
 from affenv.benchmark.protocol import episode_cost
@@ -198,7 +199,8 @@ def test_user_methods_and_builtins_in_one_command(user_module, tmp_path):
         assert cost[(user, preset, seed)] == cost[("PD", preset, seed)]
         assert cost[(zero, preset, seed)] > cost[("PD", preset, seed)]
     data = json.loads((out / "scores.json").read_text())
-    assert set(data) == {"protocol", "seeds_complete", "records"}
+    assert set(data) == {"protocol", "affenv_version", "seeds_complete", "records"}
+    assert data["affenv_version"] == affenv.__version__  # the version in every output
     assert {"method", "task", "preset", "seed", "cost", "failure", "rms_error_x_after_2s",
             "peak_contact_force", "impacts", "wall_seconds"} <= set(data["records"][0])
     card = (out / "scorecard.md").read_text()
