@@ -31,6 +31,20 @@ def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
             return total, bool(terminated)
 
 
+#: the validation statistics a run may keep its best model by (``run.selection``)
+SELECTIONS = ("mean", "geometric")
+
+
+def geometric_validation_cost(per_step: Any, axis: int = -1) -> Any:
+    """The ``"geometric"`` selection statistic: the geometric mean over episodes (``axis``)
+    of their cost per agent step plus protocol v2's resolution floor (v2's episode cost
+    when the env has v2's start-up window)."""
+    from affenv.benchmark.protocol import V2
+
+    return np.exp(np.mean(np.log(np.asarray(per_step, dtype=float) + V2.cost_floor),
+                          axis=axis))
+
+
 _WORKER_ENVS: dict[str, gym.Env] = {}
 
 
@@ -85,7 +99,7 @@ class ValidationCostCallback(BaseCallback):
                  log_path: str | Path, best_model_save_path: str | Path, verbose: int = 0,
                  asynchronous: bool = False, selection: str = "mean") -> None:
         super().__init__(verbose)
-        if selection not in ("mean", "geometric"):
+        if selection not in SELECTIONS:
             raise ValueError(f"selection must be 'mean' or 'geometric', got {selection!r}")
         self.selection = selection
         self.envs = [env] if isinstance(env, gym.Env) else list(env)
@@ -147,9 +161,7 @@ class ValidationCostCallback(BaseCallback):
             mean = float(np.mean(costs))
             self.logger.record("eval/validation_cost", mean / steps)
         else:
-            from affenv.benchmark.protocol import V2
-
-            mean = float(np.exp(np.mean(np.log(np.asarray(costs) / steps + V2.cost_floor))))
+            mean = float(geometric_validation_cost(np.asarray(costs) / steps))
             self.logger.record("eval/validation_geometric_cost", mean)
         if mean < self.best_cost:
             self.best_cost = mean

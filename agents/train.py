@@ -226,7 +226,9 @@ def _run_settings(hp: dict[str, Any], total_timesteps: int | None, seed: int,
     if len(tasks) > 1 and n_envs < len(tasks):
         raise ValueError(f"run.tasks {list(tasks)}: a mixture needs n_envs >= {len(tasks)} "
                          f"(env i trains on task i mod {len(tasks)}), got n_envs={n_envs}")
-    if run_cfg.get("selection", "mean") not in ("mean", "geometric"):
+    from agents.callbacks import SELECTIONS
+
+    if run_cfg.get("selection", "mean") not in SELECTIONS:
         raise ValueError(f"run.selection must be 'mean' or 'geometric' (the validation "
                          f"statistic that picks the best model), got "
                          f"{run_cfg['selection']!r}")
@@ -337,14 +339,16 @@ def held_out_report(kwargs: dict[str, Any], model: Any, seeds: Any,
     from agents.evaluation import evaluate_on_seeds, paired_comparison
 
     t0 = time.perf_counter()
-    run = dict(env_id=env_id)
-    agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent", **run)
+    agent = evaluate_on_seeds(kwargs, model, seeds, progress=progress_bar, desc="agent",
+                              env_id=env_id)
     base_kwargs, zero = base_reference(kwargs)
-    base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base", **run)
+    base = evaluate_on_seeds(base_kwargs, zero, seeds, progress=progress_bar, desc="base",
+                             env_id=env_id)
     nominal = {
-        "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal", **run)["per_seed"][0],
+        "agent": evaluate_on_seeds(kwargs, model, [0], scenario="nominal",
+                                   env_id=env_id)["per_seed"][0],
         "base": evaluate_on_seeds(base_kwargs, zero, [0], scenario="nominal",
-                                  **run)["per_seed"][0],
+                                  env_id=env_id)["per_seed"][0],
     }
     return {"test_seeds": list(seeds), "agent": agent, "base": base, "nominal": nominal,
             "paired_cost": paired_comparison(agent["per_seed"], base["per_seed"]),

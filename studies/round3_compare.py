@@ -28,6 +28,7 @@ from affenv.benchmark.scoring import score
 from affenv.execution import Execution
 from affenv.reporting import jsonable
 from affenv.statistics import cvar, paired_ratio
+from agents.callbacks import geometric_validation_cost
 
 PRESETS = (("affenv/ArmWall-v0", "train"), ("affenv/ArmWall-v0", "medium"),
            ("affenv/ArmWall-v0", "hard"), ("affenv/ArmHuman-v0", "train"))
@@ -80,7 +81,7 @@ def selected_checkpoint(run: Path) -> Path | None:
 
     evals = np.load(run / "eval" / "evaluations.npz")
     per_step = -evals["results"] / evals["ep_lengths"]
-    geometric = np.exp(np.mean(np.log(per_step + V2.cost_floor), axis=1))
+    geometric = geometric_validation_cost(per_step)
     step = int(evals["timesteps"][int(np.argmin(geometric))])
     if step == 0:
         return None

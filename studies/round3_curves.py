@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affenv.benchmark.protocol import V2
+from agents.callbacks import geometric_validation_cost
 
 UNSAFE = 100.0  # N, agents.callbacks.UNSAFE_CONTACT_FORCE
 
@@ -31,7 +31,7 @@ def task_curves(run: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     per_step = -evals["results"] / evals["ep_lengths"]
     tasks = [str(t) for t in evals["tasks"]] if "tasks" in evals else ["wall"]
     columns = np.split(per_step, len(tasks), axis=1)
-    return evals["timesteps"], {t: np.exp(np.mean(np.log(c + V2.cost_floor), axis=1))
+    return evals["timesteps"], {t: geometric_validation_cost(c)
                                 for t, c in zip(tasks, columns, strict=True)}
 
 

@@ -37,9 +37,9 @@ def ship(run: Path, name: str) -> dict:
     per_step = -evals["results"] / evals["ep_lengths"]
     selection = config.get("run", {}).get("selection", "mean")
     if selection == "geometric":
-        from affenv.benchmark.protocol import V2
+        from agents.callbacks import geometric_validation_cost
 
-        cost = np.exp(np.mean(np.log(per_step + V2.cost_floor), axis=1))
+        cost = geometric_validation_cost(per_step)
     else:
         cost = per_step.mean(axis=1)
     best = int(np.argmin(cost))

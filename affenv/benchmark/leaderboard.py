@@ -12,8 +12,6 @@ checked first (:mod:`affenv.benchmark.scores`).
 from __future__ import annotations
 
 import dataclasses
-import gzip
-import json
 import math
 from pathlib import Path
 
@@ -174,18 +172,16 @@ def imported_records(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord
 
 def ship(protocol: str, records: list[EpisodeRecord]) -> Path:
     """Write ``records`` (a complete run of ``protocol``) as the shipped leaderboard
-    (:data:`LEADERBOARD_FILES`, package data); returns the file."""
-    from affenv.benchmark.scores import check_scores, write_scores
+    (:data:`LEADERBOARD_FILES`, package data), checked as every scores file is read;
+    returns the file."""
+    from affenv.benchmark.scores import incomplete_methods, write_scores
 
-    path = LEADERBOARD_FILES[protocol]
     spec = get_protocol(protocol)
-    episodes: dict[str, set] = {}
-    for r in records:
-        episodes.setdefault(r.method, set()).add((r.task, r.preset, r.seed))
-    short = sorted(m for m, held in episodes.items() if held != set(spec.episodes()))
+    short = sorted(incomplete_methods(records, spec))
     if not records or short:
         raise ValueError(f"the shipped {protocol} leaderboard needs every episode of the "
                          f"protocol for every method; not complete: {short}")
+    path = LEADERBOARD_FILES[protocol]
     write_scores(path, spec, records, True)
-    check_scores(json.loads(gzip.decompress(path.read_bytes())), str(path))
+    read_scores(path)
     return path

@@ -217,14 +217,19 @@ def check_scores(data: Any, source: str = "scores") -> tuple[str, bool, list[Epi
         seen[episode] = i
         records.append(record)
     if complete:
-        every = set(protocol.episodes())
-        held_by: dict[str, set[tuple[str, str, int]]] = {}
-        for r in records:
-            held_by.setdefault(r.method, set()).add((r.task, r.preset, r.seed))
-        for method, held in held_by.items():
-            if held != every:
-                raise ScoresFileError(
-                    f"{source}: 'seeds_complete' is true, but method {method!r} holds "
-                    f"{len(held & every)} of protocol {protocol.version}'s {len(every)} "
-                    f"episodes")
+        for method, held in incomplete_methods(records, protocol).items():
+            raise ScoresFileError(
+                f"{source}: 'seeds_complete' is true, but method {method!r} holds "
+                f"{held} of protocol {protocol.version}'s {len(protocol.episodes())} "
+                f"episodes")
     return protocol.version, complete, records
+
+
+def incomplete_methods(records: list[EpisodeRecord], protocol: Protocol) -> dict[str, int]:
+    """``{method: episodes of the protocol it holds}`` for every method of ``records`` that
+    does not hold all of ``protocol``'s episodes (empty: a complete run)."""
+    every = set(protocol.episodes())
+    held_by: dict[str, set[tuple[str, str, int]]] = {}
+    for r in records:
+        held_by.setdefault(r.method, set()).add((r.task, r.preset, r.seed))
+    return {method: len(held & every) for method, held in held_by.items() if held != every}

@@ -89,10 +89,9 @@ def _keyword_arguments(cls: type) -> list[str]:
 def _default(cls: type, name: str) -> Any:
     for klass in cls.__mro__:
         init = klass.__dict__.get("__init__")
-        if init is not None and name in inspect.signature(init).parameters:
-            value = inspect.signature(init).parameters[name].default
-            if value is not inspect.Parameter.empty:
-                return value
+        parameter = None if init is None else inspect.signature(init).parameters.get(name)
+        if parameter is not None and parameter.default is not inspect.Parameter.empty:
+            return parameter.default
     return inspect.Parameter.empty
 
 
