@@ -8,6 +8,9 @@ warm-up.
   are collected with a zero action (the base alone) instead of SB3's uniform random
   actions (``zero_warmup=True``; survives save/load).
 - :class:`ResidualPPO`: PPO with the zero-initialised policy (PPO has no warm-up phase).
+- :class:`ResidualCrossQ`: CrossQ (Bhatt et al. 2024, sb3-contrib): SAC without target
+  networks, batch renormalisation in actor and critic, so that more updates per step stay
+  stable; with the same zero-initialised mean, zero-residual warm-up and critic burn-in.
 
 Two ways for :class:`ResidualTD3` to keep its prior (the zero action: the base, or the base
 plus the constant-gain correction) while the critic is still wrong:
@@ -32,6 +35,8 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from sb3_contrib import CrossQ
+from sb3_contrib.crossq.policies import CrossQPolicy
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.policies import ActorCriticPolicy, ContinuousCritic
 from stable_baselines3.sac.policies import SACPolicy
@@ -235,5 +240,37 @@ class ResidualPPO(PPO):
         super().__init__(policy, env, **kwargs)
 
 
+class ZeroInitCrossQPolicy(CrossQPolicy):
+    """CrossQ policy whose actor mean starts at zero (its batch renormalisation sits before
+    the mean layer, so the output is 0 whatever the running statistics), and whose log std
+    starts at ``log_std_init`` in every state (the log-std layer's weights zero, its bias
+    ``log_std_init``; sb3-contrib uses ``log_std_init`` only with gSDE): the exploration
+    starts as a known Gaussian around the prior, as the PPO runs' ``log_std_init``."""
+
+    def make_actor(self, features_extractor=None):
+        actor = super().make_actor(features_extractor)
+        _zero_linear(actor.mu)
+        if not actor.use_sde:
+            with th.no_grad():
+                actor.log_std.weight.zero_()
+                actor.log_std.bias.fill_(actor.log_std_init)
+        return actor
+
+
+class ResidualCrossQ(_ZeroWarmupMixin, CrossQ):
+    """CrossQ with a zero-residual warm-up, the critic's burn-in (``actor_burn_in``) and
+    the zero-initialised mean (policy default: :class:`ZeroInitCrossQPolicy`)."""
+
+    def __init__(self, policy: Any = ZeroInitCrossQPolicy, env: Any = None, *,
+                 zero_warmup: bool = True, actor_burn_in: int = 0,
+                 actor_learning_rate: float | None = None, **kwargs: Any) -> None:
+        self.zero_warmup = zero_warmup
+        self.actor_burn_in = int(actor_burn_in)
+        self.actor_learning_rate = (None if actor_learning_rate is None
+                                    else float(actor_learning_rate))
+        super().__init__(policy, env, **kwargs)
+
+
 #: algorithm name -> class
-ALGORITHMS: dict[str, type] = {"sac": ResidualSAC, "td3": ResidualTD3, "ppo": ResidualPPO}
+ALGORITHMS: dict[str, type] = {"sac": ResidualSAC, "td3": ResidualTD3, "ppo": ResidualPPO,
+                               "crossq": ResidualCrossQ}

@@ -252,8 +252,10 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     from agents.evaluation import TEST_SEEDS, VALIDATION_SEEDS
 
     torch.set_num_threads(1)
-    if algo not in ("sac", "td3", "ppo"):
-        raise ValueError(f"algo must be sac, td3 or ppo, got {algo!r}")
+    from agents.algorithms import ALGORITHMS
+
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {', '.join(ALGORITHMS)}, got {algo!r}")
     hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
     run_cfg, n_envs, n_val, tasks = _run_settings(hp, total_timesteps, seed, n_test)
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
@@ -374,7 +376,7 @@ def prepare_run_dir(run_dir: Path, overwrite: bool) -> Path:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="affenv-train", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--algo", choices=["sac", "td3", "ppo"], default="sac")
+    p.add_argument("--algo", choices=["sac", "td3", "ppo", "crossq"], default="sac")
     p.add_argument("--hyperparams", default=None,
                    help="YAML file (default: agents/hyperparams/<algo>.yaml)")
     p.add_argument("--timesteps", type=int, default=None,

@@ -13,7 +13,14 @@ from gymnasium.utils import seeding
 
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.rollout import run_episode
-from agents.algorithms import ResidualPPO, ResidualSAC, ResidualTD3, ZeroInitSACPolicy
+from agents.algorithms import (
+    ResidualCrossQ,
+    ResidualPPO,
+    ResidualSAC,
+    ResidualTD3,
+    ZeroInitCrossQPolicy,
+    ZeroInitSACPolicy,
+)
 from agents.evaluation import (
     TEST_SEEDS,
     TRAIN_SEED_LIMIT,
@@ -482,10 +489,12 @@ def obs_batch(n=16, size=27):
     return np.random.default_rng(0).normal(size=(n, size)).astype(np.float32)
 
 
-@pytest.mark.parametrize("cls", [ResidualSAC, ResidualTD3, ResidualPPO])
+@pytest.mark.parametrize("cls", [ResidualSAC, ResidualTD3, ResidualPPO, ResidualCrossQ])
 def test_actor_starts_at_zero(cls):
     env = gym.make("affenv/ArmWallResidual-v0", **SHORT)
     kwargs = {"policy_kwargs": {"net_arch": [16, 16]}, "seed": 0, "device": "cpu"}
+    if cls is ResidualCrossQ:  # and its exploration starts at exp(log_std_init)
+        kwargs["policy_kwargs"]["log_std_init"] = -1.5
     if cls is ResidualPPO:
         kwargs["n_steps"] = 64
     model = cls(env=env, **kwargs)
@@ -495,6 +504,39 @@ def test_actor_starts_at_zero(cls):
         with torch.no_grad():
             target = model.policy.actor_target(torch.as_tensor(obs_batch())).numpy()
         assert np.array_equal(target, np.zeros_like(target))
+    if cls is ResidualCrossQ:
+        model.policy.set_training_mode(False)
+        with torch.no_grad():
+            mean, log_std, _ = model.actor.get_action_dist_params(torch.as_tensor(obs_batch()))
+        assert torch.all(mean == 0) and torch.all(log_std == -1.5)
+
+
+def test_crossq_warms_up_on_the_prior_keeps_the_actor_still_and_round_trips(tmp_path):
+    """ResidualCrossQ: the warm-up's transitions are the zero action (the prior's), the
+    actor does not move during ``actor_burn_in`` while the critic learns, and save/load
+    keeps the class and the policy."""
+    env = gym.make("affenv/ArmWallResidual-v0", duration=0.4)
+    model = ResidualCrossQ(env=env, seed=0, device="cpu", learning_starts=20, actor_burn_in=40,
+                           batch_size=16, policy_kwargs={"net_arch": [16, 16]})
+    actor0 = [p.detach().clone() for p in model.actor.parameters()]
+    critic0 = [p.detach().clone() for p in model.critic.parameters()]
+
+    def same(before, now):
+        return all(torch.equal(a, b) for a, b in zip(before, now, strict=True))
+
+    model.learn(60)
+    assert np.all(model.replay_buffer.actions[:20] == 0)
+    assert np.all(model.replay_buffer.actions[20:60] != 0)  # samples after the warm-up
+    assert same(actor0, model.actor.parameters())
+    assert not same(critic0, model.critic.parameters())
+    model.learn(40, reset_num_timesteps=False)  # past the burn-in: the actor moves
+    assert not same(actor0, model.actor.parameters())
+    model.save(tmp_path / "m.zip")
+    loaded = ResidualCrossQ.load(tmp_path / "m.zip", device="cpu")
+    assert isinstance(loaded.policy, ZeroInitCrossQPolicy) and loaded.actor_burn_in == 40
+    obs = obs_batch()
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
+                                  loaded.predict(obs, deterministic=True)[0])
 
 
 def short_sac(seed=0, zero_warmup=True, learning_starts=60, **kwargs):
@@ -540,7 +582,8 @@ def test_hyperparameter_files_build_every_algorithm():
     from agents.train import load_hyperparams, make_model
 
     env = gym.make("affenv/ArmWallResidual-v0", **SHORT)
-    for algo, cls in (("sac", ResidualSAC), ("td3", ResidualTD3), ("ppo", ResidualPPO)):
+    for algo, cls in (("sac", ResidualSAC), ("td3", ResidualTD3), ("ppo", ResidualPPO),
+                      ("crossq", ResidualCrossQ)):
         hp = load_hyperparams(algo)
         assert hp["run"]["total_timesteps"] > 0
         model = make_model(algo, env, hp, seed=0)

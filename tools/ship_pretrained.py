@@ -8,9 +8,10 @@ weights and optimiser state; SB3 never saves the replay buffer into it) becomes
 ``agents/pretrained/<prefix>-seed<N>/model.zip``, beside a ``config.json`` with the
 algorithm, the resolved residual-env kwargs (what ``make_env`` rebuilds), the training
 command, its cost and the validation cost of the chosen model. ``index.json`` lists every
-shipped agent with its validation cost (validation seeds, never a test seed) and names the
-recommended one: the highest headline score of protocol v1 among the shipped agents on the
-shipped leaderboard (docs/leaderboard.md), whichever kind it is. A newly shipped agent
+shipped agent with its own run's validation cost (validation seeds, never a test seed) and
+names the recommended one: the least :func:`validation_score` (protocol v2's cost on
+validation seeds of both tasks, one statistic for every agent, whichever kind it is and
+whatever its run validated on); the protocol's seeds play no part. A newly shipped agent
 joins the leaderboard with ``tools/leaderboard.py --add`` (or ``--import``); then
 
     python tools/ship_pretrained.py          # no run: choose the recommended agent again
@@ -77,29 +78,41 @@ def ship(run: Path, name: str) -> dict:
     return entry
 
 
-def recommend(agents: list[str]) -> tuple[str, dict[str, float]]:
-    """The agent of ``agents`` with the highest headline score on the shipped v1
-    leaderboard, and that score; agents not on it are named and left out."""
-    from affenv.benchmark.leaderboard import shipped
-    from affenv.benchmark.scorecard import headline
+#: the recommendation's validation: protocol v2's episodes of both tasks' ``train`` preset
+#: on these validation seeds (never a protocol seed, 10000-10099)
+RECOMMENDATION_SEEDS = tuple(range(20_000, 20_050))
 
-    records = shipped("v1")
-    scored = {r.method for r in records}
-    missing = [a for a in agents if a not in scored]
-    if missing:
-        print(f"not on the leaderboard (add them with tools/leaderboard.py --add): "
-              f"{missing}")
-    scores = headline(records)
-    ranked = sorted((a for a in agents if a in scored), key=lambda a: -scores[a]["iqm"])
-    if not ranked:
-        raise SystemExit("no shipped agent is on the leaderboard: nothing to recommend")
-    return ranked[0], scores[ranked[0]]
+
+def validation_score(agent: str, seeds: tuple[int, ...] = RECOMMENDATION_SEEDS) -> float:
+    """The geometric-mean protocol-v2 cost of ``agent`` over both tasks' ``train`` episodes
+    of ``seeds``: one validation statistic for every shipped agent, whatever each one's own
+    training validated on (the wall alone or both tasks, v1's cost or v2's)."""
+    from affenv.benchmark.protocol import V2
+    from affenv.benchmark.scoring import score_batch
+
+    costs = [r["cost"] for task in V2.tasks
+             for r in score_batch(agent, task, "train", list(seeds), "v2")]
+    return float(np.exp(np.mean(np.log(costs))))
+
+
+def recommend(agents: list[str], known: dict[str, float] | None = None
+              ) -> tuple[str, dict[str, float]]:
+    """The agent of ``agents`` of least :func:`validation_score`, and every agent's score
+    (``known`` scores are not measured again). The protocol's seeds play no part: the
+    recommended agent is chosen on validation seeds, then scored once on the protocol."""
+    scores = {a: (known or {}).get(a) or validation_score(a) for a in agents}
+    if not scores:
+        raise SystemExit("no shipped agent: nothing to recommend")
+    return min(scores, key=scores.__getitem__), scores
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("runs", nargs="*", type=Path)
     p.add_argument("--prefix", default=None, help="agent names are <prefix>-seed<N>")
+    p.add_argument("--measure-again", action="store_true",
+                   help="score every shipped agent's validation again (default: only those "
+                        "index.json has no recommendation score for)")
     args = p.parse_args(argv)
     if args.runs and not args.prefix:
         p.error("shipping runs needs --prefix")
@@ -110,11 +123,17 @@ def main(argv: list[str] | None = None) -> int:
     index_path = PRETRAINED / "index.json"
     index = json.loads(index_path.read_text()) if index_path.is_file() else {"agents": {}}
     index["agents"].update({e["name"]: e["validation_cost"] for e in shipped})
-    best, score = recommend(sorted(index["agents"]))
-    index.update(recommended=best,
-                 why=f"the highest headline score of protocol v1 among the shipped agents "
-                     f"on the shipped leaderboard: {score['iqm']:.1f} [{score['low']:.1f}, "
-                     f"{score['high']:.1f}]")
+    known = {} if args.measure_again else index.get("recommendation_scores", {})
+    best, scores = recommend(sorted(index["agents"]), known)
+    runner_up = sorted(scores, key=scores.__getitem__)[1:2]
+    index.update(
+        recommended=best, recommendation_scores=scores,
+        why=f"the least geometric-mean protocol-v2 cost on validation seeds "
+            f"{RECOMMENDATION_SEEDS[0]}-{RECOMMENDATION_SEEDS[-1]} of both tasks' train "
+            f"preset ({2 * len(RECOMMENDATION_SEEDS)} episodes; tools/ship_pretrained.py "
+            f"validation_score) among the shipped agents: {scores[best]:.4f}"
+            + "".join(f" ({a} {scores[a]:.4f})" for a in runner_up)
+            + "; the protocol's seeds play no part in the choice")
     index_path.write_text(json.dumps(index, indent=1) + "\n")
     for e in shipped:
         print(f"{e['name']}: validation cost {e['validation_cost']:.3f} at step "
