@@ -6,6 +6,7 @@ baselines, a trained SB3 model, or a wrapper. :func:`run_episode` records the
 environment's float64 ``info`` quantities at every step, plus the internal signals a
 policy exposes in an optional ``last`` dict of arrays of shape ``(n_envs, k)`` (for example
 the AFFTCFIC's virtual control ``alpha`` and filtered ``x_1c``); the first row is kept.
+:func:`run_batch` is the same loop on a vector env, one episode per row.
 """
 
 from __future__ import annotations
@@ -146,3 +147,60 @@ def run_episode(env: gym.Env, policy: Policy, seed: int | None = None,
         info_sums=sums,
         reset_info=reset_info,
     )
+
+
+@dataclass
+class BatchRun:
+    """What :func:`run_batch` saw: each row's env steps to the end of its first episode,
+    its failure reason (``info["failure"]`` on termination, else ``None``) and the
+    wall-clock seconds per row spent in ``predict`` and ``step``."""
+
+    steps: np.ndarray
+    failures: list[str | None]
+    wall_time: float
+
+
+def run_batch(venv: gym.vector.VectorEnv, policy: Policy, seeds: Any,
+              options: dict[str, Any] | None = None, *, row_by_row: bool = False,
+              on_step: Any = None, on_end: Any = None) -> BatchRun:
+    """:func:`run_episode` on a vector env: the rows reset with ``seeds`` (and ``options``)
+    and stepped together until each row's first episode has ended (the autoreset after it
+    is not used).
+
+    ``policy.predict`` sees the batch of observations, or with ``row_by_row`` one row at a
+    time as a single episode would (a torch policy's output for a batch may differ in its
+    last float32 bit from its output for one observation). ``on_step(info)`` is called
+    with the reset's and every step's ``info``, ``on_end(i)`` when row ``i``'s episode has
+    ended (before the next step). A ``FloatingPointError`` of ``predict`` is raised as
+    :class:`PolicyDiverged`.
+    """
+    n = len(seeds)
+    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
+    if on_step is not None:
+        on_step(info)
+    ended = np.full(n, -1)
+    failures: list[str | None] = [None] * n
+    steps, first = 0, True
+    t0 = time.perf_counter()
+    while (ended < 0).any():
+        try:
+            if row_by_row:
+                start = np.array([first])
+                action = np.stack([policy.predict(row, state=None, episode_start=start,
+                                                  deterministic=True)[0] for row in obs])
+            else:
+                action, _ = policy.predict(obs, state=None, episode_start=np.full(n, first),
+                                           deterministic=True)
+        except FloatingPointError as err:
+            raise PolicyDiverged(f"at step {steps + 1}: {err}") from err
+        obs, _, terminated, truncated, info = venv.step(action)
+        first = False
+        steps += 1
+        if on_step is not None:
+            on_step(info)
+        for i in np.flatnonzero((terminated | truncated) & (ended < 0)).tolist():
+            ended[i] = steps
+            failures[i] = info["failure"][i] if terminated[i] and "failure" in info else None
+            if on_end is not None:
+                on_end(i)
+    return BatchRun(ended, failures, (time.perf_counter() - t0) / n)

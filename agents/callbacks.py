@@ -17,18 +17,15 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from affenv.rollout import run_episode
+
 
 def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
-    """One deterministic episode: the sum of ``info["cost"]`` (the evaluation cost, not the
-    clipped training reward) and whether it failed."""
-    obs, _ = env.reset(seed=seed)
-    total = 0.0
-    while True:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        total += float(info["cost"])
-        if terminated or truncated:
-            return total, bool(terminated)
+    """One deterministic episode (:func:`affenv.rollout.run_episode`): the sum of
+    ``info["cost"]`` (the evaluation cost, not the clipped training reward) and whether it
+    failed."""
+    episode = run_episode(env, policy, seed=seed, sum_info=("cost",))
+    return float(episode.info_sums["cost"]), episode.failure is not None
 
 
 #: the validation statistics a run may keep its best model by (``run.selection``)

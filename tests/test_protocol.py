@@ -334,15 +334,15 @@ def test_imported_records_are_renamed_only_if_the_new_name_reproduces_them(tmp_p
     write_scores(path, V1, old, complete=False)
     asked = []
 
-    def rescore(method, task, preset, seed, shift=0.0):
-        asked.append((method, preset, seed))
+    def rescore(method, task, preset, seed, protocol, shift=0.0):
+        asked.append((method, preset, seed, protocol))
         r = next(r for r in old if r.seed == seed and r.method != "Other")
         return dataclasses.replace(r, method=method, cost=r.cost + shift,
                                    wall_seconds=9.0).as_dict()
 
     monkeypatch.setattr(scoring, "score_episode", rescore)
     new, checked = imported_records(path, ["runs/x/best_model.zip=agent-seed0"])
-    assert checked == 1 and asked == [("agent-seed0", "hard", 10_000)]
+    assert checked == 1 and asked == [("agent-seed0", "hard", 10_000, "v1")]
     assert [r.method for r in new] == ["agent-seed0"] * 3
     assert [r.cost for r in new] == [3.0, 2.0, 1.0]
     monkeypatch.setattr(scoring, "score_episode",
@@ -351,6 +351,8 @@ def test_imported_records_are_renamed_only_if_the_new_name_reproduces_them(tmp_p
         imported_records(path, ["runs/x/best_model.zip=agent-seed0"])
     with pytest.raises(ValueError, match="not among"):
         imported_records(path, ["runs/y.zip=agent-seed0"])
+    with pytest.raises(ValueError, match="protocol v1's records, not v2's"):
+        imported_records(path, ["runs/x/best_model.zip=agent-seed0"], "v2")
 
 
 @pytest.mark.slow  # 16 whole episodes

@@ -146,7 +146,7 @@ def import_records(protocol: str, path: Path, renames: list[str], out: Path) -> 
     run whose note says that its episodes were imported, not scored again."""
     start = time.perf_counter()
     try:
-        new, checked = imported_records(path, renames)
+        new, checked = imported_records(path, renames, protocol)
         records = add_to_shipped(protocol, new)
     except ValueError as err:
         raise SystemExit(str(err)) from None

@@ -145,15 +145,20 @@ def add_to_shipped(protocol: str, new: list[EpisodeRecord]) -> list[EpisodeRecor
     return [r for r in old if r.method not in methods] + new
 
 
-def imported_records(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord], int]:
-    """``tools/leaderboard.py --import``: the records of ``path`` whose method ``renames``
-    (``OLD=NEW``) names, renamed to NEW, and the number of episodes checked: NEW's first
-    seed of every task and preset, scored now, must give the imported record (all but
-    ``wall_seconds``), else a ``ValueError``."""
+def imported_records(path: Path, renames: list[str], protocol: str = "v1"
+                     ) -> tuple[list[EpisodeRecord], int]:
+    """``tools/leaderboard.py --import``: the records of ``path`` (a scores file of
+    ``protocol``) whose method ``renames`` (``OLD=NEW``) names, renamed to NEW, and the
+    number of episodes checked: NEW's first seed of every task and preset, scored now under
+    ``protocol``, must give the imported record (all but ``wall_seconds``), else a
+    ``ValueError``."""
     from affenv.benchmark.scoring import score_episode
 
     mapping = dict(pair.split("=", 1) for pair in renames)
-    _, _, records = read_scores(path)
+    version, _, records = read_scores(path)
+    if version != protocol:
+        raise ValueError(f"{path} holds protocol {version}'s records, not {protocol}'s: "
+                         f"import it with --protocol {version}")
     unknown = set(mapping) - {r.method for r in records}
     if unknown:
         raise ValueError(f"--rename: {sorted(unknown)} not among {path}'s methods")
@@ -163,7 +168,8 @@ def imported_records(path: Path, renames: list[str]) -> tuple[list[EpisodeRecord
     for r in sorted(new, key=lambda r: r.seed):
         first.setdefault((r.method, r.task, r.preset), r)
     for r in first.values():
-        again = EpisodeRecord.from_dict(score_episode(r.method, r.task, r.preset, r.seed))
+        again = EpisodeRecord.from_dict(score_episode(r.method, r.task, r.preset, r.seed,
+                                                      protocol))
         if dataclasses.replace(again, wall_seconds=r.wall_seconds) != r:
             raise ValueError(f"{r.method} {r.task} {r.preset} seed {r.seed}: scored now "
                              f"{again}, imported {r}; not the same method")

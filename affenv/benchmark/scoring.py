@@ -12,7 +12,6 @@ scoring command (the protocol, ``affenv-eval``'s tables, the residual comparison
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,7 @@ from affenv.benchmark.protocol import (
 )
 from affenv.envs.batched import NotBatchable
 from affenv.execution import Execution, Job, run_jobs
-from affenv.rollout import PolicyDiverged, Rollout, run_episode
+from affenv.rollout import PolicyDiverged, Rollout, run_batch, run_episode
 
 
 def make_env(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
@@ -130,47 +129,34 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
         raise ValueError(f"method {resolved.name!r} does not act on batches")
     if resolved.env_for is not None:
         return _score_wrapped_batch(resolved, task, preset, seeds, spec)
-    n = len(seeds)
-    venv = gym.make_vec(task, num_envs=n, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec(task, num_envs=len(seeds), vectorization_mode="vector_entry_point",
                         **spec.env_kwargs(preset))
     keys = ("t", *RECORDED_KEYS, *RECORDED_FLAGS)
+    trace: dict[str, list] = {k: [] for k in keys}
+
+    def record(info: dict[str, Any]) -> None:
+        for k in keys:
+            trace[k].append(np.array(info[k]))
+
     try:
-        policy = resolved.make(venv)
-        obs, info = venv.reset(seed=[int(s) for s in seeds])
-        trace = {k: [np.array(info[k])] for k in keys}
-        length = np.full(n, -1)  # samples recorded per row once it has ended
-        failures: list[str | None] = [None] * n
-        start, steps = np.ones(n, dtype=bool), 0
-        t0 = time.perf_counter()
-        while (length < 0).any():
-            try:
-                action, _ = policy.predict(obs, episode_start=start, deterministic=True)
-            except FloatingPointError:
-                # the policy's own state diverged on some row of the batch: which one, and
-                # the others' records, come from one episode at a time
-                return _one_at_a_time(method, task, preset, seeds, protocol)
-            obs, _, terminated, truncated, info = venv.step(action)
-            start[:] = False
-            steps += 1
-            for k in keys:
-                trace[k].append(np.array(info[k]))
-            for i in np.flatnonzero((terminated | truncated) & (length < 0)):
-                length[i] = steps + 1
-                failures[i] = info["failure"][i] if terminated[i] else None
-        wall = (time.perf_counter() - t0) / n
+        run = run_batch(venv, resolved.make(venv), seeds, on_step=record)
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
+    except PolicyDiverged:
+        # the policy's own state diverged on some row of the batch: which one, and the
+        # others' records, come from one episode at a time
+        return _one_at_a_time(method, task, preset, seeds, protocol)
     finally:
         venv.close()
     stacked = {k: np.stack(v, axis=1) for k, v in trace.items()}  # (n, steps + 1, ...)
     records = []
     for i, seed in enumerate(seeds):
-        rows = slice(0, int(length[i]))
+        rows = slice(0, int(run.steps[i]) + 1)
         rollout = Rollout(t=stacked["t"][i, rows],
                           signals={k: stacked[k][i, rows] for k in keys if k != "t"},
-                          failure=failures[i], dt=spec.dt)
+                          failure=run.failures[i], dt=spec.dt)
         records.append(score_rollout(without_failing_step(rollout), impedance, method=resolved.name,
                                      task=task, preset=preset, seed=int(seed), protocol=spec,
-                                     wall_seconds=wall).as_dict())
+                                     wall_seconds=run.wall_time).as_dict())
     return records
 
 
@@ -196,34 +182,27 @@ def _score_wrapped_batch(method: Method, task: str, preset: str, seeds: list[int
                             **kwargs)
     except NotBatchable:  # e.g. a base without per-row state: no batched path
         return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
-    records: list[dict[str, Any] | None] = [None] * n
+    physics: dict[int, Rollout] = {}
+
+    def keep_trace(i: int) -> None:  # the row's recording, before its autoreset drops it
+        physics[i] = venv.unwrapped.physics_rollout(i)
+
     try:
         policy = method.make(venv)
         reset = getattr(policy, "reset", None)
         if callable(reset):
             reset()
-        obs, _ = venv.reset(seed=[int(s) for s in seeds],
-                            options={"task_seed": [int(s) for s in seeds]})
-        start = np.array([True])
-        t0 = time.perf_counter()
-        while any(r is None for r in records):
-            try:
-                action = np.stack([policy.predict(row, state=None, episode_start=start,
-                                                  deterministic=True)[0] for row in obs])
-            except FloatingPointError:  # the policy's own state diverged: one at a time
-                return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
-            obs, _, terminated, truncated, _ = venv.step(action)
-            start = np.array([False])
-            for i in np.flatnonzero(terminated | truncated).tolist():
-                if records[i] is None:
-                    records[i] = {"physics": venv.unwrapped.physics_rollout(i)}
-        wall = (time.perf_counter() - t0) / n
+        seeds = [int(s) for s in seeds]
+        run = run_batch(venv, policy, seeds, {"task_seed": seeds}, row_by_row=True,
+                        on_end=keep_trace)
         impedance = venv.unwrapped.get_attr("target_impedance")[0]
+    except PolicyDiverged:  # the policy's own state diverged: one at a time
+        return _one_at_a_time(method.name, task, preset, seeds, protocol.version)
     finally:
         venv.close()
-    return [score_rollout(records[i]["physics"], impedance, method=method.name, task=task,
-                          preset=preset, seed=int(seed), protocol=protocol,
-                          wall_seconds=wall).as_dict() for i, seed in enumerate(seeds)]
+    return [score_rollout(physics[i], impedance, method=method.name, task=task,
+                          preset=preset, seed=seed, protocol=protocol,
+                          wall_seconds=run.wall_time).as_dict() for i, seed in enumerate(seeds)]
 
 
 def _diverged(method: str, task: str, preset: str, seed: int, protocol: Protocol,
