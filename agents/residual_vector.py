@@ -43,7 +43,7 @@ from gymnasium.vector.utils import batch_space
 
 from affenv.cost import add_row_costs
 from affenv.envs.batched import BatchedGroup, NotBatchable, batchable
-from affenv.envs.vector import call_each
+from affenv.envs.groups import call_each
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import (
     INFO_SLICES,

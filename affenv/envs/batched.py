@@ -61,6 +61,7 @@ from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
+from affenv.envs.groups import SubEnvGroup
 from affenv.impedance import offset_step
 from affenv.model import kinematics_scalar
 from affenv.observation import OBSERVATION_SIZE
@@ -147,17 +148,6 @@ _pivot_gap_of = _jit(pivot_gap_of)
 _exerted_force = _jit(exerted_force)
 _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
-
-
-def call_each(envs: list[Any], name: str, args: tuple = (), kwargs: dict[str, Any] | None = None
-              ) -> tuple[Any, ...]:
-    """``getattr(env, name)(*args, **kwargs)`` for every env, or the attribute itself where it
-    is not callable: ``SyncVectorEnv.call``'s rule, for every vector env of the package."""
-    out = []
-    for env in envs:
-        attr = getattr(env, name)
-        out.append(attr(*args, **(kwargs or {})) if callable(attr) else attr)
-    return tuple(out)
 
 
 class NotBatchable(ValueError):
@@ -422,12 +412,9 @@ def _pack(s, row):
 # The group: the sub-environments' episodes in one record and one world.
 
 
-class BatchedGroup:
-    """``envs`` (all :func:`batchable`, of one class and configuration) stepped as one.
-
-    The interface of the vector env's per-env group: ``reset``, ``step`` (both return a
-    ``_Batch`` of :mod:`affenv.envs.vector`), ``call``, ``set_attr``, ``render``, ``close``.
-    """
+class BatchedGroup(SubEnvGroup):
+    """``envs`` (all :func:`batchable`, of one class and configuration) stepped as one:
+    :class:`~affenv.envs.groups.SubEnvGroup`'s reset and autoreset, every arm in one world."""
 
     def __init__(self, envs: list[ArmContactEnv]) -> None:
         for env in envs:
@@ -435,8 +422,8 @@ class BatchedGroup:
             if reason is not None:
                 raise NotBatchable(f"the batched vector env cannot step this environment: "
                                    f"{reason}; pass batched=False")
-        self.envs = envs
-        self.n = n = len(envs)
+        super().__init__(envs)
+        n = self.n
         first = envs[0]
         self.frame_skip, self.dt = first.frame_skip, first.dt_physics
         self.state = np.zeros(n, dtype=STATE)
@@ -453,8 +440,6 @@ class BatchedGroup:
         #: arms whose episode the record holds but the world not yet: placed at their next
         #: step (the world steps every arm, so a reset arm that idles must wait)
         self._pending: dict[int, tuple[Any, ...]] = {}
-        self.autoreset = np.zeros(n, dtype=bool)
-        self.values = np.array([env.state_values() for env in envs])
         self._torques = np.zeros((n, 2))
         self._tip = np.zeros((n, 4))
         self._external = np.zeros((n, 2))
@@ -544,42 +529,9 @@ class BatchedGroup:
         before the row next steps (it may idle meanwhile: the world steps every arm).
         Returns its values row (:data:`affenv.record.VALUE_KEYS`)."""
         self._pending[i] = self._load(i, self.envs[i])
-        values = np.array(self.envs[i].state_values())
-        # a new array: the last batch returned (and the info built on it) views the old one
-        self.values = self.values.copy()
-        self.values[i] = values
-        return values
-
-    def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
-              mask: np.ndarray | None) -> StepBatch:
-        n = self.n
-        reset_infos = []
-        for i, env in enumerate(self.envs):
-            if mask is None or mask[i]:
-                _, info = env.reset(seed=seeds[i], options=None if options is None
-                                    else dict(options))
-                self.restart(i)
-                reset_infos.append((i, info))
-                self.autoreset[i] = False
-        return StepBatch(self.values.copy(), np.zeros(n), np.zeros(n, dtype=bool),
-                         np.zeros(n, dtype=bool), np.zeros((n, len(STEP_SCALARS))), [None] * n,
-                         np.zeros(n, dtype=bool), reset_infos)
+        return super().restart(i)
 
     # ------------------------------------------------------------------ stepping
-    def step(self, actions: np.ndarray) -> StepBatch:
-        """One environment step of every sub-environment (next-step autoreset: the rows
-        that ended at the last call are reset instead)."""
-        reset_rows = np.flatnonzero(self.autoreset).tolist()
-        reset_infos = []
-        for i in reset_rows:
-            _, info = self.envs[i].reset()
-            self.restart(i)
-            reset_infos.append((i, info))
-        batch = self.advance(actions, ~self.autoreset)
-        batch.reset_infos = reset_infos
-        self.autoreset = batch.terminations | batch.truncations
-        return batch
-
     def advance(self, actions: np.ndarray, active: np.ndarray) -> StepBatch:
         """One environment step of the ``active`` rows (the others idle and keep their
         values): :meth:`ArmContactEnv.advance` for each, all arms in one world."""
@@ -634,23 +586,11 @@ class BatchedGroup:
                              self.envs[i].arm_state().start_joint_state[0], (0.0, 0.0))
                             for i in failed.tolist()])
 
-    # ------------------------------------------------------------------ the rest
-    def render(self) -> tuple[Any, ...]:
-        return tuple(env.render() for env in self.envs)
-
-    def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
-        return call_each(self.envs, name, args, kwargs)
-
     def set_attr(self, name: str, values: list[Any]) -> None:
-        for env, value in zip(self.envs, values, strict=True):
-            setattr(env, name, value)
+        super().set_attr(name, values)
         for i, env in enumerate(self.envs):  # a weight or the duration may have changed
             self._configure(i, env)
             self._copy_noise(i)
-
-    def close(self) -> None:
-        for env in self.envs:
-            env.close()
 
 
 def _grown(rings: np.ndarray, size: int) -> np.ndarray:

@@ -36,111 +36,25 @@ from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.envs.batched import BatchedGroup, batchable, call_each
+from affenv.envs.batched import BatchedGroup, batchable
+from affenv.envs.groups import EnvGroup
 from affenv.observation import OBSERVATION_SIZE
 from affenv.record import (
-    INFO_RANGE,
     INFO_SLICES,
-    N_VALUES,
     SCALAR_REWARD_TRACKING,
     STEP_SCALARS,
     StepBatch,
-    pack_values,
 )
-
-# Bytes per row of a (k, N_VALUES) float64 batch: where pack_values writes row i.
-_ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize
-
-
-class _Group:
-    """Sub-environments stepped in this process (the whole vector env, or one worker's part)."""
-
-    def __init__(self, envs: list[ArmContactEnv]) -> None:
-        self.envs = envs
-        n = len(envs)
-        self.autoreset = np.zeros(n, dtype=bool)
-        self.values = np.zeros((n, N_VALUES))
-
-    def reset(self, seeds: list[int | None], options: dict[str, Any] | None,
-              mask: np.ndarray | None) -> StepBatch:
-        n = len(self.envs)
-        reset_infos = []
-        values = self.values.copy()
-        for i, env in enumerate(self.envs):
-            if mask is None or mask[i]:
-                _, info = env.reset(seed=seeds[i], options=None if options is None
-                                    else dict(options))
-                values[i] = env.state_values()
-                reset_infos.append((i, info))
-                self.autoreset[i] = False
-        self.values = values
-        return StepBatch(values, np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
-                      np.zeros((n, len(STEP_SCALARS))), [None] * n, np.zeros(n, dtype=bool),
-                      reset_infos)
-
-    def step(self, actions: np.ndarray) -> StepBatch:
-        n = len(self.envs)
-        values = np.empty((n, N_VALUES))
-        rewards = np.zeros(n)
-        terminations = np.zeros(n, dtype=bool)
-        truncations = np.zeros(n, dtype=bool)
-        scalars = np.zeros((n, len(STEP_SCALARS)))
-        failures: list[str | None] = [None] * n
-        stepped = np.ones(n, dtype=bool)
-        reset_infos = []
-        autoreset = self.autoreset
-        previous = self.values
-        for i, env in enumerate(self.envs):
-            if autoreset[i]:  # next-step autoreset, as gymnasium's vector envs
-                _, info = env.reset()
-                pack_values(values, i * _ROW_BYTES, *env.state_values())
-                reset_infos.append((i, info))
-                stepped[i] = False
-                continue
-            record = env.advance(actions[i])
-            rewards[i] = record.reward
-            if record.values is None:  # not finite: the last finite observation, zeros else
-                values[i] = previous[i]
-                values[i, INFO_RANGE] = np.nan_to_num(
-                    np.array(env.state_values()[INFO_RANGE]), nan=0.0, posinf=0.0,
-                    neginf=0.0)
-            else:
-                pack_values(values, i * _ROW_BYTES, *record.values)
-            if env.render_mode == "human":
-                env.render()
-            failures[i] = record.failure
-            terminations[i] = record.terminated
-            truncations[i] = record.truncated
-            scalars[i] = (record.t, record.in_contact, record.saturated,
-                          record.reward_tracking, record.reward_effort)
-        self.autoreset = terminations | truncations
-        self.values = values
-        return StepBatch(values, rewards, terminations, truncations, scalars, failures, stepped,
-                      reset_infos)
-
-    def render(self) -> tuple[Any, ...]:
-        return tuple(env.render() for env in self.envs)
-
-    def call(self, name: str, args: tuple, kwargs: dict[str, Any]) -> tuple[Any, ...]:
-        return call_each(self.envs, name, args, kwargs)
-
-    def set_attr(self, name: str, values: list[Any]) -> None:
-        for env, value in zip(self.envs, values, strict=True):
-            setattr(env, name, value)
-
-    def close(self) -> None:
-        for env in self.envs:
-            env.close()
 
 
 def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
                 batched: bool | None) -> Any:
     """The group that steps ``n`` sub-environments: all arms in one batched world
     (:class:`affenv.envs.batched.BatchedGroup`) where they allow it and ``batched`` is not
-    ``False``, else one after the other (:class:`_Group`)."""
+    ``False``, else one after the other (:class:`EnvGroup`)."""
     envs = [env_class(**kwargs) for _ in range(n)]
     if batched is False:
-        return _Group(envs)
+        return EnvGroup(envs)
     reason = batchable(envs[0])
     if reason is None:
         return BatchedGroup(envs)
@@ -148,11 +62,11 @@ def _make_group(env_class: type[ArmContactEnv], n: int, kwargs: dict[str, Any],
         raise ValueError(f"batched=True, but the batched vector env cannot step these "
                          f"environments: {reason}; pass batched=None (the default) to fall "
                          f"back to stepping them one by one")
-    return _Group(envs)
+    return EnvGroup(envs)
 
 
 def _worker(conn: Any, payload: CloudpickleWrapper) -> None:
-    """A worker process: one :class:`_Group`; one reply (a result or the exception, with its
+    """A worker process: one :class:`EnvGroup`; one reply (a result or the exception, with its
     traceback) per command, so that the replies stay in step with the commands."""
     # Ctrl-C goes to the main process, which then shuts the workers down.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -264,7 +178,7 @@ class ArmVectorEnv(VectorEnv):
         if batched not in (None, True, False):
             raise ValueError(f"batched must be None, True or False, got {batched!r}")
         self._group = _make_group(env_class, sizes[0], kwargs, batched)
-        self.batched = type(self._group) is not _Group
+        self.batched = type(self._group) is not EnvGroup
         probe = self._group.envs[0]
         self._pipes: list[Any] = []
         self._processes: list[Any] = []
