@@ -117,6 +117,21 @@ class ValidationCostCallback(BaseCallback):
         self.best_cost = np.inf
         self.timesteps: list[int] = []
         self.results: list[list[float]] = []
+        self._resumed = False
+
+    # the training state (agents.resume): the log and the best cost so far
+    def state(self) -> dict[str, Any]:
+        return {"timesteps": list(self.timesteps), "results": [list(r) for r in self.results],
+                "best_cost": self.best_cost}
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        self.timesteps, self.results = list(state["timesteps"]), list(state["results"])
+        self.best_cost = state["best_cost"]
+        self._resumed = True
+
+    def before_save(self) -> None:
+        """Wait for the pending validations, so that a saved state holds them."""
+        self._collect(wait=True)
 
     def evaluate(self) -> float | None:
         """Score the current policy: synchronously, the mean cost per episode over the
@@ -172,7 +187,8 @@ class ValidationCostCallback(BaseCallback):
         return mean
 
     def _on_training_start(self) -> None:
-        self.evaluate()  # the starting point: the zero action (the prior)
+        if not self._resumed:
+            self.evaluate()  # the starting point: the zero action (the prior)
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
@@ -210,8 +226,21 @@ class TrainingSafetyCallback(BaseCallback):
         self.path = Path(path)
         self.episodes: list[dict[str, Any]] = []
         self.total_cost = 0.0
+        self._running: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    # the training state (agents.resume): the finished episodes and the running ones
+    def state(self) -> dict[str, Any]:
+        return {"episodes": list(self.episodes), "total_cost": self.total_cost,
+                "running": (self._cost.copy(), self._peak.copy(), self._steps.copy())}
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        self.episodes, self.total_cost = list(state["episodes"]), state["total_cost"]
+        self._running = state["running"]
 
     def _on_training_start(self) -> None:
+        if self._running is not None:
+            self._cost, self._peak, self._steps = (a.copy() for a in self._running)
+            return
         n = self.training_env.num_envs
         self._cost = np.zeros(n)
         self._peak = np.zeros(n)

@@ -3,6 +3,11 @@
     affenv-train --algo sac --seed 0 --out runs/           # residual SAC, the standard run
     affenv-train --algo sac --no-base --seed 0 --out runs/ # SAC from scratch, same budget
     affenv-train --algo td3 --seeds 0-2 --workers 3 --out runs/  # 3 seeds side by side
+    affenv-train --algo sac --seed 0 --out runs/ --resume  # continue an interrupted run
+
+``--resume`` continues a run folder from its last saved training state (``<run>/resume/``,
+every ``run.checkpoint_freq`` agent steps; :mod:`agents.resume`) to the result the unbroken
+run would have had, bit for bit (tested).
 
 Each run writes ``<out>/<name>/``: ``model.zip``, ``config.json`` (arguments,
 hyperparameters, environment configuration), ``versions.json``, ``eval/evaluations.npz``
@@ -240,11 +245,14 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
           total_timesteps: int | None = None, env_kwargs: dict[str, Any] | None = None,
           no_base: bool = False, tensorboard: bool = False, progress_bar: bool = True,
           final_eval: bool = True, n_test: int | None = None, overwrite: bool = False,
-          verbose: int = 0) -> dict[str, Any]:
+          resume: bool = False, verbose: int = 0) -> dict[str, Any]:
     """Train one agent and write its run folder; returns the report (``report.json``).
 
     A run folder that already holds files is refused unless ``overwrite`` (then it is
-    emptied first), so that two runs never mix in one folder."""
+    emptied first), so that two runs never mix in one folder. ``resume`` continues a run
+    folder from its last saved training state (:mod:`agents.resume`, saved every
+    ``run.checkpoint_freq`` agent steps) to the result the unbroken run would have had; a
+    folder without one starts anew as ``overwrite`` allows."""
     import gymnasium as gym
     import torch
 
@@ -260,16 +268,34 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     run_cfg, n_envs, n_val, tasks = _run_settings(hp, total_timesteps, seed, n_test)
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
     check_env_kwargs(kwargs)
+    from agents import resume as saved
+
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
-    run_dir = prepare_run_dir(Path(out) / name, overwrite)
+    resuming = resume and saved.has_state(Path(out) / name)
+    folder = Path(out) / name
+    if resume and not resuming and not overwrite and folder.is_dir() and any(folder.iterdir()):
+        raise FileExistsError(
+            f"run folder {folder} has no saved training state to resume "
+            f"({saved.RESUME_DIR}/: saved every run.checkpoint_freq agent steps, so the run "
+            f"stopped before its first); pass --overwrite to start it again")
+    run_dir = Path(out) / name if resuming else prepare_run_dir(Path(out) / name, overwrite)
 
     train_env = training_env(kwargs, n_envs, seed, tasks)
     val_seeds = VALIDATION_SEEDS[:n_val]
     eval_envs = [gym.make(TASK_ENV_IDS[task], **kwargs) for task in tasks]
-    model = make_model(algo, train_env, hp, seed,
-                       tensorboard_log=str(run_dir / "tb") if tensorboard else None,
-                       verbose=verbose)
+    if resuming:
+        model, log, state = saved.restore(run_dir, ALGORITHMS[algo], train_env)
+    else:
+        log = saved.ActionLog(train_env)
+        model = make_model(algo, log, hp, seed,
+                           tensorboard_log=str(run_dir / "tb") if tensorboard else None,
+                           verbose=verbose)
     callbacks = _callbacks(run_cfg, n_envs, eval_envs, val_seeds, run_dir)
+    saver = saved.TrainingStateCallback(run_dir / saved.RESUME_DIR,
+                                        int(run_cfg.get("checkpoint_freq", 20_000)), log,
+                                        list(callbacks.callbacks))
+    safety = callbacks.callbacks[-1]  # TrainingSafetyCallback
+    callbacks.callbacks.append(saver)
     config = {
         "algo": algo, "seed": seed, "env_id": TASK_ENV_IDS[tasks[0]], "tasks": list(tasks),
         "env_kwargs": kwargs,
@@ -279,12 +305,18 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
         "env_config": train_env.env_method("config", indices=0)[0],
     }
-    (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
-    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
+    if not resuming:
+        (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
+        (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
 
     start, cpu_start = time.perf_counter(), _cpu_seconds()
-    model.learn(total_timesteps=int(run_cfg["total_timesteps"]), callback=callbacks,
-                progress_bar=progress_bar)
+    resumed_at = int(model.num_timesteps) if resuming else None
+    if resuming:
+        saved.resume_callbacks(saver, state)
+        saved.resume_random_states(model, state)  # last: building anything may draw numbers
+    model.learn(total_timesteps=int(run_cfg["total_timesteps"]) - int(model.num_timesteps),
+                callback=callbacks, progress_bar=progress_bar,
+                reset_num_timesteps=not resuming)
     train_seconds = time.perf_counter() - start
     # CPU time is the budget that does not depend on what else shares the machine
     train_cpu, validation_cpu = np.subtract(_cpu_seconds(), cpu_start).tolist()
@@ -299,7 +331,8 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "agent_steps_per_second": model.num_timesteps / train_seconds,
         "train_cpu_seconds": train_cpu, "validation_cpu_seconds": validation_cpu,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "training_safety": callbacks.callbacks[-1].summary(),  # TrainingSafetyCallback
+        "training_safety": safety.summary(),
+        **({} if resumed_at is None else {"resumed_at": resumed_at}),
     }
     if final_eval:
         test_seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
@@ -444,7 +477,8 @@ def summary_line(report: dict[str, Any]) -> str:
 def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
                hp: dict[str, Any]) -> int:
     """``--seeds``: one training run per seed, each in its own run folder, as jobs of one
-    sweep; a finished run is kept by ``--resume``."""
+    sweep; ``--resume`` keeps the finished runs and continues the others from their saved
+    training state."""
     execution = ex.from_args(parser, args, progress=not args.no_progress)
     out = Path(args.out)
     names = run_names(args)
@@ -460,7 +494,7 @@ def main_seeds(parser: argparse.ArgumentParser, args: argparse.Namespace,
                   total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
                   no_base=args.no_base, tensorboard=args.tensorboard, progress_bar=False,
                   final_eval=not args.no_final_eval, n_test=args.n_test, overwrite=True,
-                  verbose=args.verbose)
+                  resume=args.resume, verbose=args.verbose)
     jobs = [ex.Job(name, train, {**common, "seed": seed, "name": name})
             for seed, name in names]
     stem = names[0][1].rsplit("_seed", 1)[0]
@@ -500,8 +534,6 @@ def main(argv: list[str] | None = None) -> int:
         for flag in ("backend", "workers", "address"):
             if getattr(args, flag) is not None:
                 parser.error(f"--{flag} runs several trainings side by side: give --seeds")
-        if args.resume:
-            parser.error("--resume finishes an interrupted --seeds run: give --seeds")
     try:
         hp = load_hyperparams(args.algo, args.hyperparams)
         if args.n_envs is not None:
@@ -518,7 +550,8 @@ def main(argv: list[str] | None = None) -> int:
                        total_timesteps=args.timesteps, env_kwargs=args.env_kwargs,
                        no_base=args.no_base, tensorboard=args.tensorboard,
                        progress_bar=not args.no_progress, final_eval=not args.no_final_eval,
-                       n_test=args.n_test, overwrite=args.overwrite, verbose=args.verbose)
+                       n_test=args.n_test, overwrite=args.overwrite, resume=args.resume,
+                       verbose=args.verbose)
     except (FileExistsError, FileNotFoundError, ValueError) as err:
         parser.error(str(err))
     print(summary_line(report))

@@ -979,3 +979,56 @@ def test_round2_summary_of_run_folders(tmp_path):
     table = (tmp_path / "out" / "round2.md").read_text()
     assert "| prior | 1 | 80 |" in table and "episodes above 100 N" in table
     assert (tmp_path / "out" / "learning_curves.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow  # two short trainings each (10-13 s loaded)
+@pytest.mark.parametrize("algo", ["ppo", "crossq"])
+def test_an_interrupted_run_resumes_to_the_unbroken_runs_result(tmp_path, monkeypatch, algo):
+    """A run killed right after a saved training state (agents.resume) and resumed gives the
+    unbroken run's weights, validation log and training-episode log, bit for bit: on-policy
+    and off-policy (its replay buffer), on the vectorised mixture of both tasks, whose env
+    the resume rebuilds by replaying the action log."""
+    import agents.resume as saved
+    from agents.train import load_hyperparams, train
+
+    hp = load_hyperparams(algo)
+    hp["run"].update(eval_freq=40, n_eval_episodes=1, checkpoint_freq=60, n_envs=2,
+                     tasks=["wall", "human"], async_validation=False, selection="geometric")
+    if algo == "ppo":
+        hp["algorithm"].update(n_steps=10, batch_size=20, n_epochs=2)
+    else:
+        hp["algorithm"].update(learning_starts=20, actor_burn_in=20, batch_size=16,
+                               buffer_size=1000, train_freq=1, gradient_steps=2)
+    hp["algorithm"]["policy_kwargs"] = {**hp["algorithm"]["policy_kwargs"], "net_arch": [16]}
+    common = dict(hyperparams=hp, total_timesteps=160, env_kwargs={"duration": 0.4},
+                  progress_bar=False, final_eval=False)
+    train(algo, out=tmp_path, name="unbroken", **common)
+
+    save = saved.TrainingStateCallback.save
+
+    def save_then_die(self):
+        save(self)
+        raise KeyboardInterrupt  # killed right after its first saved state
+
+    monkeypatch.setattr(saved.TrainingStateCallback, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train(algo, out=tmp_path, name="broken", **common)
+    monkeypatch.setattr(saved.TrainingStateCallback, "save", save)
+    assert saved.has_state(tmp_path / "broken")
+    report = train(algo, out=tmp_path, name="broken", resume=True, **common)
+    assert 60 <= report["resumed_at"] < 160
+
+    from agents.algorithms import ALGORITHMS
+
+    a, b = (ALGORITHMS[algo].load(tmp_path / run / "model.zip", device="cpu")
+            for run in ("unbroken", "broken"))
+    assert a.num_timesteps == b.num_timesteps == 160
+    for (key, x), (_, y) in zip(a.policy.state_dict().items(), b.policy.state_dict().items(),
+                                strict=True):
+        assert torch.equal(x, y), key
+    for log in ("eval/evaluations.npz",):
+        x, y = (np.load(tmp_path / run / log) for run in ("unbroken", "broken"))
+        for key in ("timesteps", "results"):
+            np.testing.assert_array_equal(x[key], y[key])
+    assert (tmp_path / "unbroken" / "training_episodes.csv").read_text() == \
+        (tmp_path / "broken" / "training_episodes.csv").read_text()

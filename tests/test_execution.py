@@ -193,12 +193,18 @@ def test_affenv_eval_refuses_bad_execution_options(argv, match, tmp_path, capsys
 def test_affenv_train_refuses_execution_options_without_seeds(tmp_path, capsys):
     from agents.train import main
 
-    for argv, match in [(["--workers", "2"], "--workers runs several trainings"),
-                        (["--resume"], "--resume finishes an interrupted --seeds run")]:
+    for argv, match in [(["--workers", "2"], "--workers runs several trainings")]:
         with pytest.raises(SystemExit):
             main([*argv, "--out", str(tmp_path), "--no-progress"])
         assert match in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+    # --resume of one run: a folder without a saved training state is refused, and kept
+    (tmp_path / "sac_residual_seed0").mkdir()
+    (tmp_path / "sac_residual_seed0" / "config.json").write_text("{}")
+    with pytest.raises(SystemExit):
+        main(["--resume", "--out", str(tmp_path), "--no-progress"])
+    assert "has no saved training state to resume" in capsys.readouterr().err
+    assert (tmp_path / "sac_residual_seed0" / "config.json").read_text() == "{}"
 
 
 @pytest.mark.slow  # processes or a study: out of the quick loop (kills no mutation)
