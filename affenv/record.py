@@ -19,6 +19,7 @@ Units: m, m/s, m/s^2 (base frame), N (``tau_e_measured``, ``tau``, ``tau_e``), N
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -78,6 +79,18 @@ class StepRecord(NamedTuple):
     in_contact: bool
     saturated: bool
     failure: str | None
+
+
+def failed_step_values(row: np.ndarray, last: np.ndarray) -> None:
+    """Make ``row`` (a failed step's values row, float64, :data:`N_VALUES` entries) what the
+    step reports: the observation of ``last`` (the last finite values row), every other
+    entry kept where finite and 0 where not. The single env, the per-env vector group and
+    the batched kernel (compiled) all report a failure through it."""
+    for k in range(OBSERVATION_SIZE):
+        row[k] = last[k]
+    for k in range(OBSERVATION_SIZE, row.shape[0]):
+        v = row[k]
+        row[k] = v if math.isfinite(v) else 0.0
 
 
 def step_info(values: np.ndarray, t: float, in_contact: bool, saturated: bool,

@@ -135,8 +135,7 @@ def has_state(run_dir: Path) -> bool:
 def restore(run_dir: Path, algorithm: type, env: Any) -> tuple[Any, ActionLog, dict[str, Any]]:
     """The model of ``run_dir``'s saved state on a new training ``env`` (the run's env
     built anew, same seed), the env wrapped in its :class:`ActionLog` and replayed, and the
-    rest of the state (for :func:`resume_callbacks`). Call :func:`resume_random_states`
-    just before ``learn``: building anything may draw random numbers."""
+    rest of the state (for :func:`resume`, to call just before ``learn``)."""
     folder = Path(run_dir) / RESUME_DIR
     log = ActionLog(env, list(np.load(folder / "actions.npy")))
     log.replay()
@@ -146,6 +145,14 @@ def restore(run_dir: Path, algorithm: type, env: Any) -> tuple[Any, ActionLog, d
     if isinstance(model, OffPolicyAlgorithm):
         model.load_replay_buffer(folder / "replay_buffer.pkl")
     return model, log, pickle.loads((folder / "state.pkl").read_bytes())
+
+
+def resume(model: Any, saver: TrainingStateCallback, state: dict[str, Any]) -> None:
+    """Just before ``learn``: the run's callbacks and random states as saved
+    (:func:`resume_callbacks`, then :func:`resume_random_states`: building anything may
+    draw random numbers)."""
+    resume_callbacks(saver, state)
+    resume_random_states(model, state)
 
 
 def resume_callbacks(saver: TrainingStateCallback, state: dict[str, Any]) -> None:

@@ -248,37 +248,27 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
           resume: bool = False, verbose: int = 0) -> dict[str, Any]:
     """Train one agent and write its run folder; returns the report (``report.json``).
 
-    A run folder that already holds files is refused unless ``overwrite`` (then it is
-    emptied first), so that two runs never mix in one folder. ``resume`` continues a run
-    folder from its last saved training state (:mod:`agents.resume`, saved every
-    ``run.checkpoint_freq`` agent steps) to the result the unbroken run would have had; a
-    folder without one starts anew as ``overwrite`` allows."""
+    A run folder that already holds files is refused unless ``overwrite`` (then emptied
+    first), so that two runs never mix in one folder; ``resume`` continues one from its
+    saved training state (:mod:`agents.resume`) to the unbroken run's result."""
     import gymnasium as gym
     import torch
 
     import affenv  # noqa: F401  (registers the IDs)
+    from agents import resume as saved
+    from agents.algorithms import ALGORITHMS
     from agents.evaluation import TEST_SEEDS, VALIDATION_SEEDS
 
     torch.set_num_threads(1)
-    from agents.algorithms import ALGORITHMS
-
     if algo not in ALGORITHMS:
         raise ValueError(f"algo must be one of {', '.join(ALGORITHMS)}, got {algo!r}")
     hp = hyperparams if hyperparams is not None else load_hyperparams(algo)
     run_cfg, n_envs, n_val, tasks = _run_settings(hp, total_timesteps, seed, n_test)
     kwargs = run_env_kwargs(hp, env_kwargs, no_base)
     check_env_kwargs(kwargs)
-    from agents import resume as saved
-
     name = name or f"{algo}_{'scratch' if no_base else 'residual'}_seed{seed}"
-    resuming = resume and saved.has_state(Path(out) / name)
-    folder = Path(out) / name
-    if resume and not resuming and not overwrite and folder.is_dir() and any(folder.iterdir()):
-        raise FileExistsError(
-            f"run folder {folder} has no saved training state to resume "
-            f"({saved.RESUME_DIR}/: saved every run.checkpoint_freq agent steps, so the run "
-            f"stopped before its first); pass --overwrite to start it again")
-    run_dir = Path(out) / name if resuming else prepare_run_dir(Path(out) / name, overwrite)
+    run_dir = Path(out) / name
+    resuming = _open_run_folder(run_dir, resume, overwrite)
 
     train_env = training_env(kwargs, n_envs, seed, tasks)
     val_seeds = VALIDATION_SEEDS[:n_val]
@@ -286,34 +276,25 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     if resuming:
         model, log, state = saved.restore(run_dir, ALGORITHMS[algo], train_env)
     else:
-        log = saved.ActionLog(train_env)
-        model = make_model(algo, log, hp, seed,
-                           tensorboard_log=str(run_dir / "tb") if tensorboard else None,
-                           verbose=verbose)
-    callbacks = _callbacks(run_cfg, n_envs, eval_envs, val_seeds, run_dir)
-    saver = saved.TrainingStateCallback(run_dir / saved.RESUME_DIR,
-                                        int(run_cfg.get("checkpoint_freq", 20_000)), log,
-                                        list(callbacks.callbacks))
-    safety = callbacks.callbacks[-1]  # TrainingSafetyCallback
-    callbacks.callbacks.append(saver)
-    config = {
-        "algo": algo, "seed": seed, "env_id": TASK_ENV_IDS[tasks[0]], "tasks": list(tasks),
-        "env_kwargs": kwargs,
-        "no_base": no_base, "hyperparams": hp, "run": run_cfg,
-        "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
-                           f"{seed}..{seed + n_envs - 1} then continuing streams",
-        "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
-        "env_config": train_env.env_method("config", indices=0)[0],
-    }
-    if not resuming:
+        log, state = saved.ActionLog(train_env), None
+        model = make_model(algo, log, hp, seed, verbose=verbose,
+                           tensorboard_log=str(run_dir / "tb") if tensorboard else None)
+    callbacks, saver = _callbacks(run_cfg, n_envs, eval_envs, val_seeds, run_dir, log)
+    if not resuming:  # a resumed run keeps the files its start wrote
+        config = {
+            "algo": algo, "seed": seed, "env_id": TASK_ENV_IDS[tasks[0]], "tasks": list(tasks),
+            "env_kwargs": kwargs, "no_base": no_base, "hyperparams": hp, "run": run_cfg,
+            "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
+                               f"{seed}..{seed + n_envs - 1} then continuing streams",
+            "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
+            "env_config": train_env.env_method("config", indices=0)[0]}
         (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
         (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
 
     start, cpu_start = time.perf_counter(), _cpu_seconds()
     resumed_at = int(model.num_timesteps) if resuming else None
-    if resuming:
-        saved.resume_callbacks(saver, state)
-        saved.resume_random_states(model, state)  # last: building anything may draw numbers
+    if state is not None:  # last: building anything may draw random numbers
+        saved.resume(model, saver, state)
     model.learn(total_timesteps=int(run_cfg["total_timesteps"]) - int(model.num_timesteps),
                 callback=callbacks, progress_bar=progress_bar,
                 reset_num_timesteps=not resuming)
@@ -321,8 +302,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     # CPU time is the budget that does not depend on what else shares the machine
     train_cpu, validation_cpu = np.subtract(_cpu_seconds(), cpu_start).tolist()
     model.save(run_dir / "model.zip")
-    train_env.close()
-    for env in eval_envs:
+    for env in (train_env, *eval_envs):
         env.close()
 
     report: dict[str, Any] = {
@@ -331,31 +311,46 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
         "agent_steps_per_second": model.num_timesteps / train_seconds,
         "train_cpu_seconds": train_cpu, "validation_cpu_seconds": validation_cpu,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-        "training_safety": safety.summary(),
-        **({} if resumed_at is None else {"resumed_at": resumed_at}),
-    }
+        "training_safety": saver.others[-1].summary(),  # TrainingSafetyCallback
+        **({} if resumed_at is None else {"resumed_at": resumed_at})}
     if final_eval:
         test_seeds = TEST_SEEDS[: n_test or len(TEST_SEEDS)]
-        if len(tasks) == 1:
-            report.update(held_out_report(kwargs, model, test_seeds, progress_bar,
-                                          TASK_ENV_IDS[tasks[0]]))
-        else:
-            report["tasks"] = {task: held_out_report(kwargs, model, test_seeds, progress_bar,
-                                                     TASK_ENV_IDS[task]) for task in tasks}
+        reports = {task: held_out_report(kwargs, model, test_seeds, progress_bar,
+                                         TASK_ENV_IDS[task]) for task in tasks}
+        report.update(reports[tasks[0]] if len(tasks) == 1 else {"tasks": reports})
     (run_dir / "report.json").write_text(json.dumps(jsonable(report), indent=2) + "\n")
     return report
 
 
+def _open_run_folder(run_dir: Path, resume: bool, overwrite: bool) -> bool:
+    """Whether ``run_dir`` resumes its saved training state (``resume``); else it is made
+    ready for a new run (:func:`prepare_run_dir`), and a folder with files but no saved
+    state to resume is refused unless ``overwrite``."""
+    from agents import resume as saved
+
+    if resume and saved.has_state(run_dir):
+        return True
+    if resume and not overwrite and run_dir.is_dir() and any(run_dir.iterdir()):
+        raise FileExistsError(
+            f"run folder {run_dir} has no saved training state to resume "
+            f"({saved.RESUME_DIR}/: saved every run.checkpoint_freq agent steps, so the run "
+            f"stopped before its first); pass --overwrite to start it again")
+    prepare_run_dir(run_dir, overwrite)
+    return False
+
+
 def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_envs: list[Any], val_seeds: Any,
-               run_dir: Path) -> Any:
-    """Model selection on the validation seeds of each task's env, periodic checkpoints and
-    the training episodes' safety log (last)."""
+               run_dir: Path, log: Any) -> tuple[Any, Any]:
+    """Model selection on the validation seeds of each task's env, periodic checkpoints,
+    the training episodes' safety log and, last, the saver of the training state (which
+    knows the others: their state is saved with it); the list and the saver."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     from agents.callbacks import TrainingSafetyCallback, ValidationCostCallback
+    from agents.resume import RESUME_DIR, TrainingStateCallback
 
     eval_freq = max(int(run_cfg.get("eval_freq", 10_000)) // n_envs, 1)
-    return CallbackList([
+    callbacks = CallbackList([
         ValidationCostCallback(eval_envs, val_seeds, eval_freq=eval_freq,
                                log_path=run_dir / "eval", best_model_save_path=run_dir / "best",
                                asynchronous=bool(run_cfg.get("async_validation", True)),
@@ -364,6 +359,11 @@ def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_envs: list[Any], val_s
                            str(run_dir / "checkpoints"), name_prefix="model"),
         TrainingSafetyCallback(run_dir / "training_episodes.csv"),
     ])
+    saver = TrainingStateCallback(run_dir / RESUME_DIR,
+                                  int(run_cfg.get("checkpoint_freq", 20_000)), log,
+                                  list(callbacks.callbacks))
+    callbacks.callbacks.append(saver)
+    return callbacks, saver
 
 
 def held_out_report(kwargs: dict[str, Any], model: Any, seeds: Any,

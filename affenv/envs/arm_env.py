@@ -45,6 +45,7 @@ from affenv.record import (
     ArmState,
     StepRecord,
     StepState,
+    failed_step_values,
     pack_values,
     step_info,
 )
@@ -644,9 +645,11 @@ class ArmContactEnv(gym.Env):
             pack_values(array, 0, *values)
             obs = array[:OBSERVATION_SIZE].astype(np.float32)
             info = self._info(array)
-        else:
-            obs = self._last_observation()  # the last finite observation
-            info = self._failure_info()
+        else:  # failed: the last finite observation, finite info
+            array = np.array(self.state_values())
+            failed_step_values(array, np.array(self._state.last_values))
+            obs = array[:OBSERVATION_SIZE].astype(np.float32)
+            info = self._info(array)
         info["reward_tracking"], info["reward_effort"] = self._state.reward_terms
         return obs, info
 
@@ -741,13 +744,6 @@ class ArmContactEnv(gym.Env):
         if self.render_mode is not None and state.steps % self._trace_every == 0:
             self._record_traces()
         return values, float(reward), terminated, truncated
-
-    def _failure_info(self) -> dict[str, Any]:
-        info = self._info()
-        for key, value in info.items():
-            if isinstance(value, np.ndarray):
-                info[key] = np.nan_to_num(value, nan=0.0, posinf=0.0, neginf=0.0)
-        return info
 
     # ------------------------------------------------------------------ rendering
     def _record_traces(self) -> None:

@@ -53,7 +53,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
-from affenv import actuators, impedance, model, sensors, task, trajectories, world
+from affenv import actuators, impedance, model, record, sensors, task, trajectories, world
 from affenv.actuators import clip_symmetric, equivalent_force, joint_torque_command
 from affenv.batch_world import BatchArmWorld
 from affenv.compiled import drop_stale_machine_code
@@ -64,7 +64,6 @@ from affenv.envs.arm_wall import ArmWallEnv
 from affenv.envs.groups import SubEnvGroup
 from affenv.impedance import offset_step
 from affenv.model import kinematics_scalar
-from affenv.observation import OBSERVATION_SIZE
 from affenv.record import (
     SCALAR_IN_CONTACT,
     SCALAR_REWARD_EFFORT,
@@ -74,6 +73,7 @@ from affenv.record import (
     STEP_SCALARS,
     ArmEpisode,
     StepBatch,
+    failed_step_values,
 )
 from affenv.sensors import sensor_sample
 from affenv.task import reaches_duration, reward_terms
@@ -131,8 +131,8 @@ _BATCHABLE_CLASSES = (ArmWallEnv, ArmFreeEnv, ArmHumanEnv)
 # zero gives inf or NaN, as float arithmetic does, instead of raising.
 _jit = njit(cache=True, error_model="numpy")
 # the kernels compile functions of these modules: a cache older than any of them is stale
-drop_stale_machine_code(__name__, (actuators, impedance, model, sensors, task, trajectories,
-                                   world))
+drop_stale_machine_code(__name__, (actuators, impedance, model, record, sensors, task,
+                                   trajectories, world))
 # the shared functions that other shared functions call, compiled where they are called
 register_jitable(clip_symmetric)
 _kinematics = _jit(kinematics_scalar)
@@ -148,6 +148,7 @@ _pivot_gap_of = _jit(pivot_gap_of)
 _exerted_force = _jit(exerted_force)
 _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
+_failed_step_values = _jit(failed_step_values)
 
 
 class NotBatchable(ValueError):
@@ -357,11 +358,7 @@ def score(state, config, active, values, previous, scalars, rewards):
                 s.failure = NONFINITE_OBSERVATION
                 terminated = True
         if terminated:
-            for k in range(OBSERVATION_SIZE):
-                row[k] = previous[i, k]
-            for k in range(OBSERVATION_SIZE, row.shape[0]):
-                v = row[k]
-                row[k] = v if math.isfinite(v) else 0.0
+            _failed_step_values(row, previous[i])
         tracking, effort = _reward_terms(s.x[0], s.x[1], s.x_r[0], s.x_r[1], s.tau[0],
                                          s.tau[1], c.tracking_weight, c.effort_weight)
         reward = tracking + effort

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from affenv.envs.arm_env import ArmContactEnv
-from affenv.record import INFO_RANGE, N_VALUES, STEP_SCALARS, StepBatch, pack_values
+from affenv.record import N_VALUES, STEP_SCALARS, StepBatch, failed_step_values, pack_values
 
 # Bytes per row of a (k, N_VALUES) float64 batch: where pack_values writes row i.
 _ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize
@@ -116,11 +116,9 @@ class EnvGroup(SubEnvGroup):
             env = self.envs[i]
             record = env.advance(actions[i])
             rewards[i] = record.reward
-            if record.values is None:  # not finite: the last finite observation, zeros else
-                values[i] = previous[i]
-                values[i, INFO_RANGE] = np.nan_to_num(
-                    np.array(env.state_values()[INFO_RANGE]), nan=0.0, posinf=0.0,
-                    neginf=0.0)
+            if record.values is None:  # failed: the last finite observation, finite info
+                values[i] = env.state_values()
+                failed_step_values(values[i], previous[i])
             else:
                 pack_values(values, i * _ROW_BYTES, *record.values)
             if env.render_mode == "human":
