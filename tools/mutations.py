@@ -86,10 +86,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         'm[f"rms_error_{name}_after_2s"] = _rms(err[:, axis])',
         "the 'after 2 s' RMS error taken over the whole run"),
     Mutation(
-        "autoreset_returns_previous_observation", "affenv/envs/vector.py",
-        "_, info = env.reset()\n                pack_values(values, i * _ROW_BYTES, "
-        "*env.state_values())",
-        "_, info = env.reset()\n                values[i] = previous[i]",
+        "autoreset_returns_previous_observation", "affenv/envs/groups.py",
+        "_, info = self.envs[i].reset()\n            self.restart(i)\n",
+        "_, info = self.envs[i].reset()\n",
         "the vector env's autoreset step returns the last observation of the old episode"),
     Mutation(
         "afic_estimate_subtracted", "baselines/afic.py",
@@ -263,7 +262,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the failure cost charged for one physics step fewer than the steps not completed"),
     Mutation(
         "batch_row_one_sample_short", "affenv/benchmark/scoring.py",
-        "length[i] = steps + 1", "length[i] = steps",
+        "rows = slice(0, int(run.steps[i]) + 1)", "rows = slice(0, int(run.steps[i]))",
         "a batch row's trace cut one sample before its end (a completed step lost)"),
     Mutation(
         "diverged_policy_charged_nothing", "affenv/benchmark/scoring.py",
@@ -276,12 +275,12 @@ MUTATIONS: tuple[Mutation, ...] = (
         "except FloatingPointError as err:  # the policy's own state diverged",
         "a floating-point error of the environment (a bug) scored as the policy's failure"),
     Mutation(
-        "batch_reruns_on_env_floating_point_error", "affenv/benchmark/scoring.py",
-        "            obs, _, terminated, truncated, info = venv.step(action)\n",
-        "            try:\n"
-        "                obs, _, terminated, truncated, info = venv.step(action)\n"
-        "            except FloatingPointError:\n"
-        "                return _one_at_a_time(method, task, preset, seeds, protocol)\n",
+        "batch_reruns_on_env_floating_point_error", "affenv/rollout.py",
+        "        obs, _, terminated, truncated, info = venv.step(action)\n",
+        "        try:\n"
+        "            obs, _, terminated, truncated, info = venv.step(action)\n"
+        "        except FloatingPointError as err:  # the batch reruns one at a time\n"
+        "            raise PolicyDiverged(str(err)) from err\n",
         "a bug of the batched env hidden by a rerun one episode at a time"),
     Mutation(
         "residual_batch_falls_back_on_any_value_error", "affenv/benchmark/scoring.py",
