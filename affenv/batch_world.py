@@ -35,7 +35,7 @@ from numba.extending import register_jitable
 from affenv import world
 from affenv.compiled import drop_stale_machine_code
 from affenv.model import ArmParameters
-from affenv.world import WallParameters, tip_force_torque, viscous_torques, wall_penalty
+from affenv.world import WallParameters, viscous_torques, wall_penalty
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)
@@ -298,7 +298,7 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
     """Fill ``inputs`` (the native records' force x, y and torque) for one step of every
     arm, and each arm's ``contact_force`` and ``in_contact``: :meth:`ArmWorld.step`'s
     arithmetic per arm (viscous friction, the compliant wall's penalty force, the torque of
-    the force at the tip, :func:`affenv.world.tip_force_torque`)."""
+    the force at the tip as ``cpBodyApplyForceAtWorldPoint`` computes it)."""
     for i in range(bodies.shape[0]):
         torque1, torque2 = torques[i, 0], torques[i, 1]
         if viscous[i, 0] != 0.0 or viscous[i, 1] != 0.0:
@@ -318,10 +318,15 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
         inputs[link1, 1] = 0.0
         inputs[link1, 2] = torque1 - torque2
         if fx != 0.0 or fy != 0.0:
+            # cpBodyLocalToWorld of the tip (l2, 0) and of the centre of gravity (cog, 0),
+            # from the body transform (cos and sin of the angle, the origin's position)
+            angle, tx, ty = bodies[i, 1, 0], bodies[i, 1, 1], bodies[i, 1, 2]
+            c, s = math.cos(angle), math.sin(angle)
+            rx = (c * tip_length[i] + tx) - (c * cog[i] + tx)
+            ry = (s * tip_length[i] + ty) - (s * cog[i] + ty)
             inputs[link2, 0] = 0.0 + fx
             inputs[link2, 1] = 0.0 + fy
-            inputs[link2, 2] = torque2 + tip_force_torque(
-                fx, fy, bodies[i, 1, 0], bodies[i, 1, 1], bodies[i, 1, 2], tip_length[i], cog[i])
+            inputs[link2, 2] = torque2 + (rx * fy - ry * fx)
         else:
             inputs[link2, 0] = 0.0
             inputs[link2, 1] = 0.0
@@ -333,5 +338,4 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
 drop_stale_machine_code(__name__, (world,))  # arm_inputs compiles world's functions
 register_jitable(viscous_torques)
 register_jitable(wall_penalty)
-register_jitable(tip_force_torque)
 _compiled_arm_inputs = njit(cache=True, error_model="numpy")(arm_inputs)

@@ -121,19 +121,6 @@ def wall_penalty(tip_x: float, tip_xdot: float, tip_ydot: float, wall_x: float,
     return -normal, -friction * normal * math.tanh(tip_ydot / FRICTION_SLIP_SPEED)
 
 
-def tip_force_torque(fx: float, fy: float, angle: float, x: float, y: float,
-                     tip_length: float, cog: float) -> float:
-    """The torque (N m) about link 2's centre of gravity of a force ``(fx, fy)`` (N, base
-    frame) at its tip: ``r x F``, with the tip ``(tip_length, 0)`` and the centre of
-    gravity ``(cog, 0)`` (m, link frame) placed in the base frame by the link's pose (its
-    ``angle`` in rad and body position ``(x, y)`` in m); each point is rotated and then
-    translated, the order of Chipmunk's ``cpTransformPoint``."""
-    c, s = math.cos(angle), math.sin(angle)
-    rx = (c * tip_length + x) - (c * cog + x)
-    ry = (s * tip_length + y) - (s * cog + y)
-    return rx * fy - ry * fx
-
-
 def failure_reason(code: int, gap: float = math.nan) -> str:
     """The ``info["failure"]`` text of a failure ``code`` (``gap``: the pivot gap, m)."""
     return FAILURE_REASONS[code].format(gap=gap)
@@ -226,7 +213,6 @@ class ArmWorld:
         m2, lc2, inertia2 = p.link2_effective
         link2 = pymunk.Body(m2, inertia2)
         link2.center_of_gravity = (lc2, 0.0)
-        self._cog2 = lc2
         self.link1, self.link2 = link1, link2
 
         arm_filter = pymunk.ShapeFilter(group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_WALL)
@@ -351,11 +337,8 @@ class ArmWorld:
             if penalty[0] != 0.0 or penalty[1] != 0.0:
                 fx += penalty[0]
                 fy += penalty[1]
-        if fx or fy:  # Chipmunk adds body forces to zero: 0.0 + fx, as every arm's record
-            px, py = link2.position
-            link2.force = (0.0 + fx, 0.0 + fy)
-            _SET_TORQUE(link2, torque2 + tip_force_torque(fx, fy, link2.angle, px, py,
-                                                          self._tip_local[0], self._cog2))
+        if fx or fy:
+            link2.apply_force_at_world_point((fx, fy), link2.local_to_world(self._tip_local))
         if self._rigid:
             sensor = self.sensor
             sensor.impulse_x = sensor.impulse_y = 0.0
