@@ -68,6 +68,13 @@ def test_the_protocol_episode_count_the_docs_quote_is_the_protocols():
         assert quoted and int(quoted.group(1)) == len(protocol.episodes()), page
 
 
+def _trained_under_v2(method: str) -> bool:
+    from agents import pretrained
+
+    return method in pretrained.names() and \
+        pretrained.config(method)["env_kwargs"].get("startup_window", 0.0) > 0.0
+
+
 def test_the_leaderboard_pages_rank_every_registered_method():
     from affenv.benchmark.methods import registered
 
@@ -75,8 +82,10 @@ def test_the_leaderboard_pages_rank_every_registered_method():
         block = (DOCS / page).read_text().split("<!-- leaderboard:start -->")[1]
         ranked = set(re.findall(r"^\| \d+ \| ([^|]+?) \|", block, flags=re.M))
         missing = sorted(set(registered()) - ranked)
-        # v1 was frozen before the v2-only references existed
+        # v1 was frozen before the v2-only references existed, and agents trained under
+        # v2's cost (a start-up window) are ranked on v2 only (leaderboard.md says so)
         if page == "leaderboard.md":
             missing = [m for m in missing if m not in ("ConstantGains-v2", "Oracle-true-plant",
-                                                       "PD-tuned", "CT-tuned")]
+                                                       "PD-tuned", "CT-tuned")
+                       and not _trained_under_v2(m)]
         assert missing == [], (page, missing)
