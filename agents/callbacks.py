@@ -218,7 +218,8 @@ class TrainingSafetyCallback(BaseCallback):
     force (the largest ``info["peak_contact_force"]``, N). The training env must be the
     residual env (its ``info`` has both keys).
 
-    At the end writes ``path`` (CSV, one row per episode) and keeps :meth:`summary`.
+    At the end (and with each saved training state) writes ``path`` (CSV, one row per
+    finished episode) and keeps :meth:`summary`.
     """
 
     def __init__(self, path: str | Path, verbose: int = 0) -> None:
@@ -263,6 +264,11 @@ class TrainingSafetyCallback(BaseCallback):
                 self._cost[i] = self._peak[i] = 0.0
                 self._steps[i] = 0
         return True
+
+    def before_save(self) -> None:
+        """With each saved training state (agents.resume): the log so far, so that a run
+        stopped for good still has it up to its last save."""
+        self._on_training_end()
 
     def _on_training_end(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
