@@ -118,20 +118,20 @@ class ValidationCostCallback(BaseCallback):
         self.timesteps: list[int] = []
         self.results: list[list[float]] = []
         self._resumed = False
+        self._to_resubmit: list[tuple[int, bytes]] = []
 
-    # the training state (agents.resume): the log and the best cost so far
+    # the training state (agents.resume): the log and the best cost so far, and the
+    # snapshots still being scored (their bytes: a snapshot file is deleted once scored)
     def state(self) -> dict[str, Any]:
         return {"timesteps": list(self.timesteps), "results": [list(r) for r in self.results],
-                "best_cost": self.best_cost}
+                "best_cost": self.best_cost,
+                "pending": [(t, path.read_bytes()) for t, path, _ in self._pending]}
 
     def load_state(self, state: dict[str, Any]) -> None:
         self.timesteps, self.results = list(state["timesteps"]), list(state["results"])
         self.best_cost = state["best_cost"]
         self._resumed = True
-
-    def before_save(self) -> None:
-        """Wait for the pending validations, so that a saved state holds them."""
-        self._collect(wait=True)
+        self._to_resubmit = list(state.get("pending", []))
 
     def evaluate(self) -> float | None:
         """Score the current policy: synchronously, the mean cost per episode over the
@@ -142,17 +142,23 @@ class ValidationCostCallback(BaseCallback):
         costs = [episode_cost(env, self.model, s)[0] for env in self.envs for s in self.seeds]
         return self._record(int(self.num_timesteps), costs, None)
 
-    def _submit(self) -> None:
+    def _submit(self, snapshot: bytes | None = None, timesteps: int | None = None) -> None:
+        """Save the model (or write ``snapshot``, a saved model's bytes, of ``timesteps``)
+        and score it in the worker."""
         if self._pool is None:
             # spawn, not fork: the training process holds torch's thread pools
             self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
         snapshots = self.best_path / "snapshots"
         snapshots.mkdir(parents=True, exist_ok=True)
-        path = snapshots / f"model_{int(self.num_timesteps)}.zip"
-        self.model.save(path)
+        timesteps = int(self.num_timesteps) if timesteps is None else int(timesteps)
+        path = snapshots / f"model_{timesteps}.zip"
+        if snapshot is None:
+            self.model.save(path)
+        else:
+            path.write_bytes(snapshot)
         future = self._pool.submit(_snapshot_costs, str(path), type(self.model),
                                    [env.spec for env in self.envs], self.seeds)
-        self._pending.append((int(self.num_timesteps), path, future))
+        self._pending.append((timesteps, path, future))
 
     def _collect(self, wait: bool) -> None:
         """Record finished snapshot scores, in evaluation order."""
@@ -189,6 +195,9 @@ class ValidationCostCallback(BaseCallback):
     def _on_training_start(self) -> None:
         if not self._resumed:
             self.evaluate()  # the starting point: the zero action (the prior)
+        for timesteps, snapshot in self._to_resubmit:  # scored again, in their order
+            self._submit(snapshot, timesteps)
+        self._to_resubmit = []
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:

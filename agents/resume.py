@@ -15,8 +15,8 @@ row's episode, scenario draws and autoresets exactly, as the single env's snapsh
 an episode (:meth:`affenv.envs.arm_env.ArmContactEnv.__setstate__`). Replaying costs the
 physics of the steps done so far (no learning), a few minutes for 10^6 agent steps.
 
-Asynchronous validation is waited for at each save, so a saved state holds every
-validation result up to it (the numbers do not depend on when they arrive).
+Asynchronous validation is not waited for: a saved state holds the snapshots still being
+scored, which a resumed run scores again (the numbers do not depend on when they arrive).
 """
 
 from __future__ import annotations

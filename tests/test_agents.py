@@ -981,19 +981,22 @@ def test_round2_summary_of_run_folders(tmp_path):
     assert (tmp_path / "out" / "learning_curves.png").stat().st_size > 10_000
 
 
-@pytest.mark.slow  # two short trainings each (10-13 s loaded)
-@pytest.mark.parametrize("algo", ["ppo", "crossq"])
-def test_an_interrupted_run_resumes_to_the_unbroken_runs_result(tmp_path, monkeypatch, algo):
+@pytest.mark.slow  # two short trainings each (10-13 s loaded; 2 min with a validation worker)
+@pytest.mark.parametrize(("algo", "asynchronous"), [("ppo", False), ("crossq", True)])
+def test_an_interrupted_run_resumes_to_the_unbroken_runs_result(tmp_path, monkeypatch, algo,
+                                                                asynchronous):
     """A run killed right after a saved training state (agents.resume) and resumed gives the
     unbroken run's weights, validation log and training-episode log, bit for bit: on-policy
     and off-policy (its replay buffer), on the vectorised mixture of both tasks, whose env
-    the resume rebuilds by replaying the action log."""
+    the resume rebuilds by replaying the action log; with asynchronous validation, the
+    snapshots still being scored at the save are scored again."""
     import agents.resume as saved
     from agents.train import load_hyperparams, train
 
     hp = load_hyperparams(algo)
     hp["run"].update(eval_freq=40, n_eval_episodes=1, checkpoint_freq=60, n_envs=2,
-                     tasks=["wall", "human"], async_validation=False, selection="geometric")
+                     tasks=["wall", "human"], async_validation=asynchronous,
+                     selection="geometric")
     if algo == "ppo":
         hp["algorithm"].update(n_steps=10, batch_size=20, n_epochs=2)
     else:
