@@ -114,6 +114,13 @@ class _ZeroWarmupMixin:
     actor_burn_in: int = 0
     actor_learning_rate: float | None = None
 
+    def _set_warmup(self, zero_warmup: bool, actor_burn_in: int,
+                    actor_learning_rate: float | None) -> None:
+        self.zero_warmup = bool(zero_warmup)
+        self.actor_burn_in = int(actor_burn_in)
+        self.actor_learning_rate = (None if actor_learning_rate is None
+                                    else float(actor_learning_rate))
+
     def _update_learning_rate(self, optimizers: Any) -> None:
         super()._update_learning_rate(optimizers)
         if self.num_timesteps < self.learning_starts + self.actor_burn_in:
@@ -145,10 +152,7 @@ class ResidualSAC(_ZeroWarmupMixin, SAC):
     def __init__(self, policy: Any = ZeroInitSACPolicy, env: Any = None, *,
                  zero_warmup: bool = True, actor_burn_in: int = 0,
                  actor_learning_rate: float | None = None, **kwargs: Any) -> None:
-        self.zero_warmup = zero_warmup
-        self.actor_burn_in = int(actor_burn_in)
-        self.actor_learning_rate = (None if actor_learning_rate is None
-                                    else float(actor_learning_rate))
+        self._set_warmup(zero_warmup, actor_burn_in, actor_learning_rate)
         super().__init__(policy, env, **kwargs)
 
 
@@ -163,10 +167,7 @@ class ResidualTD3(_ZeroWarmupMixin, TD3):
                  actor_learning_rate: float | None = None, prior_weight: float = 0.0,
                  prior_anneal_steps: int = 0, jump_start_steps: int = 0,
                  jump_start_anneal: int = 0, **kwargs: Any) -> None:
-        self.zero_warmup = zero_warmup
-        self.actor_burn_in = int(actor_burn_in)
-        self.actor_learning_rate = (None if actor_learning_rate is None
-                                    else float(actor_learning_rate))
+        self._set_warmup(zero_warmup, actor_burn_in, actor_learning_rate)
         self.prior_weight = check_number("prior_weight", prior_weight, nonnegative=True)
         self.prior_anneal_steps = int(check_number("prior_anneal_steps", prior_anneal_steps,
                                                    nonnegative=True))
@@ -264,10 +265,7 @@ class ResidualCrossQ(_ZeroWarmupMixin, CrossQ):
     def __init__(self, policy: Any = ZeroInitCrossQPolicy, env: Any = None, *,
                  zero_warmup: bool = True, actor_burn_in: int = 0,
                  actor_learning_rate: float | None = None, **kwargs: Any) -> None:
-        self.zero_warmup = zero_warmup
-        self.actor_burn_in = int(actor_burn_in)
-        self.actor_learning_rate = (None if actor_learning_rate is None
-                                    else float(actor_learning_rate))
+        self._set_warmup(zero_warmup, actor_burn_in, actor_learning_rate)
         super().__init__(policy, env, **kwargs)
 
 
