@@ -95,8 +95,8 @@ class TrainingStateCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps >= self.next_save:
-            self.save()
             self.next_save = (self.num_timesteps // self.every + 1) * self.every
+            self.save()
 
     def save(self) -> None:
         """Write the state; each file is replaced only once the new one is complete."""
@@ -110,7 +110,7 @@ class TrainingStateCallback(BaseCallback):
             "random": _random_states(),
             # SB3's load seeds the action space again: its draws (a uniform warm-up) go on
             "action_space": model.action_space.np_random.bit_generator.state,
-            "next_save": (self.num_timesteps // self.every + 1) * self.every,
+            "next_save": self.next_save,
             "callbacks": [{"n_calls": c.n_calls, "state": c.state()
                            if callable(getattr(c, "state", None)) else None}
                           for c in self.others],

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.evaluation import VALIDATION_SEEDS
+
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = ROOT / "agents" / "pretrained"
 
@@ -79,8 +81,8 @@ def ship(run: Path, name: str) -> dict:
 
 
 #: the recommendation's validation: protocol v2's episodes of both tasks' ``train`` preset
-#: on these validation seeds (never a protocol seed, 10000-10099)
-RECOMMENDATION_SEEDS = tuple(range(20_000, 20_050))
+#: on the first 50 validation seeds (20000-20049; never a protocol seed, 10000-10099)
+RECOMMENDATION_SEEDS = VALIDATION_SEEDS[:50]
 
 
 def validation_score(agent: str, seeds: tuple[int, ...] = RECOMMENDATION_SEEDS) -> float:
