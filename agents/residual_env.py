@@ -60,7 +60,7 @@ from affenv.envs.arm_wall import ArmWallEnv
 from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
 from affenv.record import INFO_SLICES, N_VALUES, pack_values
 from affenv.rollout import RECORDED_KEYS, Rollout
-from affenv.validation import check_choice, check_number
+from affenv.validation import check_choice, check_number, check_range
 from agents.action_spaces import (
     ActionSpace,
     AgentStep,
@@ -86,6 +86,23 @@ COST_COLUMNS = np.array([INFO_SLICES[key].start for key in
                          ("x", "x_r", "x_d", "xdot_d", "xddot_d", "xdot", "tau_e")])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
 OBSERVATION_CLIP = 10.0
+#: what the observation's history holds of each previous agent step (``observe_history``)
+HISTORY_NAMES = ("tau_e_x", "tau_e_y", "xdot_x", "xdot_y")
+MAX_OBSERVED_HISTORY = 50
+
+
+def history_entries(inner_obs: np.ndarray) -> np.ndarray:
+    """The history's entries of an inner observation (or a batch of them, leading axis):
+    the force reading (N) and the velocity (m/s), in the order of :data:`HISTORY_NAMES`."""
+    return np.concatenate([inner_obs[..., _TAU_E], inner_obs[..., _XDOT]], axis=-1)
+
+
+def push_history(history: np.ndarray, inner_obs: np.ndarray) -> None:
+    """Shift ``history`` (``(..., lags, 4)``) one agent step back, in place, and put the
+    entries of ``inner_obs`` (the observation the agent step starts from) first."""
+    if history.shape[-2]:
+        history[..., 1:, :] = history[..., :-1, :]
+        history[..., 0, :] = history_entries(inner_obs)
 
 
 def protocol_env_kwargs(version: str, preset: str = "train") -> dict[str, Any]:
@@ -259,8 +276,12 @@ class ArmResidualEnv(gym.Env):
     ``sin t``, ``cos t`` and ``t / duration`` (3); with ``observe_base_command`` the base
     command for the next physics step / ``force_bound`` (2); with ``observe_base_state``
     and a base that has ``internal_state()`` (AFFTCFIC, AFIC) its adaptive state (AFFTCFIC:
-    ``Ghat`` / 1 N, ``xi1`` / 0.01 m, ``v1`` / error_scale, ``z2`` / 0.2 m/s; 8); the
-    previous action (2 or 6).
+    ``Ghat`` / 1 N, ``xi1`` / 0.01 m, ``v1`` / error_scale, ``z2`` / 0.2 m/s; 8); with
+    ``observe_history = k`` the force reading and the velocity at each of the k previous
+    agent steps, most recent first, ``tau_e / force_scale`` and ``xdot`` / 0.5 m/s (4 k;
+    at an episode's start every lag holds the start's values); the previous action (2 or 6).
+    The history is what lets a policy tell a stiff wall from a soft one: in contact the
+    force changes by the wall's stiffness times the displacement between two agent steps.
 
     ## Reward
 
@@ -303,6 +324,8 @@ class ArmResidualEnv(gym.Env):
         observe_base_command: observe the base's next command (over ``force_bound``).
         observe_base_state: observe the base's adaptive state (scaled).
         observe_phase: observe the phase of the desired trajectory (cos, sin).
+        observe_history: the number of previous agent steps whose force reading and
+            velocity the observation holds (0 to 50; 0: none).
         error_scale: m, the tracking error of cost 1 (the protocol's).
         force_scale: N, the impedance-force error of cost 1 (the protocol's).
         force_weight: the weight of the force term in the cost.
@@ -338,6 +361,7 @@ class ArmResidualEnv(gym.Env):
         observe_base_command: bool = True,
         observe_base_state: bool = True,
         observe_phase: bool = True,
+        observe_history: int = 0,
         error_scale: float = V1.error_scale,
         force_scale: float = V1.force_scale,
         force_weight: float = V1.force_weight,
@@ -366,6 +390,8 @@ class ArmResidualEnv(gym.Env):
         self.observe_base_command = bool(observe_base_command)
         self.observe_base_state = bool(observe_base_state)
         self.observe_phase = bool(observe_phase)
+        self.observe_history = check_range("observe_history", observe_history, 0,
+                                           MAX_OBSERVED_HISTORY, integer=True)
         self.settings = ResidualSettings(
             error_scale=error_scale, force_scale=force_scale, force_weight=force_weight,
             residual_weight=residual_weight, change_weight=change_weight,
@@ -414,6 +440,8 @@ class ArmResidualEnv(gym.Env):
             names += ["base_x", "base_y"]
         for key in self._state_keys:
             names += [f"{key}_x", f"{key}_y"]
+        for lag in range(1, self.observe_history + 1):
+            names += [f"{name}_lag{lag}" for name in HISTORY_NAMES]
         names += [f"prev_action_{i}" for i in range(n_action)]
         return tuple(names)
 
@@ -431,6 +459,8 @@ class ArmResidualEnv(gym.Env):
         self._failure: str | None = None
         self._trace = PhysicsTrace()
         self._xdot_prev = np.zeros((1, 2))
+        self._history = np.empty((self.observe_history, len(HISTORY_NAMES)))
+        self._history[:] = history_entries(inner_obs)
 
     @property
     def dt(self) -> float:
@@ -457,6 +487,7 @@ class ArmResidualEnv(gym.Env):
             "agent_dt": self.agent_dt, "residual_scale": self.residual_scale,
             "force_bound": self.force_bound, "observe_base_command": self.observe_base_command,
             "observe_base_state": self.observe_base_state, "observe_phase": self.observe_phase,
+            "observe_history": self.observe_history,
             **{name: getattr(self.settings, name) for name in (
                 "error_scale", "force_scale", "force_weight", "residual_weight",
                 "change_weight", "deviation_weight", "failure_cost", "cost_clip",
@@ -469,15 +500,19 @@ class ArmResidualEnv(gym.Env):
     def _agent_observation(self) -> np.ndarray:
         state = self.controller.internal_state() if self._state_keys else {}
         return self.observe(self._inner_obs, self._t, self._base,
-                            {key: value[0] for key, value in state.items()}, self._prev_action)
+                            {key: value[0] for key, value in state.items()}, self._history,
+                            self._prev_action)
 
     def observe(self, inner_obs: np.ndarray, t: Any, base: np.ndarray,
-                base_state: dict[str, np.ndarray], prev_action: np.ndarray) -> np.ndarray:
+                base_state: dict[str, np.ndarray], history: np.ndarray,
+                prev_action: np.ndarray) -> np.ndarray:
         """The agent's observation (see the class docstring) from the inner env's
         observation (float64, 22 entries), the time (s), the base command for the next
-        physics step (N), the base's adaptive state (``STATE_KEYS`` -> pairs) and the
-        previous action; for one env, or a batch of them (a leading axis on every input,
-        ``t`` an array: the vectorised residual env's; the same numbers per row)."""
+        physics step (N), the base's adaptive state (``STATE_KEYS`` -> pairs), the history
+        (``(observe_history, 4)``: :func:`history_entries` of the previous agent steps, most
+        recent first) and the previous action; for one env, or a batch of them (a leading
+        axis on every input, ``t`` an array: the vectorised residual env's; the same numbers
+        per row)."""
         o, scales = inner_obs, self.settings
         parts = [
             (o[..., _X] - o[..., _X_R]) / scales.error_scale,
@@ -495,10 +530,24 @@ class ArmResidualEnv(gym.Env):
         if self.observe_base_command:
             parts.append(base / self.force_bound)
         parts += [base_state[key] / scales.state_scale(key) for key in self._state_keys]
+        if self.observe_history:
+            scaled = history / np.array([scales.force_scale, scales.force_scale,
+                                         scales.velocity_scale, scales.velocity_scale])
+            parts.append(scaled.reshape(*scaled.shape[:-2], -1))
         parts.append(prev_action)
         obs = np.concatenate(parts, axis=-1)
         np.clip(obs, -OBSERVATION_CLIP, OBSERVATION_CLIP, out=obs)
         return obs.astype(np.float32)
+
+    @property
+    def history_shape(self) -> tuple[int, int]:
+        """The history's shape: ``(observe_history, len(HISTORY_NAMES))``."""
+        return self._history.shape
+
+    @property
+    def history(self) -> np.ndarray:
+        """A copy of the history the next observation holds (raw units: N and m/s)."""
+        return self._history.copy()
 
     @property
     def state_keys(self) -> tuple[str, ...]:
@@ -582,6 +631,7 @@ class ArmResidualEnv(gym.Env):
             raise RuntimeError(f"step() called after the episode failed ({self._failure}); "
                                f"call reset()")
         step = self.actions.begin(a)
+        push_history(self._history, self._inner_obs)
         run = self._run_physics_steps(step)
         self._agent_steps += 1
         n = max(run.n, 1)

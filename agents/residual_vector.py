@@ -54,7 +54,7 @@ from affenv.record import (
     step_info,
 )
 from affenv.rollout import Rollout
-from agents.residual_env import COST_COLUMNS, ArmResidualEnv, PhysicsTrace
+from agents.residual_env import COST_COLUMNS, ArmResidualEnv, PhysicsTrace, push_history
 from baselines import CONTROLLERS
 
 #: the true contact force's columns in a values row (the peak force)
@@ -64,10 +64,11 @@ _TAU_E = INFO_SLICES["tau_e"]
 class _Rows:
     """The residual episodes' state, one row per sub-environment (the single env's
     ``_inner_obs``, ``_t``, ``_base``, ``_prev_action``, ``_prev_effective``,
-    ``_agent_steps``, ``_failure``, ``_xdot_prev`` and the base's observed state)."""
+    ``_agent_steps``, ``_failure``, ``_xdot_prev``, ``_history`` and the base's observed
+    state)."""
 
     def __init__(self, n: int, action_size: int, effort_size: int,
-                 state_keys: tuple[str, ...]) -> None:
+                 state_keys: tuple[str, ...], history_shape: tuple[int, int]) -> None:
         self.inner_obs = np.zeros((n, OBSERVATION_SIZE))
         self.t = np.zeros(n)
         self.base = np.zeros((n, 2))
@@ -77,6 +78,7 @@ class _Rows:
         self.failure: list[str | None] = [None] * n
         self.xdot_prev = np.zeros((n, 2))
         self.base_state = {key: np.zeros((n, 2)) for key in state_keys}
+        self.history = np.zeros((n, *history_shape))
 
 
 class _Run:
@@ -169,7 +171,7 @@ class ArmResidualVectorEnv(VectorEnv):
         self.render_mode = None
         self.spec = None
         self._rows = _Rows(n, first.actions.size, first.actions.effort_size,
-                           first.state_keys)
+                           first.state_keys, first.history_shape)
         target = first.inner.target_impedance
         self._impedance = target.stacked
         # the recording: each row's reset sample, and one entry per physics step for all rows
@@ -204,6 +206,7 @@ class ArmResidualVectorEnv(VectorEnv):
         rows.agent_steps[i] = 0
         rows.failure[i] = None
         rows.xdot_prev[i] = info["xdot"]
+        rows.history[i] = env.history
         base_row = None
         if env.controller is not None:
             base_row = env.controller.row_state([0])
@@ -302,6 +305,9 @@ class ArmResidualVectorEnv(VectorEnv):
         dt, bound, w = first.inner.dt_physics, first.max_force, first.settings
         run = _Run(self.num_envs)
         running = stepping.copy()
+        history = rows.history[stepping]
+        push_history(history, rows.inner_obs[stepping])
+        rows.history[stepping] = history
         last = first.n_inner - 1
         for k in range(first.n_inner):
             residual = step.correction(rows.inner_obs, running)
@@ -496,7 +502,7 @@ class ArmResidualVectorEnv(VectorEnv):
     def _observations(self) -> np.ndarray:
         rows = self._rows
         return self.envs[0].observe(rows.inner_obs, rows.t, rows.base, rows.base_state,
-                                    rows.prev_action)
+                                    rows.history, rows.prev_action)
 
     # ------------------------------------------------------------------ the rest
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:

@@ -334,6 +334,42 @@ def test_observation_layout_scales_and_ablation():
     assert pd.reset(seed=0)[0].shape == (19,)
 
 
+def test_observed_history_holds_the_previous_agent_steps_force_and_velocity():
+    """``observe_history=3``: lag j holds the force reading and velocity entries (the same
+    scales as the present's) of the observation j agent steps back; at an episode's start
+    every lag holds the start's."""
+    env = gym.make("affenv/ArmWallResidual-v0", residual="impedance", observe_history=3,
+                   scenario="hard", **SHORT)
+    names = env.unwrapped.observation_names()
+    first = names.index("tau_e_x_lag1")
+    assert names[first:first + 4] == ("tau_e_x_lag1", "tau_e_y_lag1", "xdot_x_lag1",
+                                      "xdot_y_lag1")
+    assert names[first + 11] == "xdot_y_lag3" and names[first + 12] == "prev_action_0"
+    assert len(names) == len(set(names)) == 12 + 3 + 2 + 8 + 12 + 6
+    present = ("tau_e_x", "tau_e_y", "xdot_x", "xdot_y")
+
+    def entries(obs, lag=0):
+        o = dict(zip(names, obs.tolist(), strict=True))
+        return [o[name if lag == 0 else f"{name}_lag{lag}"] for name in present]
+
+    obs, _ = env.reset(seed=3)
+    seen = [obs]
+    assert all(entries(obs, lag) == entries(obs) for lag in (1, 2, 3))
+    rng = np.random.default_rng(0)
+    moved = False
+    for _ in range(8):
+        obs, *_ = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        seen.insert(0, obs)
+        for lag in (1, 2, 3):
+            assert entries(obs, lag) == entries(seen[min(lag, len(seen) - 1)])
+        moved |= entries(obs, 1) != entries(obs, 2)
+    assert moved
+    with pytest.raises(ValueError, match=r"observe_history must be an integer in \[0, 50\]"):
+        gym.make("affenv/ArmWallResidual-v0", observe_history=-1)
+    with pytest.raises(ValueError, match="observe_history"):
+        gym.make("affenv/ArmWallResidual-v0", observe_history=2.5)
+
+
 def test_no_base_means_the_action_is_the_command():
     env = gym.make("affenv/ArmWallResidual-v0", record=True, base=None, residual_scale=1.0,
                    **SHORT)

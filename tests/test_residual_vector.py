@@ -63,7 +63,8 @@ def _compare(env_id: str, kwargs: dict, steps: int, scale: float = 1.0,
     ("affenv/ArmWallResidual-v0", {"residual": "impedance", "scenario": "train"}),
     ("affenv/ArmWallResidual-v0", {"constant_correction": {"kp": (1500.0, 1500.0)},
                                    "residual_scale": 1.0, "scenario": "medium"}),
-    ("affenv/ArmHumanResidual-v0", {"scenario": "hard", "residual": "impedance"}),
+    ("affenv/ArmHumanResidual-v0", {"scenario": "hard", "residual": "impedance",
+                                    "observe_history": 3}),
     ("affenv/ArmWallResidual-v0", {"base": None, "residual_scale": 1.0}),
 ])
 def test_vectorised_residual_env_equals_sync(env_id, kwargs):
@@ -77,7 +78,8 @@ def test_a_mixture_of_tasks_in_one_batch_equals_each_tasks_single_env():
     """``task=("wall", "human")``: the sub-environments alternate the tasks (wall, human,
     wall), one batched world and one batched AFFTCFIC step both, and each row returns its
     own task's single env's numbers through autoresets."""
-    kwargs = {"residual": "impedance", "scenario": "train", "duration": 0.2}
+    kwargs = {"residual": "impedance", "scenario": "train", "duration": 0.2,
+              "observe_history": 2}
     native = ArmResidualVectorEnv(3, task=("wall", "human"), **kwargs)
     assert native.tasks == ("wall", "human", "wall")
     sync = gym.vector.SyncVectorEnv(
