@@ -35,7 +35,7 @@ from numba.extending import register_jitable
 from affenv import world
 from affenv.compiled import drop_stale_machine_code
 from affenv.model import ArmParameters
-from affenv.world import WallParameters, viscous_torques, wall_penalty
+from affenv.world import ArmBodies, WallParameters, viscous_torques, wall_penalty
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)
@@ -47,53 +47,6 @@ _STATE_STRIDE = 6
 # Float layout of an input record: force x, y, torque.
 _INPUT_STRIDE = 3
 _NO_WALL = math.inf
-
-
-class _Arm:
-    """The pymunk objects of one arm (two bodies, two pivots, optional friction motors)."""
-
-    def __init__(self, params: ArmParameters, static: pymunk.Body) -> None:
-        l1 = params.link_lengths[0]
-        link1 = pymunk.Body(params.link_masses[0], params.link_inertias[0])
-        link1.center_of_gravity = (params.link_centroids[0], 0.0)
-        m2, lc2, inertia2 = params.link2_effective
-        link2 = pymunk.Body(m2, inertia2)
-        link2.center_of_gravity = (lc2, 0.0)
-        base_pivot = pymunk.PivotJoint(static, link1, (0.0, 0.0), (0.0, 0.0))
-        elbow_pivot = pymunk.PivotJoint(link1, link2, (l1, 0.0), (0.0, 0.0))
-        for joint in (base_pivot, elbow_pivot):
-            joint.error_bias = 0.0
-            joint.collide_bodies = False
-        motors = []
-        for body_a, body_b, limit in ((static, link1, params.joint_coulomb_friction[0]),
-                                      (link1, link2, params.joint_coulomb_friction[1])):
-            if limit > 0:  # a zero-rate motor with bounded torque is dry friction
-                motor = pymunk.SimpleMotor(body_a, body_b, 0.0)
-                motor.max_force = limit
-                motors.append(motor)
-        self.link1, self.link2 = link1, link2
-        self.objects = (link1, link2, base_pivot, elbow_pivot, *motors)
-
-    def place(self, params: ArmParameters, q: tuple[float, float],
-              dq: tuple[float, float]) -> None:
-        """Joint angles ``q`` (rad) and rates ``dq`` (rad/s), as :meth:`ArmWorld.set_joint_state`
-        sets them (the same float operations)."""
-        q1, q2 = float(q[0]), float(q[1])
-        w1, w2 = float(dq[0]), float(dq[0]) + float(dq[1])
-        l1 = params.link_lengths[0]
-        lc1, lc2 = params.link_centroids[0], params.link2_effective[1]
-        q12 = q1 + q2
-        self.link1.angle = q1
-        self.link1.position = (0.0, 0.0)
-        self.link1.angular_velocity = w1
-        self.link2.angle = q12
-        self.link2.position = (l1 * math.cos(q1), l1 * math.sin(q1))
-        self.link2.angular_velocity = w2
-        # pymunk's body velocity is that of the centre of gravity
-        self.link1.velocity = (-lc1 * math.sin(q1) * w1, lc1 * math.cos(q1) * w1)
-        elbow_v = (-l1 * math.sin(q1) * w1, l1 * math.cos(q1) * w1)
-        self.link2.velocity = (elbow_v[0] - lc2 * math.sin(q12) * w2,
-                               elbow_v[1] + lc2 * math.cos(q12) * w2)
 
 
 class BatchArmWorld:
@@ -121,7 +74,7 @@ class BatchArmWorld:
         space = pymunk.Space()
         space.gravity = (0.0, -params[0].gravity)
         self.space = space
-        self._arms: list[_Arm | None] = [None] * self.n
+        self._arms: list[ArmBodies | None] = [None] * self.n
         self.params: list[ArmParameters] = list(params)
         self.walls: list[WallParameters | None] = [None] * self.n
         self._tip = np.zeros(self.n)  # link 2's length (m): the tip in its body frame
@@ -182,7 +135,7 @@ class BatchArmWorld:
         old = self._arms[i]
         if old is not None:
             self.space.remove(*old.objects)
-        arm = _Arm(params, self.space.static_body)
+        arm = ArmBodies(params, self.space.static_body)
         self.space.add(*arm.objects)
         arm.place(params, q, dq)
         self._arms[i] = arm

@@ -177,6 +177,56 @@ class _ImpulseSensor:
         self.touching = True
 
 
+class ArmBodies:
+    """The pymunk objects of one arm: two link bodies (each origin on its proximal joint,
+    local +x along the link), the base and elbow pivots and the joints' dry friction (a
+    zero-rate motor with bounded torque), built for a space whose static body is ``static``
+    and added by the caller (``space.add(*arm.objects)``). :class:`ArmWorld` holds one, the
+    batched world one per arm."""
+
+    def __init__(self, params: ArmParameters, static: pymunk.Body) -> None:
+        l1 = params.link_lengths[0]
+        link1 = pymunk.Body(params.link_masses[0], params.link_inertias[0])
+        link1.center_of_gravity = (params.link_centroids[0], 0.0)
+        m2, lc2, inertia2 = params.link2_effective
+        link2 = pymunk.Body(m2, inertia2)
+        link2.center_of_gravity = (lc2, 0.0)
+        base_pivot = pymunk.PivotJoint(static, link1, (0.0, 0.0), (0.0, 0.0))
+        elbow_pivot = pymunk.PivotJoint(link1, link2, (l1, 0.0), (0.0, 0.0))
+        for joint in (base_pivot, elbow_pivot):
+            joint.error_bias = 0.0
+            joint.collide_bodies = False
+        motors = []
+        for body_a, body_b, limit in ((static, link1, params.joint_coulomb_friction[0]),
+                                      (link1, link2, params.joint_coulomb_friction[1])):
+            if limit > 0:
+                motor = pymunk.SimpleMotor(body_a, body_b, 0.0)
+                motor.max_force = limit
+                motors.append(motor)
+        self.link1, self.link2 = link1, link2
+        self.objects = (link1, link2, base_pivot, elbow_pivot, *motors)
+
+    def place(self, params: ArmParameters, q: tuple[float, float],
+              dq: tuple[float, float]) -> None:
+        """Joint angles ``q`` (rad) and rates ``dq`` (rad/s): each link's angle, origin,
+        angular velocity and the velocity of its centre of gravity (pymunk's body velocity)."""
+        q1, q2 = float(q[0]), float(q[1])
+        w1, w2 = float(dq[0]), float(dq[0]) + float(dq[1])
+        l1 = params.link_lengths[0]
+        lc1, lc2 = params.link_centroids[0], params.link2_effective[1]
+        q12 = q1 + q2
+        self.link1.angle = q1
+        self.link1.position = (0.0, 0.0)
+        self.link1.angular_velocity = w1
+        self.link2.angle = q12
+        self.link2.position = (l1 * math.cos(q1), l1 * math.sin(q1))
+        self.link2.angular_velocity = w2
+        self.link1.velocity = (-lc1 * math.sin(q1) * w1, lc1 * math.cos(q1) * w1)
+        elbow_v = (-l1 * math.sin(q1) * w1, l1 * math.cos(q1) * w1)
+        self.link2.velocity = (elbow_v[0] - lc2 * math.sin(q12) * w2,
+                               elbow_v[1] + lc2 * math.cos(q12) * w2)
+
+
 class ArmWorld:
     """A pymunk space holding the arm and, optionally, a wall.
 
@@ -202,43 +252,19 @@ class ArmWorld:
     # ------------------------------------------------------------------ construction
     def _build(self) -> None:
         p = self.params
-        l1, l2 = p.link_lengths
         space = pymunk.Space()
         space.gravity = (0.0, -p.gravity)
         space.collision_slop = _COLLISION_SLOP
         self.space = space
-
-        link1 = pymunk.Body(p.link_masses[0], p.link_inertias[0])
-        link1.center_of_gravity = (p.link_centroids[0], 0.0)
-        m2, lc2, inertia2 = p.link2_effective
-        link2 = pymunk.Body(m2, inertia2)
-        link2.center_of_gravity = (lc2, 0.0)
-        self.link1, self.link2 = link1, link2
-
-        arm_filter = pymunk.ShapeFilter(group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_WALL)
-        tip = pymunk.Circle(link2, self.ee_radius, offset=(l2, 0.0))
+        self.arm = ArmBodies(p, space.static_body)
+        self.link1, self.link2 = self.arm.link1, self.arm.link2
+        tip = pymunk.Circle(self.link2, self.ee_radius, offset=(p.link_lengths[1], 0.0))
         tip.collision_type = EE_COLLISION_TYPE
-        tip.filter = arm_filter
+        tip.filter = pymunk.ShapeFilter(group=_ARM_GROUP, categories=_CAT_ARM, mask=_CAT_WALL)
         tip.friction = 1.0
         tip.elasticity = 0.0
         # The tip shape has no density: the bodies' mass and moment are set above.
-        space.add(link1, link2, tip)
-
-        base_pivot = pymunk.PivotJoint(space.static_body, link1, (0.0, 0.0), (0.0, 0.0))
-        elbow_pivot = pymunk.PivotJoint(link1, link2, (l1, 0.0), (0.0, 0.0))
-        for joint in (base_pivot, elbow_pivot):
-            joint.error_bias = 0.0
-            joint.collide_bodies = False
-        self.pivots = (base_pivot, elbow_pivot)
-        space.add(base_pivot, elbow_pivot)
-
-        f1, f2 = p.joint_coulomb_friction
-        for body_a, body_b, limit in ((space.static_body, link1, f1), (link1, link2, f2)):
-            if limit > 0:
-                # A zero-rate motor with bounded torque is dry friction (a velocity constraint).
-                motor = pymunk.SimpleMotor(body_a, body_b, 0.0)
-                motor.max_force = limit
-                space.add(motor)
+        space.add(*self.arm.objects, tip)
 
         self.sensor = _ImpulseSensor()
         if self.wall is not None and self.wall.model == "rigid":
@@ -261,24 +287,7 @@ class ArmWorld:
         Rebuilds the space so that no contact or joint warm-start state survives.
         """
         self._build()
-        q1, q2 = float(q[0]), float(q[1])
-        w1, w2 = float(dq[0]), float(dq[0]) + float(dq[1])
-        l1 = self.params.link_lengths[0]
-        self.link1.angle = q1
-        self.link1.position = (0.0, 0.0)
-        self.link1.angular_velocity = w1
-        elbow = (l1 * math.cos(q1), l1 * math.sin(q1))
-        self.link2.angle = q1 + q2
-        self.link2.position = elbow
-        self.link2.angular_velocity = w2
-        # pymunk's body velocity is that of the centre of gravity.
-        lc1 = self.params.link_centroids[0]
-        lc2 = self.params.link2_effective[1]
-        q12 = q1 + q2
-        self.link1.velocity = (-lc1 * math.sin(q1) * w1, lc1 * math.cos(q1) * w1)
-        elbow_v = (-l1 * math.sin(q1) * w1, l1 * math.cos(q1) * w1)
-        self.link2.velocity = (elbow_v[0] - lc2 * math.sin(q12) * w2,
-                               elbow_v[1] + lc2 * math.cos(q12) * w2)
+        self.arm.place(self.params, q, dq)
         self.space.reindex_shapes_for_body(self.link2)
         self.contact_force = (0.0, 0.0)
         self.in_contact = False
