@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from affenv.impedance import TargetImpedance
-from affenv.model import ArmParameters
-from affenv.observation import OBSERVATION_FIELDS, Observation, unpack_observation
+from affenv.parts.impedance import TargetImpedance
+from affenv.parts.observation import OBSERVATION_FIELDS, Observation, unpack_observation
+from affenv.sim.model import ArmParameters
 
 #: the package version (CHANGELOG.md says what bumps it; pyproject.toml reads it from here)
 __version__ = "0.2.0"

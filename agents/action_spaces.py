@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from affenv.observation import FIELD_SLICES
-from affenv.validation import check_number, check_pair
+from affenv.parts.observation import FIELD_SLICES
+from affenv.util.validation import check_number, check_pair
 
 _X, _X_R = FIELD_SLICES["x"], FIELD_SLICES["x_r"]
 _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
@@ -101,7 +101,7 @@ class AgentStep(ABC):
     def correction(self, inner_obs: np.ndarray, active: np.ndarray | None = None
                    ) -> np.ndarray:
         """The correction (N, base frame) added to the base command at this physics step,
-        from the inner env's current observation (float64, :mod:`affenv.observation`);
+        from the inner env's current observation (float64, :mod:`affenv.parts.observation`);
         for a batch, only the ``active`` rows (bool ``(n,)``; all if ``None``) count it in
         :attr:`correction_sum`."""
 

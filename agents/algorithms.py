@@ -42,7 +42,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy, ContinuousCriti
 from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 
-from affenv.validation import check_number
+from affenv.util.validation import check_number
 
 
 def _zero_linear(layer: th.nn.Module) -> None:

@@ -17,11 +17,11 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from affenv.rollout import run_episode
+from affenv.envs.rollout import run_episode
 
 
 def episode_cost(env: gym.Env, policy: Any, seed: int) -> tuple[float, bool]:
-    """One deterministic episode (:func:`affenv.rollout.run_episode`): the sum of
+    """One deterministic episode (:func:`affenv.envs.rollout.run_episode`): the sum of
     ``info["cost"]`` (the evaluation cost, not the clipped training reward) and whether it
     failed."""
     episode = run_episode(env, policy, seed=seed, sum_info=("cost",))

@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from affenv import execution as ex
-from affenv.reporting import format_estimate, format_number, jsonable, provenance
-from affenv.statistics import paired_ratio
+from affenv.util import execution as ex
+from affenv.util.reporting import format_estimate, format_number, jsonable, provenance
+from affenv.util.statistics import paired_ratio
 from agents.evaluation import (
     PRESET_NAMES,
     TEST_SEEDS,
@@ -112,7 +112,7 @@ def base_reference(env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
 def benchmark_ratio(candidate: list[dict], reference: list[dict]) -> dict[str, float]:
     """The benchmark's statistic of ``candidate`` against ``reference`` on the same seeds:
     the geometric-mean ratio of their ``benchmark_cost`` (protocol v1's cost) with its 95 %
-    interval (:func:`affenv.statistics.paired_ratio`)."""
+    interval (:func:`affenv.util.statistics.paired_ratio`)."""
     return paired_ratio(*paired_values(candidate, reference, "benchmark_cost"))
 
 
@@ -162,7 +162,7 @@ def load_policy(policy: Any) -> Any:
 
 def episode_job(env_kwargs: dict[str, Any], policy: Any, scenario: str, seed: int
                 ) -> dict[str, Any]:
-    """One scored episode (a job of :mod:`affenv.execution`): ``policy`` (a
+    """One scored episode (a job of :mod:`affenv.util.execution`): ``policy`` (a
     :class:`ModelRef` or a picklable policy) in a fresh residual env of ``env_kwargs`` on
     ``scenario`` and ``seed``; the per-seed entry of
     :func:`agents.evaluation.evaluate_on_seeds`."""
@@ -187,11 +187,11 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
     """Score the base, the constant-gain correction and ``agents`` (label -> ``(model or
     ModelRef, env kwargs)``) on ``seeds`` of each preset (``"nominal"``: its one
     deterministic episode, seed 0), one job per episode on ``execution``
-    (:class:`affenv.execution.Execution`; default: serially here; ``store``: folder of
+    (:class:`affenv.util.execution.Execution`; default: serially here; ``store``: folder of
     the finished jobs, for resume). The base runs in the env of the first agent. Returns
     ``{preset: {method: {"per_seed", "summary", "paired", ...}}}``."""
-    from affenv.execution import Execution, Job, run_jobs
-    from affenv.statistics import aggregate
+    from affenv.util.execution import Execution, Job, run_jobs
+    from affenv.util.statistics import aggregate
     from agents.constant_gain import constant_gain_env_kwargs, constant_gain_policy
     from agents.evaluation import SUMMARY_KEYS
 
@@ -220,7 +220,7 @@ def compare(agents: dict[str, tuple[Any, dict[str, Any]]], presets: list[str],
 
 
 def _parser() -> argparse.ArgumentParser:
-    from affenv.reporting import parse_seeds
+    from affenv.util.reporting import parse_seeds
 
     p = argparse.ArgumentParser(prog="affenv-eval-residual", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)

@@ -2,7 +2,7 @@
 
 Every policy runs inside the residual environment (the base alone is the same env with
 ``base_only=True``), with ``record=True`` so that the
-physics-rate episode is scored by :func:`affenv.metrics.episode_metrics`, exactly as
+physics-rate episode is scored by :func:`affenv.benchmark.metrics.episode_metrics`, exactly as
 ``affenv-eval`` scores the baselines. The headline score is the episode's mean evaluation
 cost per agent step (``info["cost"]``), failures included.
 """
@@ -15,11 +15,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from affenv.benchmark.metrics import episode_metrics, trace_step_costs
 from affenv.benchmark.protocol import episode_cost
 from affenv.benchmark.scoring import run_policy_episode
-from affenv.metrics import episode_metrics, trace_step_costs
-from affenv.rollout import Rollout
-from affenv.statistics import aggregate, paired_difference
+from affenv.envs.rollout import Rollout
+from affenv.util.statistics import aggregate, paired_difference
 from agents.residual_env import ArmResidualEnv
 
 #: held-out test scenarios: reset seeds never used in training (training uses seeds
@@ -35,7 +35,7 @@ PRESET_NAMES = ("train", "nominal", "easy", "medium", "hard")
 def rollout_cost(rollout: Rollout, env: ArmResidualEnv) -> dict[str, float]:
     """Mean tracking and force cost over the physics steps of a recorded episode, the
     reward's terms recomputed from the recording (they match the reward to rounding), by
-    the protocol's :func:`affenv.metrics.trace_step_costs` at the env's scales."""
+    the protocol's :func:`affenv.benchmark.metrics.trace_step_costs` at the env's scales."""
     track, force = trace_step_costs(rollout, env.target_impedance, env.settings.error_scale,
                                     env.settings.force_scale)
     return {"cost_tracking": float(np.mean(track)), "cost_force": float(np.mean(force))}
@@ -91,7 +91,7 @@ def paired_values(candidate: list[dict], reference: list[dict], key: str
 def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "cost"
                       ) -> dict[str, float]:
     """Paired difference ``candidate - reference`` of ``key`` over the same seeds
-    (:func:`affenv.statistics.paired_difference`): mean, 95 % Student-t half-width, the
+    (:func:`affenv.util.statistics.paired_difference`): mean, 95 % Student-t half-width, the
     win rate (share of seeds where the candidate is lower, ties counting half), the ties
     and n."""
     d = paired_difference(*paired_values(candidate, reference, key))
@@ -99,7 +99,7 @@ def paired_comparison(candidate: list[dict], reference: list[dict], key: str = "
             "ties": d["ties"], "n": d["n"]}
 
 
-#: the metrics a residual comparison summarises over seeds (affenv.statistics.aggregate)
+#: the metrics a residual comparison summarises over seeds (affenv.util.statistics.aggregate)
 SUMMARY_KEYS = ("cost", "benchmark_cost", "cost_tracking", "cost_force", "rms_error_x",
                 "rms_error_y", "rms_error_x_after_2s", "rms_error_y_after_2s", "peak_contact_force",
                 "rms_impedance_residual", "rms_control", "residual_share")

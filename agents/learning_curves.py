@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affenv.statistics import mean_ci
+from affenv.util.statistics import mean_ci
 
 
 def _validation_log(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ for bit; a test checks both).
 
 The *evaluation cost* of an agent step (``info["cost"]``; what ``affenv-eval-residual``
 and ``docs/residual.md`` report, per agent step) is the mean over its physics steps of
-:func:`affenv.cost.physics_step_cost` plus a small penalty on the correction's size
+:func:`affenv.parts.cost.physics_step_cost` plus a small penalty on the correction's size
 and change, and on a failure ``failure_cost * (agent steps left + 1)``. The *training
 reward* is minus the same quantity with every physics step's cost clipped at ``cost_clip``
 (the start offset and the impacts, which no residual changes, would otherwise dominate the
@@ -37,7 +37,7 @@ return) and the failure penalty ``cost_clip * (agent steps left + 1)``, so it is
 and failing never pays.
 
 Scenarios: ``scenario=`` is the base environment's (a preset name, ``"train"`` for the
-training distribution of :data:`affenv.scenarios.TRAINING`, or a distribution), drawn at
+training distribution of :data:`affenv.parts.scenarios.TRAINING`, or a distribution), drawn at
 every reset from the environment's seed; ``reset(options={"scenario": {...}})`` pins one
 exactly, as in the base environments.
 """
@@ -53,14 +53,14 @@ import numpy as np
 from gymnasium import spaces
 
 from affenv.benchmark.protocol import V1
-from affenv.cost import add_row_costs
 from affenv.envs.arm_env import ArmContactEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
-from affenv.record import INFO_SLICES, N_VALUES, pack_values
-from affenv.rollout import RECORDED_KEYS, Rollout
-from affenv.validation import check_choice, check_number, check_range
+from affenv.envs.rollout import RECORDED_KEYS, Rollout
+from affenv.parts.cost import add_row_costs
+from affenv.parts.observation import FIELD_SLICES, OBSERVATION_SIZE
+from affenv.parts.record import INFO_SLICES, N_VALUES, pack_values
+from affenv.util.validation import check_choice, check_number, check_range
 from agents.action_spaces import (
     ActionSpace,
     AgentStep,
@@ -78,10 +78,10 @@ RESIDUAL_MODES = ("force", "impedance")
 _TAU_E = FIELD_SLICES["tau_e"]
 _X, _X_R, _X_D = FIELD_SLICES["x"], FIELD_SLICES["x_r"], FIELD_SLICES["x_d"]
 _XDOT, _XDOT_R = FIELD_SLICES["xdot"], FIELD_SLICES["xdot_r"]
-# the inner env's true contact force in its step record (affenv.record): the peak force
+# the inner env's true contact force in its step record (affenv.parts.record): the peak force
 _V_TAU_E = INFO_SLICES["tau_e"]
 #: the first columns of x, x_r, x_d, xdot_d, xddot_d, xdot and tau_e in a values row, as the
-#: compiled cost reads them (affenv.cost.add_row_costs)
+#: compiled cost reads them (affenv.parts.cost.add_row_costs)
 COST_COLUMNS = np.array([INFO_SLICES[key].start for key in
                          ("x", "x_r", "x_d", "xdot_d", "xddot_d", "xdot", "tau_e")])
 #: the observation is clipped to this (after scaling, every entry is O(1) in normal use)
@@ -122,7 +122,7 @@ def protocol_env_kwargs(version: str, preset: str = "train") -> dict[str, Any]:
 class ResidualSettings:
     """The residual env's scales and weights, in one place.
 
-    Cost and reward (:func:`affenv.cost.physics_step_cost`): ``error_scale`` (m) and
+    Cost and reward (:func:`affenv.parts.cost.physics_step_cost`): ``error_scale`` (m) and
     ``force_scale`` (N) are the tracking error and impedance-force error of cost 1,
     ``force_weight`` weighs the force term, ``startup_window`` (s) is the start of an
     episode that is not charged (protocol v2's 0.5 s; 0 charges every step, v1's rule),
@@ -214,7 +214,7 @@ def _check_arguments(task: str, base: str | None, residual: str, constant_correc
 @dataclass
 class PhysicsTrace:
     """The physics-rate recording of an episode (``record=True``), one entry per physics
-    step after the reset's: the inner env's step values (:mod:`affenv.record`), its time
+    step after the reset's: the inner env's step values (:mod:`affenv.parts.record`), its time
     (s) and flags, and the base command and the correction (N) that led there."""
 
     values: list[np.ndarray] = field(default_factory=list)
@@ -225,7 +225,7 @@ class PhysicsTrace:
     residual: list[np.ndarray] = field(default_factory=list)
 
     def rollout(self, failure: str | None, dt: float) -> Rollout:
-        """The trace as an :class:`affenv.rollout.Rollout` (``diagnostics``: the base command
+        """The trace as an :class:`affenv.envs.rollout.Rollout` (``diagnostics``: the base command
         and the correction of each physics step)."""
         values = np.array(self.values)  # (steps + 1, N_VALUES)
         signals = {k: values[:, INFO_SLICES[k]].copy() for k in RECORDED_KEYS}
@@ -239,7 +239,7 @@ class PhysicsTrace:
 
 @dataclass
 class _PhysicsRun:
-    """The sums over the physics steps of one agent step (:func:`affenv.cost.add_row_costs`'
+    """The sums over the physics steps of one agent step (:func:`affenv.parts.cost.add_row_costs`'
     sums, one row each); ``residual`` the correction of its last physics step (N)."""
 
     residual: np.ndarray
@@ -287,7 +287,7 @@ class ArmResidualEnv(gym.Env):
 
     Minus the clipped cost: ``-(mean over the agent step's physics steps of
     min(tracking + force_weight * force, cost_clip)) - effort`` with the terms of
-    :func:`affenv.cost.physics_step_cost` and
+    :func:`affenv.parts.cost.physics_step_cost` and
     ``effort = residual_weight |c|^2 + change_weight |c - c_prev|^2``,
     ``c`` the applied correction in units of its bound (the action itself for
     ``"force"``; the mean correction over the agent step / ``correction_bound`` for
@@ -567,7 +567,7 @@ class ArmResidualEnv(gym.Env):
     def _record(self, values: np.ndarray, t: float, in_contact: bool, saturated: bool,
                 base: np.ndarray, residual: np.ndarray) -> None:
         """One physics-rate row of the recording: the inner env's step values (the layout
-        of :mod:`affenv.record`, the numbers its ``info`` holds) and flags, and the base
+        of :mod:`affenv.parts.record`, the numbers its ``info`` holds) and flags, and the base
         command and correction (N) applied to reach it."""
         tr = self._trace
         tr.values.append(values)
@@ -671,7 +671,7 @@ class ArmResidualEnv(gym.Env):
 
     def _run_physics_steps(self, step: AgentStep) -> _PhysicsRun:
         """The physics steps of one agent step: base command plus the action's correction,
-        the inner env's step, its cost (:func:`affenv.cost.add_row_costs`), the base's next
+        the inner env's step, its cost (:func:`affenv.parts.cost.add_row_costs`), the base's next
         command."""
         impedance = self.inner.target_impedance.stacked
         dt = self.inner.dt_physics
@@ -725,7 +725,7 @@ class ArmResidualEnv(gym.Env):
 
     # ------------------------------------------------------------------ recording
     def physics_rollout(self) -> Rollout:
-        """The recorded episode at the physics rate as an :class:`affenv.rollout.Rollout`
+        """The recorded episode at the physics rate as an :class:`affenv.envs.rollout.Rollout`
         (needs ``record=True``); ``diagnostics`` holds ``base_command`` and ``residual``
         (N, one row per physics step)."""
         if not self.record or not self._trace.t:

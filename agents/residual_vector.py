@@ -41,11 +41,12 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from affenv.cost import add_row_costs
 from affenv.envs.batched import BatchedGroup, NotBatchable, batchable
 from affenv.envs.groups import call_each
-from affenv.observation import OBSERVATION_SIZE
-from affenv.record import (
+from affenv.envs.rollout import Rollout
+from affenv.parts.cost import add_row_costs
+from affenv.parts.observation import OBSERVATION_SIZE
+from affenv.parts.record import (
     INFO_SLICES,
     SCALAR_IN_CONTACT,
     SCALAR_SATURATED,
@@ -53,7 +54,6 @@ from affenv.record import (
     StepBatch,
     step_info,
 )
-from affenv.rollout import Rollout
 from agents.residual_env import COST_COLUMNS, ArmResidualEnv, PhysicsTrace, push_history
 from baselines import CONTROLLERS
 

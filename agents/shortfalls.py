@@ -15,7 +15,7 @@ import argparse
 
 import gymnasium as gym
 
-from affenv.metrics import trace_step_costs
+from affenv.benchmark.metrics import trace_step_costs
 from agents.evaluation import run_scored_episode
 from agents.policies import ZeroPolicy
 

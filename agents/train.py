@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from affenv import execution as ex
-from affenv.reporting import jsonable, package_versions
-from affenv.validation import check_range
+from affenv.util import execution as ex
+from affenv.util.reporting import jsonable, package_versions
+from affenv.util.validation import check_range
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ENV_ID = "affenv/ArmWallResidual-v0"

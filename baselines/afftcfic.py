@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from affenv.validation import check_range
+from affenv.util.validation import check_range
 from baselines import laws
 from baselines.adaptive import AdaptiveFuzzyConfig, FuzzyTerms, ObservableState
 from baselines.common import (

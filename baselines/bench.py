@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.reporting import provenance
+from affenv.util.reporting import provenance
 
 CASES = ("reacher", "pymunk_floor", "armwall", "paired", "closed_loop", "batched", "residual",
          "table", "first_call", "batch_world")
@@ -109,7 +109,7 @@ def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
     """
     import pymunk
 
-    from affenv.model import ArmParameters, inverse_kinematics, jacobian, joint_gravity
+    from affenv.sim.model import ArmParameters, inverse_kinematics, jacobian, joint_gravity
 
     params = ArmParameters()
     radius, wall_x = 0.02, 0.82
@@ -152,20 +152,20 @@ def case_pymunk_floor(steps: int, repeats: int) -> dict[str, Any]:
 
 
 def case_batch_world(steps: int, repeats: int, n_envs: int = 64) -> dict[str, Any]:
-    """``n_envs`` arms on compliant walls: one :class:`affenv.batch_world.BatchArmWorld`
-    against one :class:`affenv.world.ArmWorld` per arm (the peer), timed alternately repeat
+    """``n_envs`` arms on compliant walls: one :class:`affenv.sim.batch_world.BatchArmWorld`
+    against one :class:`affenv.sim.world.ArmWorld` per arm (the peer), timed alternately repeat
     by repeat, the same torques (gravity compensation plus ``J^T (20, 0)`` N into the wall,
     computed once) and the tip state from the joint state at every step, as an env does;
     arm-steps per second."""
-    from affenv.batch_world import BatchArmWorld
-    from affenv.model import (
+    from affenv.sim.batch_world import BatchArmWorld
+    from affenv.sim.model import (
         ArmParameters,
         inverse_kinematics,
         jacobian,
         joint_gravity,
         kinematics_scalar,
     )
-    from affenv.world import ArmWorld, WallParameters
+    from affenv.sim.world import ArmWorld, WallParameters
 
     params = ArmParameters()
     l1, l2 = params.link_lengths

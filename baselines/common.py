@@ -1,6 +1,6 @@
 """Shared helpers of the baselines: the signed power, gain parsing and the SB3-style base class.
 
-Every controller maps the 22-float affenv observation (see :mod:`affenv.observation`) to a
+Every controller maps the 22-float affenv observation (see :mod:`affenv.parts.observation`) to a
 Cartesian end-effector force ``tau`` in N, shape ``(2,)``, or a batch ``(n, 2)``.
 
 Speed: the arithmetic of the laws is written once, in :mod:`baselines.laws`, on scalars, and
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from affenv.observation import OBSERVATION_SIZE, Observation
-from affenv.validation import check_number
+from affenv.parts.observation import OBSERVATION_SIZE, Observation
+from affenv.util.validation import check_number
 from baselines.laws import sign, signed_power, sqrt  # noqa: F401  (re-exported)
 
 FloatArray = NDArray[np.float64]
@@ -142,7 +142,7 @@ class Controller:
 
     Subclasses implement :meth:`_allocate` (fresh state for ``n`` rows), :meth:`_reset_rows`
     (fresh state for the rows of a boolean mask) and :meth:`_act`, the control law. ``_act``
-    receives one :class:`~affenv.observation.Observation` per Cartesian axis whose fields are
+    receives one :class:`~affenv.parts.observation.Observation` per Cartesian axis whose fields are
     that axis' values (floats for one environment, columns ``(n,)`` for a batch), and returns
     the force per axis in N *before* clipping; it then advances the internal state by one
     explicit-Euler step of ``dt``. Per-step signals go to ``self._diagnostics`` (name -> per-axis

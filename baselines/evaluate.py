@@ -29,12 +29,13 @@ import gymnasium as gym
 import numpy as np
 
 import affenv
-from affenv import execution as ex
 from affenv.benchmark.methods import Method
+from affenv.benchmark.metrics import IMPACT_GAP, count_impacts, episode_metrics
 from affenv.benchmark.scoring import run_method_episode
-from affenv.execution import JOBS_FOLDER, Execution, Job, SweepError, run_jobs
-from affenv.metrics import IMPACT_GAP, count_impacts, episode_metrics
-from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
+from affenv.envs.rollout import PolicyDiverged, Rollout
+from affenv.util import execution as ex
+from affenv.util.execution import JOBS_FOLDER, Execution, Job, SweepError, run_jobs
+from affenv.util.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: re-exported)
     format_estimate,
     format_number,
     jsonable,
@@ -43,8 +44,7 @@ from affenv.reporting import (  # noqa: F401  (parse_seeds, write_marked_block: 
     provenance,
     write_marked_block,
 )
-from affenv.rollout import PolicyDiverged, Rollout
-from affenv.statistics import aggregate, cvar, paired_difference
+from affenv.util.statistics import aggregate, cvar, paired_difference
 from baselines.registry import VARIANTS, build_controller, controller_color, controller_names
 
 DEFAULT_CONTROLLERS = ("PD", "AFIC", "AFFTCFIC", "AFFTCFIC-tuned", "Oracle")
@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def episode_job(controller: str, env_id: str, env_kwargs: dict[str, Any], seed: int,
                 keep_rollout: bool = False) -> dict[str, Any]:
-    """One evaluation episode, a job of :mod:`affenv.execution`: ``controller`` (a name
+    """One evaluation episode, a job of :mod:`affenv.util.execution`: ``controller`` (a name
     of :func:`controller_names`) in a fresh ``env_id(**env_kwargs)`` from ``reset(seed)``,
     run by the benchmark's episode runner. Returns ``{"metrics": ..., "rollout": ...}``
     (the rollout only with ``keep_rollout`` and if the controller did not diverge)."""
@@ -221,7 +221,7 @@ def evaluate(controllers: list[str], env_id: str, env_kwargs: dict[str, Any],
              rollouts: bool = True) -> tuple[dict[str, Any], dict[str, Rollout]]:
     """Run every controller on every seed, one job per episode on ``execution`` (default:
     serially here; ``store``: folder for the finished jobs, see
-    :func:`affenv.execution.run_jobs`). Returns (metrics by controller, the first
+    :func:`affenv.util.execution.run_jobs`). Returns (metrics by controller, the first
     seed's rollout by controller; empty without ``rollouts``)."""
     if execution is None:
         execution = Execution(progress=progress)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from affenv.observation import OBSERVATION_FIELDS
+from affenv.parts.observation import OBSERVATION_FIELDS
 
 # --------------------------------------------------------------------------------------
 # Scalar helpers (floats and arrays from Python; float64 in compiled code)
@@ -259,7 +259,7 @@ def fuzzy_terms_row(weights: np.ndarray, phi: np.ndarray, s_d: tuple[float, floa
 # are numpy's, computed between a ``..._begin`` and a ``..._finish`` kernel (see the module
 # docstring). They run compiled through :func:`compiled`.
 
-#: observation layout (:mod:`affenv.observation`): field ``f`` of axis ``j`` at ``2 f + j``
+#: observation layout (:mod:`affenv.parts.observation`): field ``f`` of axis ``j`` at ``2 f + j``
 OBS_X, OBS_XDOT, OBS_X_R, OBS_XDOT_R, OBS_TAU_E = (
     2 * OBSERVATION_FIELDS.index(name) for name in ("x", "xdot", "x_r", "xdot_r", "tau_e"))
 

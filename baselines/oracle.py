@@ -2,7 +2,7 @@
 
     tau = D (xddot_r - Kv (xdot - xdot_r) - Kp (x - x_r)) + C xdot + G + tau_e + J^-T b qdot,
 
-with ``D, C, G`` of :func:`affenv.model.cartesian_dynamics` at the measured ``q, qdot`` and
+with ``D, C, G`` of :func:`affenv.sim.model.cartesian_dynamics` at the measured ``q, qdot`` and
 ``b`` the true viscous joint friction (zero by default; Coulomb friction is not compensated).
 With an exact model the tracking error obeys ``e'' + Kv e' + Kp e = 0``; the defaults put both
 poles at ``-wn = -30`` rad/s (``Kp = wn^2``, ``Kv = 2 wn``).
@@ -15,7 +15,7 @@ What it knows (``OracleConfig.model``):
 - ``"true"`` (``Oracle-true-plant``, the top of protocol v2's headline): the episode's true
   plant (``env.unwrapped.plant_params``: payload, link masses and inertias, viscous friction
   as the scenario drew them), read at every episode start (in a vector env, each row's:
-  :class:`affenv.model.ArmParameterColumns`). It still sees the noisy, delayed sensors and
+  :class:`affenv.sim.model.ArmParameterColumns`). It still sees the noisy, delayed sensors and
   does not compensate Coulomb friction: it is a privileged reference, not a bound.
 """
 
@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from affenv.model import ArmParameterColumns, ArmParameters, cartesian_inverse_dynamics
-from affenv.observation import Observation
+from affenv.parts.observation import Observation
+from affenv.sim.model import ArmParameterColumns, ArmParameters, cartesian_inverse_dynamics
 from baselines.common import (
     AxisValue,
     Controller,
@@ -50,7 +50,7 @@ class OracleConfig:
 
 
 class Oracle(Controller):
-    """Computed-torque controller with the true :class:`~affenv.model.ArmParameters`."""
+    """Computed-torque controller with the true :class:`~affenv.sim.model.ArmParameters`."""
 
     name = "Oracle"
 

@@ -18,8 +18,8 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from affenv.model import ArmParameters, cartesian_inverse_dynamics
-from affenv.observation import Observation
+from affenv.parts.observation import Observation
+from affenv.sim.model import ArmParameters, cartesian_inverse_dynamics
 from baselines.common import (
     AxisValue,
     Controller,

@@ -16,8 +16,8 @@ the attribute each episode is a job of its own, about ten times slower per episo
 
 import numpy as np
 
-from affenv.model import cartesian_inverse_dynamics
-from affenv.observation import unpack_observation
+from affenv.parts.observation import unpack_observation
+from affenv.sim.model import cartesian_inverse_dynamics
 
 
 class GravityCompensatedPD:

@@ -34,8 +34,8 @@ import numpy as np
 from affenv.benchmark.methods import Method
 from affenv.benchmark.protocol import V2, score_rollout
 from affenv.benchmark.scoring import episode_environment, score_batch
-from affenv.reporting import jsonable, parse_seeds
-from affenv.statistics import paired_ratio
+from affenv.util.reporting import jsonable, parse_seeds
+from affenv.util.statistics import paired_ratio
 
 TASKS = ("affenv/ArmWall-v0", "affenv/ArmHuman-v0")
 PRESETS = ("easy", "medium", "hard", "train")

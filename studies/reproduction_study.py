@@ -24,10 +24,10 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv  # noqa: F401
-from affenv.metrics import episode_metrics
-from affenv.observation import FIELD_SLICES
-from affenv.reporting import format_number, write_marked_block
-from affenv.rollout import PolicyDiverged, run_episode
+from affenv.benchmark.metrics import episode_metrics
+from affenv.envs.rollout import PolicyDiverged, run_episode
+from affenv.parts.observation import FIELD_SLICES
+from affenv.util.reporting import format_number, write_marked_block
 from baselines import AFFTCFIC, AFIC, PD, AFFTCFICConfig, AFICConfig, Oracle
 
 WALLS: dict[str, dict[str, Any]] = {

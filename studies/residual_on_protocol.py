@@ -15,8 +15,8 @@ from pathlib import Path
 
 from affenv.benchmark.leaderboard import shipped
 from affenv.benchmark.scorecard import BASE, compare
-from affenv.reporting import format_number as num
-from affenv.reporting import write_marked_block
+from affenv.util.reporting import format_number as num
+from affenv.util.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]
 CONSTANT = "ConstantGains"

@@ -66,7 +66,7 @@ def learning_curve_figure(runs: list[Path], references: dict[str, float], path: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from affenv.statistics import mean_ci
+    from affenv.util.statistics import mean_ci
     from agents.learning_curves import validation_curves
 
     groups: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
@@ -99,7 +99,7 @@ def summarise(results: dict[str, dict[str, Any]], configs: dict[str, list[str]]
               ) -> dict[str, Any]:
     """Paired statistics against the base and the constant-gain correction, and the
     interquartile mean across the training seeds of each configuration."""
-    from affenv.statistics import interquartile_mean
+    from affenv.util.statistics import interquartile_mean
     from agents.compare import add_paired
 
     across: dict[str, Any] = {}
@@ -217,9 +217,9 @@ def bars_table(table: dict[str, dict[str, Any]]) -> str:
 def ratio_table(rows: dict[str, Any]) -> str:
     """Per method of one preset: the paired difference and win rate against the
     constant-gain correction, and the geometric-mean cost ratios against the base and the
-    constant-gain correction (:func:`affenv.statistics.paired_ratio`), which read the
+    constant-gain correction (:func:`affenv.util.statistics.paired_ratio`), which read the
     typical seed where the paired differences are dominated by a few blow-ups."""
-    from affenv.statistics import paired_ratio
+    from affenv.util.statistics import paired_ratio
     from agents.compare import BASE, CONSTANT
 
     def costs(label: str) -> list[float]:
@@ -263,7 +263,7 @@ def markdown(results: dict[str, Any], across: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from affenv.reporting import parse_seeds, write_marked_block
+    from affenv.util.reporting import parse_seeds, write_marked_block
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -323,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, dict[str, Any]] = {preset: {} for preset in presets}
     from tqdm import tqdm
 
-    from affenv.reporting import jsonable
+    from affenv.util.reporting import jsonable
 
     def cached(preset: str, label: str) -> Path | None:
         if args.cache is None:

@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from affenv.reporting import format_estimate, format_number, jsonable
-from affenv.statistics import mean_ci
+from affenv.util.reporting import format_estimate, format_number, jsonable
+from affenv.util.statistics import mean_ci
 
 
 def configuration_of(run_dir: Path) -> tuple[str, int]:

@@ -38,7 +38,7 @@ def run(design: str, store: Path, workers: int) -> None:
     from affenv.benchmark.protocol import get_protocol
     from affenv.benchmark.scores import write_scores
     from affenv.benchmark.scoring import score
-    from affenv.execution import Execution
+    from affenv.util.execution import Execution
 
     v1 = get_protocol("v1")
     methods = []

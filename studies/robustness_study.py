@@ -22,11 +22,11 @@ import gymnasium as gym
 import numpy as np
 
 import affenv  # noqa: F401
-from affenv import execution as ex
-from affenv.execution import Job, run_jobs
-from affenv.metrics import episode_metrics
-from affenv.reporting import jsonable, parse_seeds, write_marked_block
-from affenv.rollout import PolicyDiverged, run_episode
+from affenv.benchmark.metrics import episode_metrics
+from affenv.envs.rollout import PolicyDiverged, run_episode
+from affenv.util import execution as ex
+from affenv.util.execution import Job, run_jobs
+from affenv.util.reporting import jsonable, parse_seeds, write_marked_block
 from baselines import CONTROLLERS
 from baselines.evaluate import collect_evaluation, evaluation_jobs, write_table
 from baselines.registry import controller_color
@@ -36,7 +36,7 @@ PAYLOADS = tuple(np.round(np.linspace(0.0, 2.0, 9), 3))
 
 
 def payload_job(controller: str, payload: float) -> dict[str, Any]:
-    """One episode of the payload sweep (a job of :mod:`affenv.execution`): seed 0 of
+    """One episode of the payload sweep (a job of :mod:`affenv.util.execution`): seed 0 of
     ``affenv/ArmWall-v0`` with the unknown ``payload`` (kg) pinned, the controller built
     for the nominal model."""
     env = gym.make("affenv/ArmWall-v0")

@@ -25,9 +25,9 @@ import numpy as np
 from affenv.benchmark.leaderboard import shipped
 from affenv.benchmark.protocol import V2
 from affenv.benchmark.scoring import score
-from affenv.execution import Execution
-from affenv.reporting import jsonable
-from affenv.statistics import cvar, paired_ratio
+from affenv.util.execution import Execution
+from affenv.util.reporting import jsonable
+from affenv.util.statistics import cvar, paired_ratio
 from agents.callbacks import geometric_validation_cost
 
 PRESETS = (("affenv/ArmWall-v0", "train"), ("affenv/ArmWall-v0", "medium"),

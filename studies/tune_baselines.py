@@ -18,7 +18,7 @@ import platform
 import sys
 from pathlib import Path
 
-from affenv.reporting import jsonable, parse_seeds
+from affenv.util.reporting import jsonable, parse_seeds
 from baselines.tuning import SEARCHES, tune
 
 RECORDS = Path(__file__).resolve().parents[1] / "docs" / "tuning"

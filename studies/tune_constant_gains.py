@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from affenv.benchmark.protocol import get_protocol
-from affenv.reporting import jsonable, parse_seeds
+from affenv.util.reporting import jsonable, parse_seeds
 from agents.constant_gain import GAINS_FILE, GAINS_FILE_V2, tune
 
 

@@ -1,4 +1,4 @@
-"""Jobs for the tests of affenv.execution (importable by worker processes and by Ray's
+"""Jobs for the tests of affenv.util.execution (importable by worker processes and by Ray's
 workers: tests/ is on their path), and the driver of the Ray tests, which run it in a
 child process inside a private network namespace (``unshare -n``)."""
 
@@ -109,7 +109,7 @@ def ray_driver(work: str) -> None:
     from its store with two more jobs (``<work>/resumed.pkl``)."""
     import ray
 
-    from affenv.execution import Execution, Job, local_ray_options, run_jobs
+    from affenv.util.execution import Execution, Job, local_ray_options, run_jobs
 
     work_dir = Path(work)
     markers = str(work_dir / "markers")

@@ -12,7 +12,7 @@ import torch
 from gymnasium.utils import seeding
 
 from affenv.envs.arm_wall import ArmWallEnv
-from affenv.rollout import run_episode
+from affenv.envs.rollout import run_episode
 from agents.algorithms import (
     ResidualCrossQ,
     ResidualPPO,
@@ -218,7 +218,7 @@ def test_each_action_space_says_what_an_action_means():
     """The action-space classes: the correction per physics step (N), the effort terms'
     vector and what info reports, for a state with x_r - x = (0.01, 0.05) m and
     xdot_r - xdot = (0.1, 0) m/s; the residual env picks the class its kwargs name."""
-    from affenv.observation import FIELD_SLICES, OBSERVATION_SIZE
+    from affenv.parts.observation import FIELD_SLICES, OBSERVATION_SIZE
     from agents.action_spaces import (
         ForceOnConstantGains,
         ForceResidual,

@@ -93,7 +93,7 @@ def test_no_reads_of_private_members(path: Path) -> None:
 
 def test_the_check_sees_a_private_read(tmp_path: Path) -> None:
     bad = tmp_path / "probe.py"
-    bad.write_text("from affenv.record import _HIDDEN\n\n\nclass A:\n"
+    bad.write_text("from affenv.parts.record import _HIDDEN\n\n\nclass A:\n"
                    "    def f(self, env):\n        self._own = 1\n"
                    "        return env._advance(self._own)\n")
     assert sorted(_private_reads(bad, tmp_path)) == ["probe.py:1 imports _HIDDEN",
@@ -198,3 +198,55 @@ def test_the_check_sees_an_import_cycle(tmp_path: Path) -> None:
     (tmp_path / "affenv" / "model.py").write_text("import affenv.envs.vector\n")
     assert _import_cycles(_import_graph(tmp_path)) == [["affenv.envs.batched",
                                                          "affenv.envs.vector"]]
+
+
+#: ``affenv``'s folders by role, lowest first: a module imports modules of its own folder
+#: or of the folders below it, never above (the top package ``affenv`` holds the version
+#: and re-exports only)
+AFFENV_LAYERS = ("util", "sim", "parts", "envs", "benchmark")
+
+
+def _affenv_layer(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[0] != "affenv" or len(parts) < 2:
+        return None
+    if parts[1] not in AFFENV_LAYERS:
+        raise AssertionError(f"{module} is in no folder of AFFENV_LAYERS {AFFENV_LAYERS}: "
+                             f"put it in the folder of its role")
+    return AFFENV_LAYERS.index(parts[1])
+
+
+def _upward_affenv_imports(graph: dict[str, set[str]]) -> list[str]:
+    out = []
+    for module, targets in sorted(graph.items()):
+        own = _affenv_layer(module)
+        if own is None:
+            continue
+        out += [f"{module} imports {target}" for target in sorted(targets)
+                if (layer := _affenv_layer(target)) is not None and layer > own]
+    return out
+
+
+def test_affenv_folders_are_layers() -> None:
+    """The tree is the diagram: ``affenv/util`` (validation, compiled code, parallel runs,
+    statistics) <- ``affenv/sim`` (the plant: model, pymunk worlds) <- ``affenv/parts``
+    (what an env is made of: actuators, sensors, scenarios, the human, trajectories, the
+    impedance reference, cost, task, observation, record, drawing) <- ``affenv/envs`` <-
+    ``affenv/benchmark``."""
+    upward = _upward_affenv_imports(_import_graph())
+    assert not upward, "affenv's folders import downwards only: " + "; ".join(upward)
+
+
+def test_the_check_sees_an_upward_folder_import(tmp_path: Path) -> None:
+    for folder in ("affenv", "affenv/sim", "affenv/envs"):
+        (tmp_path / folder).mkdir(parents=True, exist_ok=True)
+        (tmp_path / folder / "__init__.py").write_text("")
+    (tmp_path / "affenv" / "sim" / "world.py").write_text(
+        "def f():\n    from affenv.envs.vector import X\n")
+    (tmp_path / "affenv" / "envs" / "vector.py").write_text("import affenv.sim.world\n")
+    assert _upward_affenv_imports(_import_graph(tmp_path)) == [
+        "affenv.sim.world imports affenv.envs.vector"]
+    (tmp_path / "affenv" / "stray.py").write_text("")
+    with pytest.raises(AssertionError, match="affenv.stray is in no folder"):
+        _upward_affenv_imports(_import_graph(tmp_path))
+

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from affenv.model import (
+from affenv.parts.observation import pack_observation
+from affenv.sim.model import (
     ArmParameters,
     forward_dynamics,
     forward_kinematics,
     jacobian,
     jacobian_dot,
 )
-from affenv.observation import pack_observation
 from baselines import (
     AFFTCFIC,
     AFIC,

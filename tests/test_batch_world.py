@@ -1,4 +1,4 @@
-"""The batched world (affenv.batch_world): N arms in one pymunk space step exactly as one
+"""The batched world (affenv.sim.batch_world): N arms in one pymunk space step exactly as one
 ArmWorld per arm."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from affenv.batch_world import BatchArmWorld
-from affenv.model import ArmParameters, kinematics_scalar
-from affenv.world import ArmWorld, WallParameters
+from affenv.sim.batch_world import BatchArmWorld
+from affenv.sim.model import ArmParameters, kinematics_scalar
+from affenv.sim.world import ArmWorld, WallParameters
 
 DT = 1e-3
 
@@ -91,7 +91,7 @@ def test_a_rigid_wall_or_a_mismatched_gravity_is_refused():
 def test_the_compiled_kernel_gives_the_python_functions_numbers(monkeypatch):
     """The per-arm arithmetic compiled (no fast-math) gives the states the same function
     gives interpreted."""
-    import affenv.batch_world as bw
+    import affenv.sim.batch_world as bw
 
     params, walls = _arms()
     worlds = []

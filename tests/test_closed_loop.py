@@ -11,8 +11,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from affenv.metrics import episode_metrics
-from affenv.rollout import run_episode
+from affenv.benchmark.metrics import episode_metrics
+from affenv.envs.rollout import run_episode
 from baselines import AFFTCFIC, AFIC, CONTROLLERS, AFFTCFICConfig
 
 MARGIN = 1.5

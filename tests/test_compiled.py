@@ -164,7 +164,7 @@ def test_a_kernel_cache_older_than_a_module_it_compiles_from_is_dropped(tmp_path
     machine code goes when ``parts.py`` (whose functions it compiles) is newer."""
     import importlib
 
-    from affenv.compiled import drop_stale_machine_code
+    from affenv.util.compiled import drop_stale_machine_code
 
     (tmp_path / "parts.py").write_text("def f(x):\n    return x\n")
     (tmp_path / "kernels.py").write_text("")

@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from affenv.human import HumanProfile, Push, SustainedForce, Tremor, sample_human_profile
-from affenv.impedance import ImpedanceReference, TargetImpedance
-from affenv.model import cartesian_dynamics
-from affenv.trajectories import Circle, FigureEight, FixedPoint
+from affenv.parts.human import HumanProfile, Push, SustainedForce, Tremor, sample_human_profile
+from affenv.parts.impedance import ImpedanceReference, TargetImpedance
+from affenv.parts.trajectories import Circle, FigureEight, FixedPoint
+from affenv.sim.model import cartesian_dynamics
 
 
 def hold_against_wall(env, push, seconds=2.0, y_hold=0.8):

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import affenv
-from affenv.observation import OBSERVATION_SIZE, unpack_observation
+from affenv.parts.observation import OBSERVATION_SIZE, unpack_observation
 
 ENV_IDS = affenv.ENV_IDS
 
@@ -171,7 +171,7 @@ def test_render_rgb_array(env_id):
 
 @pytest.mark.parametrize("wall", ["rigid", "compliant"])
 def test_render_wall_and_force_arrow_visible(wall):
-    from affenv.model import cartesian_dynamics
+    from affenv.sim.model import cartesian_dynamics
 
     env = make("affenv/ArmWall-v0", wall=wall, render_mode="rgb_array", trajectory="fixed_point")
     _, info = env.reset(options={"start_position": (0.75, 0.8)})
@@ -236,7 +236,7 @@ def test_invalid_kwargs_raise_naming_parameter(kwargs, name):
 
 
 def test_one_validation_helper_names_the_parameter_its_range_and_unit():
-    from affenv.validation import check_number, check_range
+    from affenv.util.validation import check_number, check_range
     from baselines import AFFTCFIC, AFFTCFICConfig
 
     with pytest.raises(ValueError, match=r"wall_stiffness must be > 0 N/m and finite, got -5"):
@@ -285,7 +285,7 @@ def test_saturation_reported():
 
 
 def test_cartesian_force_is_mapped_with_jacobian_transpose():
-    from affenv.model import jacobian
+    from affenv.sim.model import jacobian
 
     env = make("affenv/ArmFree-v0")
     _, info = env.reset(seed=0)
@@ -301,7 +301,7 @@ def test_joint_torque_mode_reports_equivalent_force():
     _, info = env.reset(seed=0)
     q0 = info["q"]
     *_, info = env.step(np.array([3.0, 1.0], np.float32))
-    from affenv.model import jacobian
+    from affenv.sim.model import jacobian
 
     jac = jacobian(q0, env.unwrapped.arm_params)
     np.testing.assert_allclose(jac.T @ info["tau"], [3.0, 1.0], rtol=1e-6)

@@ -1,4 +1,4 @@
-"""affenv.execution: the same results on every backend, resume, retries of dead workers,
+"""affenv.util.execution: the same results on every backend, resume, retries of dead workers,
 failures reported by name, and the command-line options; the Ray part runs a real local
 Ray (2 CPUs) in a child process inside a private network namespace (docs/scale.md)."""
 
@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 import sweep_jobs
 
-from affenv import execution as ex
-from affenv.execution import Execution, Job, SweepError, run_jobs
+from affenv.util import execution as ex
+from affenv.util.execution import Execution, Job, SweepError, run_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
@@ -40,7 +40,7 @@ def _squares(markers: Path, xs=range(6)) -> list[Job]:
 
 # ------------------------------------------------------------------ the layer
 def test_import_affenv_and_baselines_does_not_load_ray():
-    code = ("import sys, affenv, baselines, affenv.execution, baselines.evaluate; "
+    code = ("import sys, affenv, baselines, affenv.util.execution, baselines.evaluate; "
             "print(sorted(m for m in sys.modules if m == 'ray' or m.startswith('ray.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=_child_env(), check=True).stdout
@@ -133,7 +133,7 @@ def test_a_worker_killed_from_outside_is_retried(tmp_path):
     markers = tmp_path / "markers"
     jobs = [Job("killed", sweep_jobs.wait_to_be_killed, {"x": 6, "marker_dir": str(markers)}),
             *_squares(markers, range(4))]
-    script = ("import pickle, sys, sweep_jobs; from affenv.execution import Execution, "
+    script = ("import pickle, sys, sweep_jobs; from affenv.util.execution import Execution, "
               "Job, run_jobs; jobs = pickle.loads(sys.stdin.buffer.read()); "
               "r = run_jobs(jobs, Execution('processes', workers=2, progress=False)); "
               "sys.stdout.buffer.write(pickle.dumps(r))")

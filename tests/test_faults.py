@@ -196,7 +196,7 @@ def test_render_fps_follows_the_env_step(dt, frame_skip, fps):
 
 
 def test_render_every_gives_real_time_frames():
-    from affenv.wrappers import RenderEvery
+    from affenv.envs.wrappers import RenderEvery
 
     env = RenderEvery(gym.make("affenv/ArmWall-v0", render_mode="rgb_array", duration=1.0),
                       fps=25)
@@ -222,7 +222,7 @@ def test_record_video_over_render_every_records_real_time(tmp_path, monkeypatch)
 
     from gymnasium.wrappers import RecordVideo
 
-    from affenv.wrappers import RenderEvery
+    from affenv.envs.wrappers import RenderEvery
 
     clips = []
 
@@ -251,7 +251,7 @@ def test_record_video_over_render_every_records_real_time(tmp_path, monkeypatch)
 
 
 def test_render_every_validates():
-    from affenv.wrappers import RenderEvery
+    from affenv.envs.wrappers import RenderEvery
 
     with pytest.raises(ValueError, match="rgb_array"):
         RenderEvery(gym.make("affenv/ArmWall-v0"), fps=25)
@@ -376,7 +376,7 @@ def test_non_numeric_action_names_the_problem():
 
 @pytest.mark.parametrize("env_id", BASE_IDS)
 def test_joint_speeds_are_called_qdot_everywhere(env_id):
-    from affenv.rollout import RECORDED_KEYS, run_episode
+    from affenv.envs.rollout import RECORDED_KEYS, run_episode
 
     env = gym.make(env_id, duration=0.01)
     _, info = env.reset(seed=0, options={"q": [0.5, 1.0], "qdot": [0.2, -0.1]})
@@ -518,7 +518,7 @@ def test_figures_drawn_in_parallel_equal_the_serial_ones(short_rollouts, tmp_pat
 def test_the_main_job_runs_its_episodes_on_every_core(monkeypatch, tmp_path):
     """Without --backend/--workers affenv-eval runs one process per core (at most one per
     episode), serially for one episode or on one core; --workers 1 is serial."""
-    from affenv.execution import Execution
+    from affenv.util.execution import Execution
     from baselines import evaluate
 
     monkeypatch.setattr("os.cpu_count", lambda: 2)

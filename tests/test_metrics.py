@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from affenv.impedance import TargetImpedance
-from affenv.metrics import (
+from affenv.benchmark.metrics import (
     episode_metrics,
     first_within,
     force_overshoot,
     settling_time,
 )
-from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
-from affenv.statistics import aggregate, mean_ci, paired_difference, paired_ratio
+from affenv.envs.rollout import RECORDED_FLAGS, RECORDED_KEYS, Rollout
+from affenv.parts.impedance import TargetImpedance
+from affenv.util.statistics import aggregate, mean_ci, paired_difference, paired_ratio
 
 
 def synthetic(t, **overrides):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from affenv.model import (
+from affenv.sim.model import (
     ArmParameters,
     cartesian_dynamics,
     cartesian_inverse_dynamics,
@@ -18,7 +18,7 @@ from affenv.model import (
     rk4_step,
     total_energy,
 )
-from affenv.world import ArmWorld
+from affenv.sim.world import ArmWorld
 
 PARAMS = [ArmParameters(), ArmParameters(link_lengths=(0.8, 0.6), link_masses=(2.0, 0.7),
                                          link_inertias=(0.1, 0.05), link_centroids=(0.3, 0.2),

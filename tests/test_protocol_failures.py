@@ -31,8 +31,8 @@ from affenv.benchmark.scoring import (
     score_episode,
     without_failing_step,
 )
-from affenv.impedance import TargetImpedance
-from affenv.rollout import Rollout
+from affenv.envs.rollout import Rollout
+from affenv.parts.impedance import TargetImpedance
 
 WALL = "affenv/ArmWall-v0"
 #: a 0.2 s version of v1 (N = 200 physics steps) whose task env takes joint torques

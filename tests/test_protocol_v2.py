@@ -19,8 +19,8 @@ from affenv.benchmark.protocol import (
     EpisodeRecord,
     episode_cost,
 )
-from affenv.impedance import TargetImpedance
-from affenv.rollout import Rollout
+from affenv.envs.rollout import Rollout
+from affenv.parts.impedance import TargetImpedance
 
 WALL, HUMAN = "affenv/ArmWall-v0", "affenv/ArmHuman-v0"
 
@@ -155,8 +155,8 @@ def test_the_true_plant_oracle_knows_the_episode_and_the_oracle_the_nominal_arm(
 
 def test_the_gravity_compensated_pd_adds_the_nominal_gravity_and_the_contact_force():
     """PD-tuned's law, against the Cartesian dynamics' own G (the matrix form)."""
-    from affenv.model import cartesian_dynamics
-    from affenv.observation import FIELD_SLICES, unpack_observation
+    from affenv.parts.observation import FIELD_SLICES, unpack_observation
+    from affenv.sim.model import cartesian_dynamics
     from baselines import PD, PDConfig
 
     env = gym.make(WALL, **V2.env_kwargs("nominal"))

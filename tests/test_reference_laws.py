@@ -78,7 +78,7 @@ def sgn(v: np.ndarray) -> np.ndarray:
 
 
 def split(obs: np.ndarray) -> dict[str, np.ndarray]:
-    """The observation's named pairs (affenv.observation's table)."""
+    """The observation's named pairs (affenv.parts.observation's table)."""
     o = np.asarray(obs, dtype=np.float64)
     names = ("x", "xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d", "xddot_d", "tau_e")
     return {name: o[2 * i:2 * i + 2] for i, name in enumerate(names)}

@@ -7,8 +7,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from affenv.model import ArmParameters, cartesian_dynamics, joint_gravity, rk4_step
-from affenv.scenarios import PRESETS, Scenario
+from affenv.parts.scenarios import PRESETS, Scenario
+from affenv.sim.model import ArmParameters, cartesian_dynamics, joint_gravity, rk4_step
 
 WALL = "affenv/ArmWall-v0"
 
@@ -256,7 +256,7 @@ def test_drawn_scenarios_are_pinned():
     assert pin.differences(stored, drawn) == []
     assert drawn == stored  # nothing missing either way
     # the file pins what the draws depend on: every distribution, both tasks, all fields
-    from affenv.scenarios import DISTRIBUTIONS, Scenario
+    from affenv.parts.scenarios import DISTRIBUTIONS, Scenario
 
     for task in pin.TASKS:
         assert set(stored[task]) == set(DISTRIBUTIONS)

@@ -1,11 +1,11 @@
-"""rliable's statistics written out (affenv.statistics) equal rliable's own."""
+"""rliable's statistics written out (affenv.util.statistics) equal rliable's own."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from affenv.statistics import iqm, probability_of_improvement, stratified_bootstrap
+from affenv.util.statistics import iqm, probability_of_improvement, stratified_bootstrap
 
 
 def _scores(seed: int, shape: tuple[int, int]) -> np.ndarray:

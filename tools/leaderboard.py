@@ -45,7 +45,7 @@ from affenv.benchmark.methods import registered
 from affenv.benchmark.protocol import DEFAULT_PROTOCOL, EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import components_section, write_figures
 from affenv.benchmark.scores import read_scores
-from affenv.reporting import write_marked_block
+from affenv.util.reporting import write_marked_block
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -4,7 +4,7 @@
     python tools/make_episode_gif.py --controller PD --fps 25 --out /tmp/pd.gif
 
 The frames come from the environment's own ``rgb_array`` rendering through
-:class:`affenv.wrappers.RenderEvery`, which draws one frame every ``1 / fps`` s of simulated
+:class:`affenv.envs.wrappers.RenderEvery`, which draws one frame every ``1 / fps`` s of simulated
 time, so the GIF plays in real time (a 10 s episode lasts 10 s). Pillow writes it, scaled
 down and with a small palette, to stay well under 2 MB.
 """
@@ -26,7 +26,7 @@ from PIL import Image, ImageDraw  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import affenv  # noqa: E402,F401  (registers the IDs)
-from affenv.wrappers import RenderEvery  # noqa: E402
+from affenv.envs.wrappers import RenderEvery  # noqa: E402
 from baselines.registry import build_controller, controller_names  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -27,23 +27,23 @@ class Mutation(NamedTuple):
 MUTATIONS: tuple[Mutation, ...] = (
     # ---------------------------------------------------------------- the list
     Mutation(
-        "contact_force_sign", "affenv/world.py",
+        "contact_force_sign", "affenv/sim/world.py",
         "return -contact_x, -contact_y, wall_contact",
         "return contact_x, contact_y, wall_contact",
         "tau_e reported as the force on the arm instead of the force the arm exerts"),
     Mutation(
-        "impedance_damping_stiffness_swapped", "affenv/impedance.py",
+        "impedance_damping_stiffness_swapped", "affenv/parts/impedance.py",
         "self._b = impedance.damping.ravel().tolist()\n"
         "        self._k = impedance.stiffness.ravel().tolist()",
         "self._b = impedance.stiffness.ravel().tolist()\n"
         "        self._k = impedance.damping.ravel().tolist()",
         "B_d and K_d swapped in the impedance reference (3)"),
     Mutation(
-        "impedance_reference_ignores_force", "affenv/task.py",
+        "impedance_reference_ignores_force", "affenv/parts/task.py",
         "reference.step(tau_e_measured, dt)", "reference.step((0.0, 0.0), dt)",
         "tau_e dropped from (3): x_r never yields to the wall"),
     Mutation(
-        "force_mapped_with_jacobian", "affenv/actuators.py",
+        "force_mapped_with_jacobian", "affenv/parts/actuators.py",
         "t1 = j11 * u0 + j21 * u1\n        t2 = j12 * u0 + j22 * u1",
         "t1 = j11 * u0 + j12 * u1\n        t2 = j21 * u0 + j22 * u1",
         "Cartesian force mapped to joint torques with J instead of J^T"),
@@ -77,11 +77,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "return _HeldForce(0.5 * action * self.bound, action)",
         "the agent's residual applied at half its documented scale"),
     Mutation(
-        "payload_ignored", "affenv/model.py",
+        "payload_ignored", "affenv/sim/model.py",
         "mp = self.payload_mass", "mp = 0.0",
         "the end-effector payload left out of the plant"),
     Mutation(
-        "rms_after_2s_over_all_time", "affenv/metrics.py",
+        "rms_after_2s_over_all_time", "affenv/benchmark/metrics.py",
         'm[f"rms_error_{name}_after_2s"] = _rms(err[late, axis])',
         'm[f"rms_error_{name}_after_2s"] = _rms(err[:, axis])',
         "the 'after 2 s' RMS error taken over the whole run"),
@@ -103,12 +103,12 @@ MUTATIONS: tuple[Mutation, ...] = (
         "change = effective - self._prev_effective", "change = effective",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
-        "residual_force_cost_over_scale_once", "affenv/cost.py",
+        "residual_force_cost_over_scale_once", "affenv/parts/cost.py",
         "if in_contact else 0.0) / (force_scale * force_scale)",
         "if in_contact else 0.0) / force_scale",
         "the residual env's contact-force cost divided by force_scale, not its square"),
     Mutation(
-        "tracking_reward_without_y", "affenv/task.py",
+        "tracking_reward_without_y", "affenv/parts/task.py",
         "return (-tracking_weight * (ex * ex + ey * ey),",
         "return (-tracking_weight * (ex * ex),",
         "the base env's tracking reward without the y error"),
@@ -208,30 +208,30 @@ MUTATIONS: tuple[Mutation, ...] = (
         "tau = [-k2 * w + ff * a.tau_e + e - z", "tau = [-k2 * w + ff * a.tau_e + e",
         "AFIC's backstepping coupling -z1 dropped"),
     Mutation(
-        "oracle_without_gravity", "affenv/model.py",
+        "oracle_without_gravity", "affenv/sim/model.py",
         "    g2 = m2 * lc2 * params.gravity * c12\n"
         "    g1 = (m1 * lc1 + m2 * l1) * params.gravity * c1 + g2",
         "    g2 = 0.0 * c12\n"
         "    g1 = 0.0 * c1",
         "the Oracle without its gravity term"),
     Mutation(
-        "scenario_stiffness_drawn_uniformly", "affenv/scenarios.py",
+        "scenario_stiffness_drawn_uniformly", "affenv/parts/scenarios.py",
         "values[\"wall_stiffness\"] = float(np.exp(rng.uniform(lo, hi)))",
         "values[\"wall_stiffness\"] = float(rng.uniform(*self.wall_stiffness))",
         "a preset's wall stiffness drawn uniformly instead of log-uniformly (same range)"),
     Mutation(
-        "scenario_bias_axes_drawn_as_one", "affenv/scenarios.py",
+        "scenario_bias_axes_drawn_as_one", "affenv/parts/scenarios.py",
         "\"force_bias\": (u(self.force_bias), u(self.force_bias)),",
         "\"force_bias\": (u(self.force_bias),) * 2,",
         "a preset's force bias drawn once for both axes (same range)"),
     # ---------------------------------------------------------------- added: residual env
     Mutation(
-        "residual_tracking_cost_against_x_d", "affenv/cost.py",
+        "residual_tracking_cost_against_x_d", "affenv/parts/cost.py",
         "ex, ey = x0 - x_r0, x1 - x_r1",
         "ex, ey = x0 - x_d0, x1 - x_d1",
         "the one cost's tracking term (protocol and residual envs) against x_d, not x_r"),
     Mutation(
-        "residual_acceleration_not_over_dt", "affenv/cost.py",
+        "residual_acceleration_not_over_dt", "affenv/parts/cost.py",
         "xddot0, xddot1 = (xdot0 - xdot_prev0) / dt, (xdot1 - xdot_prev1) / dt",
         "xddot0, xddot1 = xdot0 - xdot_prev0, xdot1 - xdot_prev1",
         "the backward-difference acceleration of every impedance residual not divided by dt"),
@@ -275,7 +275,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "except FloatingPointError as err:  # the policy's own state diverged",
         "a floating-point error of the environment (a bug) scored as the policy's failure"),
     Mutation(
-        "batch_reruns_on_env_floating_point_error", "affenv/rollout.py",
+        "batch_reruns_on_env_floating_point_error", "affenv/envs/rollout.py",
         "        obs, _, terminated, truncated, info = venv.step(action)\n",
         "        try:\n"
         "            obs, _, terminated, truncated, info = venv.step(action)\n"

@@ -2,9 +2,9 @@
 
 Every robustness, residual and protocol number depends on *how* a preset draws its
 parameters (the order of the draws, uniform or log-uniform, the mixture's component pick),
-not only on the ranges that the tests of ``affenv.scenarios`` check. The file holds, for
+not only on the ranges that the tests of ``affenv.parts.scenarios`` check. The file holds, for
 ``affenv/ArmWall-v0`` and ``affenv/ArmHuman-v0``, every named distribution
-(``affenv.scenarios.DISTRIBUTIONS``) and the seeds :data:`SEEDS`, the whole
+(``affenv.parts.scenarios.DISTRIBUTIONS``) and the seeds :data:`SEEDS`, the whole
 ``info["scenario"]`` after ``reset(seed)`` (every field, floats exactly: JSON keeps a
 float's shortest repr, which reads back to the same double).
 ``tests/test_scenarios.py::test_drawn_scenarios_are_pinned`` compares them exactly.
@@ -25,7 +25,7 @@ from typing import Any
 import gymnasium as gym
 
 import affenv  # noqa: F401  (registers the environments)
-from affenv.scenarios import DISTRIBUTIONS
+from affenv.parts.scenarios import DISTRIBUTIONS
 
 PATH = Path(__file__).resolve().parents[1] / "tests" / "data" / "pinned_scenarios.json"
 TASKS = ("affenv/ArmWall-v0", "affenv/ArmHuman-v0")

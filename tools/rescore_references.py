@@ -19,7 +19,7 @@ from affenv.benchmark.leaderboard import REFERENCE_TOLERANCE
 from affenv.benchmark.protocol import get_protocol
 from affenv.benchmark.scores import read_scores
 from affenv.benchmark.scoring import score
-from affenv.execution import Execution
+from affenv.util.execution import Execution
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 import affenv  # noqa: F401
-from affenv.reporting import write_marked_block
+from affenv.util.reporting import write_marked_block
 from baselines import CONTROLLERS
 
 

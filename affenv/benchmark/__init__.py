@@ -6,9 +6,9 @@
   (filled by the ``affenv.methods`` entry points of ``baselines`` and ``agents``) and
   ``module:attr`` / ``file.py:attr`` user methods;
 - :mod:`affenv.benchmark.scoring`: one episode runner for every method, as jobs of
-  :mod:`affenv.execution`, and ``scores.json``;
+  :mod:`affenv.util.execution`, and ``scores.json``;
 - :mod:`affenv.benchmark.scorecard`: geometric-mean cost ratios, win rates, probability of
-  improvement and the headline score (rliable's statistics, from :mod:`affenv.statistics`),
+  improvement and the headline score (rliable's statistics, from :mod:`affenv.util.statistics`),
   the scorecard and its figures;
 - :mod:`affenv.benchmark.cli`: ``affenv-eval --protocol v1``.
 

@@ -22,14 +22,14 @@ import sys
 import time
 from pathlib import Path
 
-from affenv import execution as ex
 from affenv.benchmark.leaderboard import rank_user_scores
 from affenv.benchmark.methods import check, registered, resolve
 from affenv.benchmark.protocol import DEFAULT_PROTOCOL, PROTOCOLS, get_protocol
 from affenv.benchmark.scorecard import BASE, write_figures, write_scorecard
 from affenv.benchmark.scores import write_scores
 from affenv.benchmark.scoring import BATCH_SIZE, make_env, score
-from affenv.reporting import parse_seeds
+from affenv.util import execution as ex
+from affenv.util.reporting import parse_seeds
 
 
 def build_parser() -> argparse.ArgumentParser:

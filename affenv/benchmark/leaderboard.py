@@ -18,8 +18,8 @@ from pathlib import Path
 from affenv.benchmark.protocol import EpisodeRecord, get_protocol
 from affenv.benchmark.scorecard import BASE, compare, headline, headline_references
 from affenv.benchmark.scores import read_scores
-from affenv.reporting import format_number as num
-from affenv.reporting import provenance
+from affenv.util.reporting import format_number as num
+from affenv.util.reporting import provenance
 
 DATA = Path(__file__).resolve().parent / "data"
 #: the shipped leaderboard records of each protocol

@@ -1,7 +1,7 @@
 """Methods: anything that acts in an affenv environment through SB3's ``predict``.
 
 The scorer knows a method only through :class:`Method`: a name, a factory ``make(env)``
-that returns a :class:`~affenv.rollout.Policy` (stable-baselines3's ``predict(observation,
+that returns a :class:`~affenv.envs.rollout.Policy` (stable-baselines3's ``predict(observation,
 state, episode_start, deterministic) -> (action, state)``) for the environment it is
 given, and the environment it needs for a task (``env_for``; default: the task's own
 environment, whose action is the Cartesian force in N at 1 kHz). The rate it acts at is
@@ -38,7 +38,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
-from affenv.rollout import Policy
+from affenv.envs.rollout import Policy
 
 #: the entry-point group through which packages register methods and resolvers
 ENTRY_POINT_GROUP = "affenv.methods"

@@ -19,7 +19,7 @@ seed is pinned by ``tests/test_protocol.py``; a change that must move one is a n
   over the physics steps ``k = 1 .. n`` that the episode completed (``N = 10,000`` for a
   full 10 s episode); ``r`` is the impedance residual ``M_d (xdd_d - xdd) + B_d (xd_d - xd) +
   K_d (x_d - x) - tau_e`` (N) with the backward-difference acceleration
-  (:func:`affenv.metrics.impedance_residual`), charged in contact only; ``P = 100`` per
+  (:func:`affenv.benchmark.metrics.impedance_residual`), charged in contact only; ``P = 100`` per
   physics step a failed episode did not complete (the step that failed included). A
   tracking error of 2 cm, or an impedance residual of 40 N in contact, each cost 1 per step.
   These are the tracking and force terms of the residual environment's evaluation cost
@@ -58,9 +58,9 @@ from typing import Any
 
 import numpy as np
 
-from affenv.impedance import TargetImpedance
-from affenv.metrics import count_impacts, episode_metrics, trace_step_costs
-from affenv.rollout import Rollout
+from affenv.benchmark.metrics import count_impacts, episode_metrics, trace_step_costs
+from affenv.envs.rollout import Rollout
+from affenv.parts.impedance import TargetImpedance
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class Protocol:
     Attributes:
         version: the name every output carries (``"v1"``, ``"v2"``).
         tasks: environment IDs the methods are scored on.
-        presets: scenario presets (``affenv.scenarios.DISTRIBUTIONS``).
+        presets: scenario presets (``affenv.parts.scenarios.DISTRIBUTIONS``).
         seeds: held-out reset seeds of every preset but the deterministic ones.
         deterministic_presets: presets scored on their first seed only.
         duration: episode length in s; ``dt``: physics step in s.

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from affenv.benchmark.protocol import COMPONENTS, EpisodeRecord, Protocol, get_protocol
-from affenv.reporting import format_number as num
-from affenv.reporting import provenance
-from affenv.statistics import (
+from affenv.util.reporting import format_number as num
+from affenv.util.reporting import provenance
+from affenv.util.statistics import (
     iqm,
     mean_ci,
     paired_difference,
@@ -124,7 +124,7 @@ def normalised_scores(records: list[EpisodeRecord]) -> tuple[dict[str, np.ndarra
 def headline(records: list[EpisodeRecord], reps: int = BOOTSTRAP_REPS, seed: int = 0
              ) -> dict[str, dict[str, float]]:
     """Per method: the IQM of the normalised scores and its 95 % stratified-bootstrap
-    interval (:func:`affenv.statistics.stratified_bootstrap`), ``{"iqm", "low", "high"}``;
+    interval (:func:`affenv.util.statistics.stratified_bootstrap`), ``{"iqm", "low", "high"}``;
     methods missing an episode of a kept stratum get NaN."""
     scores, _ = normalised_scores(records)
     out = {m: {"iqm": math.nan, "low": math.nan, "high": math.nan} for m in scores}

@@ -1,6 +1,6 @@
 """The one scoring path: run a method's episodes under a protocol and collect the records.
 
-Each episode is a job of :mod:`affenv.execution` (``score_episode``: picklable arguments
+Each episode is a job of :mod:`affenv.util.execution` (``score_episode``: picklable arguments
 only, the method resolved by its spec in the worker), or, for a method that acts on
 batches, each run of up to :data:`BATCH_SIZE` seeds of a preset (``score_batch``: side by
 side in the task's native vector env, the same records). So a run goes serial, on local
@@ -27,8 +27,8 @@ from affenv.benchmark.protocol import (
     score_rollout,
 )
 from affenv.envs.batched import NotBatchable
-from affenv.execution import Execution, Job, run_jobs
-from affenv.rollout import PolicyDiverged, Rollout, run_batch, run_episode
+from affenv.envs.rollout import PolicyDiverged, Rollout, run_batch, run_episode
+from affenv.util.execution import Execution, Job, run_jobs
 
 
 def make_env(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
@@ -60,7 +60,7 @@ def episode_environment(method: Method, task: str, preset: str, protocol: Protoc
 
 @dataclasses.dataclass(frozen=True)
 class MethodEpisode:
-    """One episode of a method: ``episode`` as :func:`affenv.rollout.run_episode` records
+    """One episode of a method: ``episode`` as :func:`affenv.envs.rollout.run_episode` records
     it (one sample per env step, the policy's diagnostics, rewards, ``info_sums``),
     ``physics`` the physics-rate trace of the completed steps (the residual env's recording,
     or the task env's episode without a failing step), and the target impedance."""
@@ -75,7 +75,7 @@ def run_policy_episode(env: gym.Env, policy: Any, seed: int | None,
                        sum_info: tuple[str, ...] = ()) -> MethodEpisode:
     """The one episode runner of every scoring command: ``policy`` in ``env`` from
     ``reset(seed, options)`` (the policy's own ``reset()`` first, if it has one). Raises
-    :class:`~affenv.rollout.PolicyDiverged` if the policy's own state diverged."""
+    :class:`~affenv.envs.rollout.PolicyDiverged` if the policy's own state diverged."""
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
@@ -121,7 +121,7 @@ def score_batch(method: str, task: str, preset: str, seeds: list[int],
     the same records as :func:`score_episode` for each seed (tested), for a method that
     acts on batches (``Method.batched``) in the task env. Each row's trace ends at its
     first termination or truncation (the vector env's autoreset after it is not used)."""
-    from affenv.rollout import RECORDED_FLAGS, RECORDED_KEYS
+    from affenv.envs.rollout import RECORDED_FLAGS, RECORDED_KEYS
 
     spec = get_protocol(protocol)
     resolved = resolve(method)

@@ -3,7 +3,7 @@
 OBSERVATION_TABLE = """
     ## Observation space
 
-    ``Box(-inf, inf, (22,), float32)``; :func:`affenv.observation.unpack_observation`
+    ``Box(-inf, inf, (22,), float32)``; :func:`affenv.parts.observation.unpack_observation`
     names the fields. All Cartesian quantities are in the base frame (x right, y up).
 
     | index | field     | meaning                                              | unit  |
@@ -50,6 +50,6 @@ OBSERVATION_TABLE = """
     ``xddot_r``, ``x_d``, ``xdot_d``, ``xddot_d``, ``tau`` (Cartesian force applied, N),
     ``torque`` (joint torques applied, N m); ``t`` (s), ``in_contact``, ``saturated``,
     ``failure`` (``None`` or the reason), ``reward_tracking``, ``reward_effort``; at reset
-    also ``scenario`` (the scenario drawn or pinned, see :mod:`affenv.scenarios`). True and
+    also ``scenario`` (the scenario drawn or pinned, see :mod:`affenv.parts.scenarios`). True and
     measured values differ only under a scenario's sensor noise, bias or delay.
 """

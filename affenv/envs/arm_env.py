@@ -2,17 +2,17 @@
 
 :class:`ArmContactEnv` composes its parts, after panda-gym's ``RobotTaskEnv``:
 
-- the simulator :class:`affenv.world.ArmWorld` (pymunk: the arm, the wall's contact);
-- the actuators :class:`affenv.actuators.Actuators` (clipping, the ``J^T`` map, torque
-  limits, input delay) and the sensors :class:`affenv.sensors.Sensors` (noise, bias,
+- the simulator :class:`affenv.sim.world.ArmWorld` (pymunk: the arm, the wall's contact);
+- the actuators :class:`affenv.parts.actuators.Actuators` (clipping, the ``J^T`` map, torque
+  limits, input delay) and the sensors :class:`affenv.parts.sensors.Sensors` (noise, bias,
   delay), each a chain of the scenario's perturbations;
-- the task :class:`affenv.task.ImpedanceTask` (trajectory, impedance reference, reward and
+- the task :class:`affenv.parts.task.ImpedanceTask` (trajectory, impedance reference, reward and
   its terms, truncation).
 
-The state after each physics step is one record, :class:`affenv.record.StepState`, made
+The state after each physics step is one record, :class:`affenv.parts.record.StepState`, made
 by ``reset`` and written by the step's act, simulate, observe and score. One step is
 :meth:`ArmContactEnv.advance`, which returns the public
-:class:`affenv.record.StepRecord`; ``step``, the native vector env and the renderer
+:class:`affenv.parts.record.StepRecord`; ``step``, the native vector env and the renderer
 read the environment through it and :meth:`ArmContactEnv.state_values`. The registered
 environments are thin subclasses, one per file: :mod:`affenv.envs.arm_wall`,
 :mod:`affenv.envs.arm_free` and :mod:`affenv.envs.arm_human`, whose docstrings hold the
@@ -34,12 +34,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from affenv.actuators import ACTION_MODES, Actuators
-from affenv.human import HumanProfile
-from affenv.impedance import TargetImpedance
-from affenv.model import ArmParameters, inverse_kinematics, kinematics_scalar
-from affenv.observation import OBSERVATION_SIZE
-from affenv.record import (
+from affenv.parts.actuators import ACTION_MODES, Actuators
+from affenv.parts.human import HumanProfile
+from affenv.parts.impedance import TargetImpedance
+from affenv.parts.observation import OBSERVATION_SIZE
+from affenv.parts.record import (
     N_VALUES,
     ArmEpisode,
     ArmState,
@@ -49,18 +48,18 @@ from affenv.record import (
     pack_values,
     step_info,
 )
-from affenv.scenarios import (
+from affenv.parts.scenarios import (
     NOMINAL,
     Scenario,
     ScenarioDistribution,
     ScenarioMixture,
     make_distribution,
 )
-from affenv.sensors import Sensors
-from affenv.task import ImpedanceTask, reaches_duration, reward_terms
-from affenv.trajectories import Trajectory
-from affenv.validation import check_choice, check_number
-from affenv.world import (
+from affenv.parts.sensors import Sensors
+from affenv.parts.task import ImpedanceTask, reaches_duration, reward_terms
+from affenv.parts.trajectories import Trajectory
+from affenv.sim.model import ArmParameters, inverse_kinematics, kinematics_scalar
+from affenv.sim.world import (
     MAX_JOINT_SPEED,
     NONFINITE_OBSERVATION,
     NONFINITE_REWARD,
@@ -69,6 +68,7 @@ from affenv.world import (
     exerted_force,
     failure_reason,
 )
+from affenv.util.validation import check_choice, check_number
 
 __all__ = ["ACTION_MODES", "MAX_DT", "ArmContactEnv"]
 
@@ -136,7 +136,7 @@ class ArmContactEnv(gym.Env):
         frame_skip: physics steps per environment step (the action is held).
         duration: episode length in s before truncation (default 10, the paper's).
         trajectory: ``"circle"`` (the paper's), ``"figure_eight"``, ``"fixed_point"`` or a
-            callable ``t -> (x_d, xdot_d, xddot_d)`` (see :mod:`affenv.trajectories`).
+            callable ``t -> (x_d, xdot_d, xddot_d)`` (see :mod:`affenv.parts.trajectories`).
         target_mass, target_damping, target_stiffness: the target impedance ``M_d``
             (kg), ``B_d`` (N s/m), ``K_d`` (N/m): scalars, diagonal pairs or 2x2 matrices.
         action_mode: ``"cartesian_force"`` (N at the end-effector, mapped with ``J^T``) or
@@ -152,15 +152,15 @@ class ArmContactEnv(gym.Env):
         ee_radius: radius of the end-effector's contact circle in m (rigid wall).
         scenario: ``None`` (nominal), a preset name (``"nominal"``, ``"easy"``,
             ``"medium"``, ``"hard"``), ``"train"`` (the residual agents' training mixture
-            of the three graded presets, :data:`affenv.scenarios.TRAINING`) or a
-            :class:`affenv.scenarios.ScenarioDistribution`:
+            of the three graded presets, :data:`affenv.parts.scenarios.TRAINING`) or a
+            :class:`affenv.parts.scenarios.ScenarioDistribution`:
             perturbations of plant, sensors, actuators and contact drawn at every reset
             from the seed (``reset(options={"scenario": {...}})`` pins one exactly).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``. ``metadata["render_fps"]``
             is ``round(1 / env.dt)`` per instance (Gymnasium's convention): one frame per
             env step plays in real time. ``human`` mode keeps to real time (it skips drawing
             frames beyond 60 per second); for a real-time video of a 1 kHz environment wrap
-            it in :class:`affenv.wrappers.RenderEvery`.
+            it in :class:`affenv.envs.wrappers.RenderEvery`.
 
     Snapshots: ``pickle`` and ``copy.deepcopy`` are exact. pymunk does not pickle its
     solver's warm-start state, so a copy rebuilds the episode from its start (the random
@@ -379,7 +379,7 @@ class ArmContactEnv(gym.Env):
         self._task.reset()
         self._actuators.reset()
         self._sensors.reset()
-        # The one record of the per-step state (affenv.record.StepState), made afresh.
+        # The one record of the per-step state (affenv.parts.record.StepState), made afresh.
         state = self._state = StepState()
         self._read_state(state)
         state.reference = self._task.reference_state(state.desired)
@@ -402,7 +402,7 @@ class ArmContactEnv(gym.Env):
         state.desired = self._task.trajectory(state.steps * self.dt_physics)
 
     def _measure(self, state: StepState) -> None:
-        """What the sensors report now (:class:`affenv.sensors.Sensors`), into ``state``;
+        """What the sensors report now (:class:`affenv.parts.sensors.Sensors`), into ``state``;
         the true values when the scenario leaves the sensors unperturbed."""
         if not self._sensors.perturbed:
             state.obs_q, state.obs_dq = state.q, state.dq
@@ -473,13 +473,13 @@ class ArmContactEnv(gym.Env):
 
     def state_values(self) -> tuple[float, ...]:
         """The current values as plain floats, in the order of
-        :data:`affenv.record.VALUE_KEYS` (:meth:`affenv.record.StepState.values`): the 22
-        observed entries, then the reference, the force reading, tau, torque and the true
+        :data:`affenv.parts.record.VALUE_KEYS` (:meth:`affenv.parts.record.StepState.values`):
+        the 22 observed entries, then the reference, the force reading, tau, torque and the true
         x, xdot, tau_e, q, qdot."""
         return self._state.values()
 
     def arm_state(self) -> ArmState:
-        """The state the next step starts from, by name (:class:`affenv.record.ArmState`):
+        """The state the next step starts from, by name (:class:`affenv.parts.record.ArmState`):
         the step record's fields, the actuators' last command Jacobian, clipping flags and
         delay line, the sensors' delay line, the impedance reference's offset and the
         joint state the episode started from."""
@@ -497,7 +497,7 @@ class ArmContactEnv(gym.Env):
             start_joint_state=self.start_joint_state)
 
     def episode(self) -> ArmEpisode:
-        """The current episode's configuration (:class:`affenv.record.ArmEpisode`)."""
+        """The current episode's configuration (:class:`affenv.parts.record.ArmEpisode`)."""
         actuators, sensors, task = self._actuators, self._sensors, self._task
         inverse_mass, damping, stiffness = task.reference.coefficients
         return ArmEpisode(
@@ -757,7 +757,7 @@ class ArmContactEnv(gym.Env):
                             "'rgb_array' or 'human' to gym.make")
             return None
         if self._renderer is None:
-            from affenv.rendering import ArmRenderer
+            from affenv.parts.rendering import ArmRenderer
 
             self._renderer = ArmRenderer(self, human=self.render_mode == "human")
         return self._renderer.render(self)

@@ -7,7 +7,7 @@ from typing import Any
 
 from affenv.envs._docs import OBSERVATION_TABLE
 from affenv.envs.arm_env import ArmContactEnv
-from affenv.human import HUMAN_EVENT_KINDS, HumanProfile, sample_human_profile
+from affenv.parts.human import HUMAN_EVENT_KINDS, HumanProfile, sample_human_profile
 
 
 class ArmHumanEnv(ArmContactEnv):

@@ -1,7 +1,7 @@
 """The native vector env's batched path: every sub-environment's arm in one pymunk space.
 
 :class:`BatchedGroup` steps ``n`` sub-environments of one arm environment class as one:
-their arms live in one :class:`affenv.batch_world.BatchArmWorld` (one ``space.step`` for
+their arms live in one :class:`affenv.sim.batch_world.BatchArmWorld` (one ``space.step`` for
 all), and what :meth:`ArmContactEnv.advance` does around the physics step (the actuators'
 clipping, ``J^T`` map, torque limit and input delay; the encoders' kinematics; the
 sensors' noise, bias and delay; the impedance reference; the divergence checks; the reward
@@ -9,7 +9,7 @@ and the episode end) runs for all arms at once in four compiled kernels over one
 per-arm record, :data:`STATE` (shape ``(n,)``, named fields, SI units, base frame). One
 physics step reads: act (:func:`command`), simulate (``BatchArmWorld.step``), observe
 (:func:`sense`); one environment step ends with score (:func:`score`), which writes each
-arm's :data:`affenv.record.VALUE_KEYS` row, from which the vector env builds the
+arm's :data:`affenv.parts.record.VALUE_KEYS` row, from which the vector env builds the
 observation and ``info`` as for the per-env path.
 
 The result is bit for bit what the sub-environments would have returned stepped one by one
@@ -17,19 +17,22 @@ The result is bit for bit what the sub-environments would have returned stepped 
 scenarios), because the arithmetic is the single env's own: each part of the step is one
 plain function in the module of its concept, which the single env calls and these kernels
 compile (numba, no fast-math, no fused multiply-add, the C library's ``cos``, ``sin`` and
-``tanh`` as CPython): the actuators' :func:`~affenv.actuators.clip_symmetric`,
-:func:`~affenv.actuators.joint_torque_command` and :func:`~affenv.actuators.equivalent_force`,
-the sensors' :func:`~affenv.sensors.sensor_sample`, the reference's
-:func:`~affenv.impedance.offset_step`, the task's :func:`~affenv.task.reward_terms` and
-:func:`~affenv.task.reaches_duration`, the world's :func:`~affenv.world.exerted_force`,
-:func:`~affenv.world.joint_failure` and :func:`~affenv.world.pivot_gap_of`, and
-:func:`affenv.model.kinematics_scalar`, :func:`affenv.trajectories.circle_state` and
-:func:`~affenv.trajectories.figure_eight_state`. The kernels hold only the loop over arms and
-the per-arm record's plumbing (its delay rings, where the single env keeps deques).
+``tanh`` as CPython): the actuators' :func:`~affenv.parts.actuators.clip_symmetric`,
+:func:`~affenv.parts.actuators.joint_torque_command` and
+:func:`~affenv.parts.actuators.equivalent_force`, the sensors'
+:func:`~affenv.parts.sensors.sensor_sample`, the reference's
+:func:`~affenv.parts.impedance.offset_step`, the task's
+:func:`~affenv.parts.task.reward_terms` and :func:`~affenv.parts.task.reaches_duration`,
+the world's :func:`~affenv.sim.world.exerted_force`, :func:`~affenv.sim.world.joint_failure`
+and :func:`~affenv.sim.world.pivot_gap_of`, and :func:`affenv.sim.model.kinematics_scalar`,
+:func:`affenv.parts.trajectories.circle_state` and
+:func:`~affenv.parts.trajectories.figure_eight_state`. The kernels hold only the loop over
+arms and the per-arm record's plumbing (its delay rings, where the single env keeps deques).
 
 numba's on-disk cache of a kernel is invalidated when *this* file changes, not when a
 function it compiles from another module does: at import this module drops its cached
-machine code if one of those modules is newer (:func:`affenv.compiled.drop_stale_machine_code`).
+machine code if one of those modules is newer
+(:func:`affenv.util.compiled.drop_stale_machine_code`).
 
 The sub-environment objects stay the authority for everything an episode *starts* with:
 ``reset`` runs on them (the seed, the scenario drawn, the start state, the reset ``info``),
@@ -53,18 +56,15 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
-from affenv import actuators, impedance, model, record, sensors, task, trajectories, world
-from affenv.actuators import clip_symmetric, equivalent_force, joint_torque_command
-from affenv.batch_world import BatchArmWorld
-from affenv.compiled import drop_stale_machine_code
 from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
 from affenv.envs.arm_free import ArmFreeEnv
 from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.envs.groups import SubEnvGroup
-from affenv.impedance import offset_step
-from affenv.model import kinematics_scalar
-from affenv.record import (
+from affenv.parts import actuators, impedance, record, sensors, task, trajectories
+from affenv.parts.actuators import clip_symmetric, equivalent_force, joint_torque_command
+from affenv.parts.impedance import offset_step
+from affenv.parts.record import (
     SCALAR_IN_CONTACT,
     SCALAR_REWARD_EFFORT,
     SCALAR_REWARD_TRACKING,
@@ -75,10 +75,19 @@ from affenv.record import (
     StepBatch,
     failed_step_values,
 )
-from affenv.sensors import sensor_sample
-from affenv.task import reaches_duration, reward_terms
-from affenv.trajectories import Circle, FigureEight, FixedPoint, circle_state, figure_eight_state
-from affenv.world import (
+from affenv.parts.sensors import sensor_sample
+from affenv.parts.task import reaches_duration, reward_terms
+from affenv.parts.trajectories import (
+    Circle,
+    FigureEight,
+    FixedPoint,
+    circle_state,
+    figure_eight_state,
+)
+from affenv.sim import model, world
+from affenv.sim.batch_world import BatchArmWorld
+from affenv.sim.model import kinematics_scalar
+from affenv.sim.world import (
     MAX_JOINT_SPEED,
     MAX_PIVOT_GAP,
     NONFINITE_OBSERVATION,
@@ -89,6 +98,7 @@ from affenv.world import (
     joint_failure,
     pivot_gap_of,
 )
+from affenv.util.compiled import drop_stale_machine_code
 
 _FLOAT, _BOOL, _INT = np.float64, np.bool_, np.int64
 #: One arm's state after a step: the plant's true joint and end-effector state (``q``,
@@ -97,7 +107,7 @@ _FLOAT, _BOOL, _INT = np.float64, np.bool_, np.int64
 #: end-effector exerts, the desired state, the impedance reference's offset (``e``, ``de``,
 #: ``dde``) and reference, the actuators' held command, applied torque and its Cartesian
 #: equivalent, the step's flags, the physics step count, the failure code (0: none;
-#: :data:`affenv.world.FAILURE_REASONS`) and the reward terms.
+#: :data:`affenv.sim.world.FAILURE_REASONS`) and the reward terms.
 STATE = np.dtype([
     ("q", _FLOAT, 2), ("dq", _FLOAT, 2), ("x", _FLOAT, 2), ("xdot", _FLOAT, 2), ("jac", _FLOAT, 4),
     ("obs_q", _FLOAT, 2), ("obs_dq", _FLOAT, 2), ("obs_x", _FLOAT, 2), ("obs_xdot", _FLOAT, 2),
@@ -337,7 +347,7 @@ def score(state, config, active, values, previous, scalars, rewards):
     """The end of an environment step (:meth:`ArmContactEnv._score`): the Cartesian force
     the applied torques are worth, each arm's values row (the last finite observation and
     finite info after a failure), the reward and its terms, termination and truncation;
-    into ``scalars`` each row's :data:`affenv.record.STEP_SCALARS` and into ``rewards``
+    into ``scalars`` each row's :data:`affenv.parts.record.STEP_SCALARS` and into ``rewards``
     its reward (zeros for the idle rows)."""
     for i in range(state.shape[0]):
         if not active[i]:
@@ -393,7 +403,7 @@ def _cartesian_force(s, c):
 
 @_jit
 def _pack(s, row):
-    """:meth:`ArmContactEnv.state_values`' layout (:data:`affenv.record.VALUE_KEYS`)."""
+    """:meth:`ArmContactEnv.state_values`' layout (:data:`affenv.parts.record.VALUE_KEYS`)."""
     fields = (s.obs_x, s.obs_xdot, s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d,
               s.tau_e_measured, s.obs_q, s.obs_dq,
               s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d, s.tau_e_measured,
@@ -524,7 +534,7 @@ class BatchedGroup(SubEnvGroup):
         """Take over sub-environment ``i``'s episode after it was reset (by this group or by
         a caller, as the vectorised residual env does): its record now, its arm in the world
         before the row next steps (it may idle meanwhile: the world steps every arm).
-        Returns its values row (:data:`affenv.record.VALUE_KEYS`)."""
+        Returns its values row (:data:`affenv.parts.record.VALUE_KEYS`)."""
         self._pending[i] = self._load(i, self.envs[i])
         return super().restart(i)
 

@@ -1,6 +1,6 @@
 """The sub-environments a vector env steps in one process, as one group.
 
-A group holds ``envs`` and the values row (:data:`affenv.record.VALUE_KEYS`) each returned
+A group holds ``envs`` and the values row (:data:`affenv.parts.record.VALUE_KEYS`) each returned
 last, and steps them with gymnasium's next-step autoreset: the rows that ended at the last
 call are reset instead of stepped. :class:`SubEnvGroup` is that protocol, written once;
 how the rows are stepped is a subclass's :meth:`~SubEnvGroup.advance` and how a reset row
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from affenv.envs.arm_env import ArmContactEnv
-from affenv.record import N_VALUES, STEP_SCALARS, StepBatch, failed_step_values, pack_values
+from affenv.parts.record import N_VALUES, STEP_SCALARS, StepBatch, failed_step_values, pack_values
 
 # Bytes per row of a (k, N_VALUES) float64 batch: where pack_values writes row i.
 _ROW_BYTES = N_VALUES * np.dtype(np.float64).itemsize

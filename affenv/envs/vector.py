@@ -6,7 +6,7 @@ gymnasium's own vector envs). It returns exactly what gymnasium's ``SyncVectorEn
 for the same environments (next-step autoreset, the same info keys with their ``_key``
 masks, the same values), but builds the batch without going through one ``info`` dict per
 sub-environment: each sub-environment's step (the public step contract,
-:meth:`ArmContactEnv.advance` and :class:`affenv.record.StepRecord`) yields its plain
+:meth:`ArmContactEnv.advance` and :class:`affenv.parts.record.StepRecord`) yields its plain
 floats, which fill one row of a ``(num_envs, ...)`` array; the observation and every
 ``info`` entry are column ranges of that array. That is where ``SyncVectorEnv`` spends most of
 its time on environments this small.
@@ -38,8 +38,8 @@ from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.envs.batched import BatchedGroup, batchable
 from affenv.envs.groups import EnvGroup
-from affenv.observation import OBSERVATION_SIZE
-from affenv.record import (
+from affenv.parts.observation import OBSERVATION_SIZE
+from affenv.parts.record import (
     INFO_SLICES,
     SCALAR_REWARD_TRACKING,
     STEP_SCALARS,

@@ -1,7 +1,7 @@
 """Metrics of one episode: the one place that scores controllers and agents alike.
 
 Statistics over seeds (means, intervals, paired differences, win rates) are in
-:mod:`affenv.statistics`.
+:mod:`affenv.util.statistics`.
 
 All errors are between the end-effector ``x`` and the impedance reference ``x_r`` (the
 target of the task), in the base frame. Forces are the sensor's ``tau_e`` (N); the control
@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from affenv.cost import trace_costs
-from affenv.impedance import TargetImpedance
-from affenv.rollout import Rollout
+from affenv.envs.rollout import Rollout
+from affenv.parts.cost import trace_costs
+from affenv.parts.impedance import TargetImpedance
 
 SETTLE_TOLERANCE = 5e-3  # m
 TRANSIENT = 2.0  # s, the "after 2 s" window
@@ -83,14 +83,14 @@ def force_overshoot(t: np.ndarray, normal_force: np.ndarray, in_contact: np.ndar
 def impedance_residual(rollout: Rollout, impedance: TargetImpedance) -> np.ndarray:
     """``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (N) for samples
     ``1`` to ``n - 1`` (shape ``(n - 1, 2)``), as the cost computes it
-    (:func:`affenv.cost.physics_step_cost`: the end-effector's acceleration is the
+    (:func:`affenv.parts.cost.physics_step_cost`: the end-effector's acceleration is the
     backward difference of its velocity)."""
     return trace_costs(rollout.signals, impedance.stacked, rollout.dt)[0]
 
 
 def trace_step_costs(rollout: Rollout, impedance: TargetImpedance, error_scale: float,
                      force_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The tracking and force terms of :func:`affenv.cost.physics_step_cost` for
+    """The tracking and force terms of :func:`affenv.parts.cost.physics_step_cost` for
     samples ``1`` to ``n - 1`` of a physics-rate trace: what a recorded episode is charged (the
     protocol's cost, the residual evaluation's terms)."""
     _, tracking, force = trace_costs(rollout.signals, impedance.stacked, rollout.dt, error_scale,

@@ -88,8 +88,8 @@ def trace_costs(signals: dict[str, np.ndarray], impedance: NDArray[np.float64], 
     """:func:`physics_step_cost` for samples ``1`` to ``n - 1`` of a trace recorded every ``dt``
     s (``signals``: ``x``, ``x_r``, ``x_d``, ``xdot_d``, ``xddot_d``, ``xdot``, ``tau_e``
     of shape ``(n, 2)`` and ``in_contact`` ``(n,)``; ``impedance``: ``M_d``, ``B_d``, ``K_d``
-    stacked, :attr:`affenv.impedance.TargetImpedance.stacked`): the residual ``(n - 1, 2)`` (N) and
-    the tracking and force terms ``(n - 1,)``."""
+    stacked, :attr:`affenv.parts.impedance.TargetImpedance.stacked`): the residual
+    ``(n - 1, 2)`` (N) and the tracking and force terms ``(n - 1,)``."""
     n = len(signals["x"])
     residual = np.empty((max(n - 1, 0), 2))
     tracking, force = np.empty(max(n - 1, 0)), np.empty(max(n - 1, 0))

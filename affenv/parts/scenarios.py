@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from affenv.model import ArmParameters
-from affenv.validation import check_range
+from affenv.sim.model import ArmParameters
+from affenv.util.validation import check_range
 
 Range = tuple[float, float]
 

@@ -3,9 +3,9 @@
 Following panda-gym's ``Task`` (reset, goal, reward, episode end), in plain floats:
 
 - the desired trajectory ``t -> (x_d, xdot_d, xddot_d)`` (m, m/s, m/s^2, base frame; see
-  :mod:`affenv.trajectories`);
+  :mod:`affenv.parts.trajectories`);
 - the impedance reference ``x_r`` of eq. (3), integrated from the *measured* contact force
-  (:class:`affenv.impedance.ImpedanceReference`): where the arm must be;
+  (:class:`affenv.parts.impedance.ImpedanceReference`): where the arm must be;
 - the reward ``-tracking_weight |x - x_r|^2 - effort_weight |tau|^2`` and its two terms
   (``x`` the true end-effector position in m, ``tau`` the applied Cartesian force in N);
 - the episode end: truncation after ``duration`` s.
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from affenv.impedance import ImpedanceReference, TargetImpedance
-from affenv.trajectories import Trajectory, make_trajectory
+from affenv.parts.impedance import ImpedanceReference, TargetImpedance
+from affenv.parts.trajectories import Trajectory, make_trajectory
 
 Pair = tuple[float, float]
 State = tuple[Pair, Pair, Pair]
@@ -46,7 +46,7 @@ class ImpedanceTask:
     """Target-impedance tracking: trajectory, reference, reward and truncation.
 
     Args:
-        trajectory: a name of :mod:`affenv.trajectories` or a callable
+        trajectory: a name of :mod:`affenv.parts.trajectories` or a callable
             ``t -> (x_d, xdot_d, xddot_d)``.
         target_mass, target_damping, target_stiffness: ``M_d`` (kg), ``B_d`` (N s/m),
             ``K_d`` (N/m) of the target impedance: scalars, diagonal pairs or 2x2 matrices.

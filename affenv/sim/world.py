@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import pymunk
 
-from affenv.model import ArmParameters
-from affenv.validation import check_number
+from affenv.sim.model import ArmParameters
+from affenv.util.validation import check_number
 
 EE_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2

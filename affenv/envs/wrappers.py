@@ -7,7 +7,7 @@ video can play in real time::
     from gymnasium.wrappers import RecordVideo
 
     import affenv
-    from affenv.wrappers import RenderEvery
+    from affenv.envs.wrappers import RenderEvery
 
     env = RenderEvery(gym.make("affenv/ArmWall-v0", render_mode="rgb_array"), fps=50)
     env = RecordVideo(env, "videos")  # 10 s episodes give 10 s videos at 50 fps

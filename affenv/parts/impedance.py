@@ -59,7 +59,7 @@ class TargetImpedance:
     @property
     def stacked(self) -> NDArray[np.float64]:
         """``M_d``, ``B_d`` and ``K_d`` stacked, shape ``(3, 2, 2)`` (read-only), as the
-        compiled cost takes them (:func:`affenv.cost.physics_step_cost`)."""
+        compiled cost takes them (:func:`affenv.parts.cost.physics_step_cost`)."""
         return self._stacked
 
     def residual(self, xddot_d: ArrayLike, xdot_d: ArrayLike, x_d: ArrayLike,
@@ -67,7 +67,7 @@ class TargetImpedance:
                  tau_e: ArrayLike) -> NDArray[np.float64]:
         """How far the arm is from behaving like the target impedance, in N:
         ``M_d (xdd_d - xdd) + B_d (xd_d - xd) + K_d (x_d - x) - tau_e`` (arrays of last
-        axis 2 that broadcast; :func:`affenv.cost.impedance_force_error`, as the cost
+        axis 2 that broadcast; :func:`affenv.parts.cost.impedance_force_error`, as the cost
         computes it)."""
         arrays = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64)
                                        for v in (xddot_d, xdot_d, x_d, xddot, xdot, x, tau_e)))
@@ -75,7 +75,7 @@ class TargetImpedance:
         if not shape or shape[-1] != 2:
             raise ValueError(f"the residual's arguments must have a last axis of 2, got "
                              f"shape {shape}")
-        from affenv.cost import residual_rows  # compiled: numba loads on first use
+        from affenv.parts.cost import residual_rows  # compiled: numba loads on first use
 
         rows = [np.ascontiguousarray(a.reshape(-1, 2)) for a in arrays]
         out = np.empty_like(rows[0])

@@ -2,7 +2,7 @@
 
 numba invalidates the cached machine code of a kernel when the kernel's own source file
 changes, not when a function it compiles from another file does: the batched kernels
-(:mod:`affenv.envs.batched`, :mod:`affenv.batch_world`) compile the step's shared arithmetic
+(:mod:`affenv.envs.batched`, :mod:`affenv.sim.batch_world`) compile the step's shared arithmetic
 from the modules of its concepts (the actuators, the sensors, the world, ...), so an edit
 there would leave them running the old arithmetic. :func:`drop_stale_machine_code`, called
 by such a module at import, removes the cache index of its kernels when one of the modules

@@ -1,5 +1,5 @@
 """Many arms in one pymunk space: :class:`BatchArmWorld`, the batched twin of
-:class:`affenv.world.ArmWorld`.
+:class:`affenv.sim.world.ArmWorld`.
 
 N two-link arms live in **one** ``pymunk.Space`` and advance with one ``space.step``. Their
 joint torques, the forces at their tips and their states cross the Python/C boundary once
@@ -32,10 +32,10 @@ import pymunk.batch as pb
 from numba import njit
 from numba.extending import register_jitable
 
-from affenv import world
-from affenv.compiled import drop_stale_machine_code
-from affenv.model import ArmParameters
-from affenv.world import ArmBodies, WallParameters, viscous_torques, wall_penalty
+from affenv.sim import world
+from affenv.sim.model import ArmParameters
+from affenv.sim.world import ArmBodies, WallParameters, viscous_torques, wall_penalty
+from affenv.util.compiled import drop_stale_machine_code
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affenv.validation import check_number
+from affenv.util.validation import check_number
 
 Vec2 = tuple[float, float]
 

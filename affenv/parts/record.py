@@ -8,7 +8,7 @@ renderer.
 
 The values are plain floats, two per key of :data:`VALUE_KEYS`, in that order: first the
 22 observed entries (:data:`OBSERVATION_KEYS`, the layout of
-:data:`affenv.observation.OBSERVATION_FIELDS`), then the ``info`` entries
+:data:`affenv.parts.observation.OBSERVATION_FIELDS`), then the ``info`` entries
 (:data:`INFO_KEYS`). The info keys ``x``, ``xdot``, ``tau_e``, ``q``, ``qdot`` are the
 plant's true values; the observation holds the measured ones (they differ only under a
 scenario's sensor noise, bias or delay). The reference and the force reading appear in
@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from affenv.observation import OBSERVATION_SIZE
+from affenv.parts.observation import OBSERVATION_SIZE
 
 #: the observed entries, two floats each (``obs_`` marks a measured value)
 OBSERVATION_KEYS = ("obs_x", "obs_xdot", "x_r", "xdot_r", "xddot_r", "x_d", "xdot_d",

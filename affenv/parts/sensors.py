@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-from affenv.model import kinematics_scalar
-from affenv.scenarios import Scenario
+from affenv.parts.scenarios import Scenario
+from affenv.sim.model import kinematics_scalar
 
 Pair = tuple[float, float]
 _NO_NOISE = (0.0,) * 6

@@ -24,9 +24,9 @@ import numpy as np
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
-from affenv.model import ArmParameters, elbow_position  # noqa: E402
-from affenv.record import info_value  # noqa: E402
-from affenv.world import WallParameters  # noqa: E402
+from affenv.parts.record import info_value  # noqa: E402
+from affenv.sim.model import ArmParameters, elbow_position  # noqa: E402
+from affenv.sim.world import WallParameters  # noqa: E402
 
 SCREEN_SIZE = 500
 # Visible world window (m): x from -1.0 to 1.2, y from -0.3 to 1.9.

@@ -1,7 +1,7 @@
 """Analytic model of the planar two-link arm: kinematics and rigid-body dynamics.
 
 This module is the one place for the arm's kinematics and dynamics. It is *not* the
-simulator (that is pymunk, see :mod:`affenv.world`); it serves inverse kinematics for the
+simulator (that is pymunk, see :mod:`affenv.sim.world`); it serves inverse kinematics for the
 start state, the tests that check pymunk against the equations of motion, and
 model-based controllers (the ``Oracle`` baseline).
 
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from affenv.validation import check_number
+from affenv.util.validation import check_number
 
 FloatArray = NDArray[np.float64]
 

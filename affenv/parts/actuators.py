@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from affenv.scenarios import Scenario
+from affenv.parts.scenarios import Scenario
 
 ACTION_MODES = ("cartesian_force", "joint_torque")
 # Below this |det J| (m^2) the arm is treated as singular for reporting the Cartesian force.
