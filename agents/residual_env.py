@@ -237,6 +237,55 @@ class PhysicsTrace:
                        failure=failure, dt=dt)
 
 
+def agent_step_costs(settings: ResidualSettings, pulls_to_centre: bool, episode_steps: int,
+                     agent_steps: np.ndarray, n: np.ndarray, track: np.ndarray,
+                     force: np.ndarray, clipped: np.ndarray, terminated: np.ndarray,
+                     effective: np.ndarray, prev_effective: np.ndarray, actions: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The evaluation cost, the reward, the effort and the deviation term of one agent step
+    (the class docstring's Reward), for rows of envs (a leading axis on every array; the
+    single env passes one row): ``agent_steps`` done including this one, ``n`` physics steps
+    run (>= 1), the sums ``track``, ``force`` and ``clipped`` of
+    :func:`affenv.parts.cost.add_row_costs`, whether the step ``terminated``, the applied
+    correction ``effective`` and the last step's, and the actions (for the deviation term).
+    Each row's effort is its own 1-D dot products, so that a row's numbers do not depend on
+    the batch."""
+    w = settings
+    effort = np.array([w.residual_weight * float(e @ e) + w.change_weight * float(c @ c)
+                       for e, c in zip(effective, effective - prev_effective, strict=True)])
+    # training only: a pull towards the zero action (the centre gains), not a cost
+    deviation = (np.array([w.deviation_weight * float(a @ a) for a in actions])
+                 if pulls_to_centre else np.zeros(len(actions)))
+    left = np.maximum(episode_steps - agent_steps, 0)
+    cost = np.where(terminated, w.failure_cost * (left + 1),
+                    (track + w.force_weight * force) / n)
+    reward = np.where(terminated, -w.cost_clip * (left + 1) - effort - deviation,
+                      -clipped / n - effort - deviation)
+    return cost, reward, effort, deviation
+
+
+def agent_step_info(inner_info: dict[str, Any], base: np.ndarray, reported: dict[str, Any],
+                    last_residual: np.ndarray, max_force: float, cost: float, effort: float,
+                    reward: float, deviation: float, track: float, force: float, n: int,
+                    peak_force: float, failure: str | None) -> dict[str, Any]:
+    """One env's ``info`` of an agent step: the inner env's ``info`` of its last physics
+    step, the base command (N), the step's correction as the action space reports it
+    (``reported``, :meth:`AgentStep.info`), the command of its last physics step
+    (``base + last_residual`` clipped to ``max_force``), the cost and reward terms (from
+    :func:`agent_step_costs`; ``track`` and ``force`` the sums over ``n`` physics steps), the
+    peak contact force (N) and the failure."""
+    out = dict(inner_info)
+    out.update(
+        base_command=base.copy(), residual=reported["residual"],
+        command=np.clip(base + last_residual, -max_force, max_force),
+        cost=float(cost + effort), cost_tracking=float(track / n), cost_force=float(force / n),
+        peak_contact_force=float(peak_force),
+        reward_tracking=float(reward + effort + deviation), reward_effort=float(-effort),
+        reward_deviation=float(-deviation), failure=failure)
+    out.update({key: value for key, value in reported.items() if key != "residual"})
+    return out
+
+
 @dataclass
 class _PhysicsRun:
     """The sums over the physics steps of one agent step (:func:`affenv.parts.cost.add_row_costs`'
@@ -636,37 +685,18 @@ class ArmResidualEnv(gym.Env):
         self._agent_steps += 1
         n = max(run.n, 1)
         effective = step.effort(n)
-        change = effective - self._prev_effective
+        (cost,), (reward,), (effort,), (deviation,) = agent_step_costs(
+            self.settings, self.actions.pulls_to_centre, self.episode_steps,
+            np.array([self._agent_steps]), np.array([n]), run.track_sum, run.force_sum,
+            run.clipped_sum, np.array([run.terminated]), effective[None],
+            self._prev_effective[None], a[None])
         self._prev_effective = effective
         self._prev_action = a
-        w = self.settings
-        effort = (w.residual_weight * float(effective @ effective)
-                  + w.change_weight * float(change @ change))
-        # training only: a pull towards the zero action (the centre gains), not a cost
-        deviation = w.deviation_weight * float(a @ a) if self.actions.pulls_to_centre else 0.0
-        truncated = run.truncated
-        if run.terminated:
-            left = max(self.episode_steps - self._agent_steps, 0)
-            cost = w.failure_cost * (left + 1)
-            reward = -w.cost_clip * (left + 1) - effort - deviation
-            truncated = False
-        else:
-            track, force = float(run.track_sum[0]), float(run.force_sum[0])
-            cost = (track + w.force_weight * force) / n
-            reward = -float(run.clipped_sum[0]) / n - effort - deviation
-        reported = step.info(n, run.residual)
-        out = dict(run.info)
-        out.update(
-            base_command=self._base.copy(),
-            residual=reported.pop("residual"),
-            command=np.clip(self._base + run.residual, -self.max_force, self.max_force),
-            cost=cost + effort,
-            cost_tracking=float(run.track_sum[0]) / n, cost_force=float(run.force_sum[0]) / n,
-            peak_contact_force=run.peak_force,
-            reward_tracking=reward + effort + deviation, reward_effort=-effort,
-            reward_deviation=-deviation, failure=self._failure,
-        )
-        out.update(reported)
+        out = agent_step_info(run.info, self._base, step.info(n, run.residual), run.residual,
+                              self.max_force, cost, effort, reward, deviation,
+                              run.track_sum[0], run.force_sum[0], n, run.peak_force,
+                              self._failure)
+        truncated = run.truncated and not run.terminated
         return self._agent_observation(), float(reward), bool(run.terminated), bool(truncated), out
 
     def _run_physics_steps(self, step: AgentStep) -> _PhysicsRun:

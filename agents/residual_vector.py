@@ -54,7 +54,14 @@ from affenv.parts.record import (
     StepBatch,
     step_info,
 )
-from agents.residual_env import COST_COLUMNS, ArmResidualEnv, PhysicsTrace, push_history
+from agents.residual_env import (
+    COST_COLUMNS,
+    ArmResidualEnv,
+    PhysicsTrace,
+    agent_step_costs,
+    agent_step_info,
+    push_history,
+)
 from baselines import CONTROLLERS
 
 #: the true contact force's columns in a values row (the peak force)
@@ -433,43 +440,24 @@ class ArmResidualVectorEnv(VectorEnv):
     def _score(self, actions: np.ndarray, stepping: np.ndarray, run: _Run, step: Any
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any] | None]]:
         """Each stepped row's reward, flags and ``info`` (the single env's ``step``)."""
-        first, rows, w = self.envs[0], self._rows, self.envs[0].settings
+        first, rows = self.envs[0], self._rows
         n_rows = np.maximum(run.n, 1)[:, None]
         rows.agent_steps[stepping] += 1
         effective = step.effort(n_rows)
-        change = effective - rows.prev_effective
+        cost, reward, effort, deviation = agent_step_costs(
+            first.settings, first.actions.pulls_to_centre, first.episode_steps,
+            rows.agent_steps, n_rows[:, 0], run.track, run.force, run.clipped, run.terminated,
+            effective, rows.prev_effective, actions)
         rows.prev_effective[stepping] = effective[stepping]
         rows.prev_action[stepping] = actions[stepping]
-        # one 1-D dot product per row, as the single env takes it (a batched reduction may
-        # sum in another order)
-        effort = np.array([w.residual_weight * float(e @ e) + w.change_weight * float(c @ c)
-                           for e, c in zip(effective, change, strict=True)])
-        deviation = (np.array([w.deviation_weight * float(a @ a) for a in actions])
-                     if first.actions.pulls_to_centre else np.zeros(self.num_envs))
-        left = np.maximum(first.episode_steps - rows.agent_steps, 0)
-        failed_cost = w.failure_cost * (left + 1)
-        failed_reward = -w.cost_clip * (left + 1) - effort - deviation
-        cost = np.where(run.terminated, failed_cost,
-                        (run.track + w.force_weight * run.force) / n_rows[:, 0])
-        reward = np.where(run.terminated, failed_reward,
-                          -run.clipped / n_rows[:, 0] - effort - deviation)
         truncated = run.truncated & ~run.terminated
         reported = step.info(n_rows, run.residual)
         infos: list[dict[str, Any] | None] = [None] * self.num_envs
         for i in np.flatnonzero(stepping).tolist():
-            out = dict(run.info[i])
-            out.update(
-                base_command=rows.base[i].copy(), residual=reported["residual"][i],
-                command=np.clip(rows.base[i] + run.residual[i], -first.max_force,
-                                first.max_force),
-                cost=float(cost[i] + effort[i]), cost_tracking=float(run.track[i] / n_rows[i, 0]),
-                cost_force=float(run.force[i] / n_rows[i, 0]),
-                peak_contact_force=float(run.peak[i]),
-                reward_tracking=float(reward[i] + effort[i] + deviation[i]),
-                reward_effort=float(-effort[i]), reward_deviation=float(-deviation[i]),
-                failure=rows.failure[i])
-            out.update({key: value[i] for key, value in reported.items() if key != "residual"})
-            infos[i] = out
+            infos[i] = agent_step_info(
+                run.info[i], rows.base[i], {key: value[i] for key, value in reported.items()},
+                run.residual[i], first.max_force, cost[i], effort[i], reward[i], deviation[i],
+                run.track[i], run.force[i], n_rows[i, 0], run.peak[i], rows.failure[i])
         return (np.where(stepping, reward, 0.0), run.terminated & stepping,
                 truncated & stepping, infos)
 
