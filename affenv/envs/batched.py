@@ -85,7 +85,7 @@ from affenv.parts.trajectories import (
     figure_eight_state,
 )
 from affenv.sim import model, world
-from affenv.sim.batch_world import BatchArmWorld
+from affenv.sim.batch_world import BODY_ANGLE, BODY_W, BODY_X, BODY_Y, BatchArmWorld
 from affenv.sim.model import kinematics_scalar
 from affenv.sim.world import (
     MAX_JOINT_SPEED,
@@ -247,10 +247,10 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         if not active[i]:
             continue
         s, c = state[i], config[i]
-        q1 = bodies[i, 0, 0]
-        q2 = bodies[i, 1, 0] - q1
-        dq1 = bodies[i, 0, 5]
-        dq2 = bodies[i, 1, 5] - dq1
+        q1 = bodies[i, 0, BODY_ANGLE]
+        q2 = bodies[i, 1, BODY_ANGLE] - q1
+        dq1 = bodies[i, 0, BODY_W]
+        dq2 = bodies[i, 1, BODY_W] - dq1
         s.steps += 1
         e0, e1, s.in_contact = _exerted_force(contact_force[i, 0], contact_force[i, 1],
                                               external[i, 0], external[i, 1], c.pushed,
@@ -262,9 +262,9 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         s.x[0], s.x[1], s.xdot[0], s.xdot[1] = x, y, vx, vy
         s.jac[0], s.jac[1], s.jac[2], s.jac[3] = j11, j12, j21, j22
         t = s.steps * c.dt
-        if c.trajectory == 0:
+        if c.trajectory == _CIRCLE:
             xd, yd, vxd, vyd, axd, ayd = _circle(c.center[0], c.center[1], c.radius, c.rate, t)
-        elif c.trajectory == 1:
+        elif c.trajectory == _FIGURE_EIGHT:
             xd, yd, vxd, vyd, axd, ayd = _figure_eight(c.center[0], c.center[1],
                                                       c.amplitude[0], c.amplitude[1],
                                                       c.rate, t)
@@ -331,10 +331,10 @@ def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
         return code
     if pivots:
         # ArmWorld.pivot_gap: link 1's origin, and link 1's (l1, 0) minus link 2's origin
-        bx, by = bodies[i, 0, 1], bodies[i, 0, 2]
-        angle = bodies[i, 0, 0]
-        ex = (math.cos(angle) * l1 + bx) - bodies[i, 1, 1]
-        ey = (math.sin(angle) * l1 + by) - bodies[i, 1, 2]
+        bx, by = bodies[i, 0, BODY_X], bodies[i, 0, BODY_Y]
+        angle = bodies[i, 0, BODY_ANGLE]
+        ex = (math.cos(angle) * l1 + bx) - bodies[i, 1, BODY_X]
+        ey = (math.sin(angle) * l1 + by) - bodies[i, 1, BODY_Y]
         gap = _pivot_gap_of(bx, by, ex, ey)
         s.gap = gap
         if not gap < MAX_PIVOT_GAP:

@@ -40,9 +40,10 @@ from affenv.util.compiled import drop_stale_machine_code
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
                  | pb.BodyFields.ANGULAR_VELOCITY)
 _INPUT_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
-# Float layout of a state record (get_body_layout's packing order): angle, position x, y,
-# velocity x, y (of the centre of gravity), angular velocity.
-_ANGLE, _PX, _PY, _VX, _VY, _W = range(6)
+#: The columns of a body's state record (:attr:`BatchArmWorld.bodies`; get_body_layout's
+#: packing order): angle (rad), the origin's position x, y (m), the centre of gravity's
+#: velocity x, y (m/s), angular velocity (rad/s).
+BODY_ANGLE, BODY_X, BODY_Y, BODY_VX, BODY_VY, BODY_W = range(6)
 _STATE_STRIDE = 6
 # Float layout of an input record: force x, y, torque.
 _INPUT_STRIDE = 3
@@ -197,19 +198,19 @@ class BatchArmWorld:
         read them (:meth:`ArmWorld.joint_state`)."""
         bodies = self._bodies
         out = np.empty((self.n, 4))
-        out[:, 0] = bodies[:, 0, _ANGLE]
-        np.subtract(bodies[:, 1, _ANGLE], bodies[:, 0, _ANGLE], out=out[:, 1])
-        out[:, 2] = bodies[:, 0, _W]
-        np.subtract(bodies[:, 1, _W], bodies[:, 0, _W], out=out[:, 3])
+        out[:, 0] = bodies[:, 0, BODY_ANGLE]
+        np.subtract(bodies[:, 1, BODY_ANGLE], bodies[:, 0, BODY_ANGLE], out=out[:, 1])
+        out[:, 2] = bodies[:, 0, BODY_W]
+        np.subtract(bodies[:, 1, BODY_W], bodies[:, 0, BODY_W], out=out[:, 3])
         return out
 
     def pivot_gap(self) -> np.ndarray:
         """``(N,)``: the largest opening of each arm's two pivots, in m."""
         link1, link2 = self._bodies[:, 0], self._bodies[:, 1]
-        p1 = link1[:, [_PX, _PY]]
-        cos1, sin1 = np.cos(link1[:, _ANGLE]), np.sin(link1[:, _ANGLE])
+        p1 = link1[:, [BODY_X, BODY_Y]]
+        cos1, sin1 = np.cos(link1[:, BODY_ANGLE]), np.sin(link1[:, BODY_ANGLE])
         elbow = p1 + self._l1[:, None] * np.stack([cos1, sin1], axis=1)
-        p2 = link2[:, [_PX, _PY]]
+        p2 = link2[:, [BODY_X, BODY_Y]]
         return np.maximum(np.hypot(p1[:, 0], p1[:, 1]),
                           np.hypot(*(elbow - p2).T))
 
@@ -255,8 +256,8 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
     for i in range(bodies.shape[0]):
         torque1, torque2 = torques[i, 0], torques[i, 1]
         if viscous[i, 0] != 0.0 or viscous[i, 1] != 0.0:
-            torque1, torque2 = viscous_torques(torque1, torque2, bodies[i, 0, 5],
-                                               bodies[i, 1, 5], viscous[i, 0], viscous[i, 1])
+            torque1, torque2 = viscous_torques(torque1, torque2, bodies[i, 0, BODY_W],
+                                               bodies[i, 1, BODY_W], viscous[i, 0], viscous[i, 1])
         fx, fy = external[i, 0], external[i, 1]
         penalty_x, penalty_y = wall_penalty(tip[i, 0], tip[i, 2], tip[i, 3], wall_x[i],
                                             stiffness[i], damping[i], friction[i])
@@ -273,7 +274,7 @@ def arm_inputs(bodies, torques, tip, external, viscous, wall_x, stiffness, dampi
         if fx != 0.0 or fy != 0.0:
             # cpBodyLocalToWorld of the tip (l2, 0) and of the centre of gravity (cog, 0),
             # from the body transform (cos and sin of the angle, the origin's position)
-            angle, tx, ty = bodies[i, 1, 0], bodies[i, 1, 1], bodies[i, 1, 2]
+            angle, tx, ty = bodies[i, 1, BODY_ANGLE], bodies[i, 1, BODY_X], bodies[i, 1, BODY_Y]
             c, s = math.cos(angle), math.sin(angle)
             rx = (c * tip_length[i] + tx) - (c * cog[i] + tx)
             ry = (s * tip_length[i] + ty) - (s * cog[i] + ty)
