@@ -4,6 +4,7 @@ docs/_build/html`` (warnings are errors; ``tests/test_docs.py`` runs the same bu
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -41,6 +42,9 @@ myst_heading_anchors = 4  # links to a section (page.md#a-heading) are checked
 suppress_warnings = ["myst.header", "ref.python"]
 
 autosummary_generate = True
+# autosummary writes a stub per module and never deletes one: the stubs of a moved or removed
+# module would fail the build, so they are made anew at every build (the folder is ignored)
+shutil.rmtree(Path(__file__).parent / "api" / "generated", ignore_errors=True)
 autosummary_imported_members = False
 # members defined in each module (a re-export, as affenv.ArmParameters, is documented once,
 # where it is defined)
