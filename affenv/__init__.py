@@ -15,6 +15,9 @@ from gymnasium.envs.registration import register, registry
 from affenv.parts.impedance import TargetImpedance
 from affenv.parts.observation import OBSERVATION_FIELDS, Observation, unpack_observation
 from affenv.sim.model import ArmParameters
+from affenv.util import moved
+
+moved.install()  # the modules' 0.2 names, for code and snapshots of 0.2 (until 1.0)
 
 #: the package version (CHANGELOG.md says what bumps it; pyproject.toml reads it from here)
 __version__ = "0.2.0"

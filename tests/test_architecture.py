@@ -250,3 +250,23 @@ def test_the_check_sees_an_upward_folder_import(tmp_path: Path) -> None:
     with pytest.raises(AssertionError, match="affenv.stray is in no folder"):
         _upward_affenv_imports(_import_graph(tmp_path))
 
+
+def test_the_0_2_module_names_import_as_the_moved_modules_with_a_warning() -> None:
+    """Code and snapshots of affenv 0.2 name the flat modules (``affenv.world``): each old
+    name is the very module of its new one, with a ``DeprecationWarning`` naming it; every
+    new name exists, and no module of the tree is still at its old place."""
+    import importlib
+    import sys
+
+    from affenv.util.moved import MOVED
+
+    assert len(MOVED) == 22
+    for old, new in MOVED.items():
+        assert not (ROOT / (old.replace(".", "/") + ".py")).exists(), old
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match=f"{old} moved to {new}"):
+            module = importlib.import_module(old)
+        assert module is importlib.import_module(new)
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("affenv.no_such_module")
+

@@ -336,11 +336,13 @@ def test_a_snapshot_of_another_layout_is_refused_at_load():
     from affenv.envs.arm_env import SNAPSHOT_LAYOUT
 
     old = (Path(__file__).parent / "data" / "snapshot_layout1_armwall.pkl").read_bytes()
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # refused, not warned about
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         with pytest.raises(pickle.UnpicklingError,
                            match=f"layout 1 .* reads layout {SNAPSHOT_LAYOUT} only"):
             pickle.loads(old)
+    # refused, not warned about; its classes' 0.2 module names resolve (affenv.util.moved)
+    assert [w.category for w in caught if w.category is not DeprecationWarning] == []
     env = gym.make("affenv/ArmWall-v0").unwrapped
     env.reset(seed=3)
     state = env.__getstate__()

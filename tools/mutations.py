@@ -100,7 +100,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the Euler step of the updating laws taken backwards (the compiled fused path)"),
     Mutation(
         "residual_change_penalty_on_action", "agents/residual_env.py",
-        "change = effective - self._prev_effective", "change = effective",
+        "zip(effective, effective - prev_effective, strict=True)",
+        "zip(effective, effective, strict=True)",
         "the residual change penalty computed on a instead of a - a_prev"),
     Mutation(
         "residual_force_cost_over_scale_once", "affenv/parts/cost.py",
