@@ -589,11 +589,6 @@ class ArmResidualEnv(gym.Env):
         return obs.astype(np.float32)
 
     @property
-    def history_shape(self) -> tuple[int, int]:
-        """The history's shape: ``(observe_history, len(HISTORY_NAMES))``."""
-        return self._history.shape
-
-    @property
     def history(self) -> np.ndarray:
         """A copy of the history the next observation holds (raw units: N and m/s)."""
         return self._history.copy()

@@ -178,7 +178,7 @@ class ArmResidualVectorEnv(VectorEnv):
         self.render_mode = None
         self.spec = None
         self._rows = _Rows(n, first.actions.size, first.actions.effort_size,
-                           first.state_keys, first.history_shape)
+                           first.state_keys, first.history.shape)
         target = first.inner.target_impedance
         self._impedance = target.stacked
         # the recording: each row's reset sample, and one entry per physics step for all rows
@@ -312,9 +312,10 @@ class ArmResidualVectorEnv(VectorEnv):
         dt, bound, w = first.inner.dt_physics, first.max_force, first.settings
         run = _Run(self.num_envs)
         running = stepping.copy()
-        history = rows.history[stepping]
-        push_history(history, rows.inner_obs[stepping])
-        rows.history[stepping] = history
+        if first.observe_history:  # a boolean gather and scatter: only if there is a history
+            history = rows.history[stepping]
+            push_history(history, rows.inner_obs[stepping])
+            rows.history[stepping] = history
         last = first.n_inner - 1
         for k in range(first.n_inner):
             residual = step.correction(rows.inner_obs, running)
