@@ -56,13 +56,11 @@ from affenv.parts.scenarios import (
     make_distribution,
 )
 from affenv.parts.sensors import Sensors
-from affenv.parts.task import ImpedanceTask, reaches_duration, reward_terms
+from affenv.parts.task import ImpedanceTask, reward_terms, step_outcome
 from affenv.parts.trajectories import Trajectory
 from affenv.sim.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.sim.world import (
     MAX_JOINT_SPEED,
-    NONFINITE_OBSERVATION,
-    NONFINITE_REWARD,
     ArmWorld,
     WallParameters,
     exerted_force,
@@ -718,29 +716,23 @@ class ArmContactEnv(gym.Env):
     def _score(self, state: StepState) -> tuple[tuple[float, ...] | None, float, bool, bool]:
         """The values, reward, termination and truncation after a step."""
         values: tuple[float, ...] | None = state.values()
-        terminated = state.failure is not None
-        # A sum of floats is finite only if every term is (or it overflowed: also bad).
-        if not terminated and not math.isfinite(sum(values)):
-            state.failure = failure_reason(NONFINITE_OBSERVATION)
-            terminated = True
-        if terminated:
-            values = None  # diverged or not finite: the caller reports the last observation
-        else:
-            state.last_values = values
+        failed = state.failure is not None
         task = self._task
         x, x_r, tau = state.x, state.reference[0], state.tau
         tracking, effort = reward_terms(x[0], x[1], x_r[0], x_r[1], tau[0], tau[1],
                                         task.tracking_weight, task.effort_weight)
-        reward = tracking + effort
-        if not terminated and not math.isfinite(reward):
-            state.failure = failure_reason(NONFINITE_REWARD)
-            terminated = True
-        if terminated:
-            reward = task.failure_reward
-        state.reward_terms = (tracking if math.isfinite(tracking) else task.failure_reward,
-                              effort if math.isfinite(effort) else 0.0)
-        t = state.steps * self.dt_physics
-        truncated = (not terminated) and reaches_duration(t, task.duration, self.dt_physics)
+        # A sum of floats is finite only if every term is (or it overflowed: also bad).
+        values_finite = not failed and math.isfinite(sum(values))
+        new_failure, reward, tracking, effort, terminated, truncated = step_outcome(
+            failed, values_finite, tracking, effort, task.tracking_weight,
+            state.steps * self.dt_physics, task.duration, self.dt_physics)
+        if new_failure:
+            state.failure = failure_reason(new_failure)
+        if not values_finite:
+            values = None  # diverged or not finite: the caller reports the last observation
+        else:
+            state.last_values = values
+        state.reward_terms = (tracking, effort)
         if self.render_mode is not None and state.steps % self._trace_every == 0:
             self._record_traces()
         return values, float(reward), terminated, truncated

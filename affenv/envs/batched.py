@@ -17,12 +17,14 @@ The result is bit for bit what the sub-environments would have returned stepped 
 scenarios), because the arithmetic is the single env's own: each part of the step is one
 plain function in the module of its concept, which the single env calls and these kernels
 compile (numba, no fast-math, no fused multiply-add, the C library's ``cos``, ``sin`` and
-``tanh`` as CPython): the actuators' :func:`~affenv.parts.actuators.clip_symmetric`,
+``tanh`` as CPython): the actuators' :func:`~affenv.parts.actuators.held_command`,
+:func:`~affenv.parts.actuators.clip_symmetric`,
 :func:`~affenv.parts.actuators.joint_torque_command` and
 :func:`~affenv.parts.actuators.equivalent_force`, the sensors'
 :func:`~affenv.parts.sensors.sensor_sample`, the reference's
-:func:`~affenv.parts.impedance.offset_step`, the task's
-:func:`~affenv.parts.task.reward_terms` and :func:`~affenv.parts.task.reaches_duration`,
+:func:`~affenv.parts.impedance.offset_step` and :func:`~affenv.parts.impedance.reference_of`,
+the task's
+:func:`~affenv.parts.task.reward_terms` and :func:`~affenv.parts.task.step_outcome`,
 the world's :func:`~affenv.sim.world.exerted_force`, :func:`~affenv.sim.world.joint_failure`
 and :func:`~affenv.sim.world.pivot_gap_of`, and :func:`affenv.sim.model.kinematics_scalar`,
 :func:`affenv.parts.trajectories.circle_state` and
@@ -62,8 +64,13 @@ from affenv.envs.arm_human import ArmHumanEnv
 from affenv.envs.arm_wall import ArmWallEnv
 from affenv.envs.groups import SubEnvGroup
 from affenv.parts import actuators, impedance, record, sensors, task, trajectories
-from affenv.parts.actuators import clip_symmetric, equivalent_force, joint_torque_command
-from affenv.parts.impedance import offset_step
+from affenv.parts.actuators import (
+    clip_symmetric,
+    equivalent_force,
+    held_command,
+    joint_torque_command,
+)
+from affenv.parts.impedance import offset_step, reference_of
 from affenv.parts.record import (
     SCALAR_IN_CONTACT,
     SCALAR_REWARD_EFFORT,
@@ -76,7 +83,7 @@ from affenv.parts.record import (
     failed_step_values,
 )
 from affenv.parts.sensors import sensor_sample
-from affenv.parts.task import reaches_duration, reward_terms
+from affenv.parts.task import reaches_duration, reward_terms, step_outcome
 from affenv.parts.trajectories import (
     Circle,
     FigureEight,
@@ -90,8 +97,6 @@ from affenv.sim.model import kinematics_scalar
 from affenv.sim.world import (
     MAX_JOINT_SPEED,
     MAX_PIVOT_GAP,
-    NONFINITE_OBSERVATION,
-    NONFINITE_REWARD,
     PIVOT_OPENED,
     exerted_force,
     failure_reason,
@@ -145,14 +150,16 @@ drop_stale_machine_code(__name__, (actuators, impedance, model, record, sensors,
                                    trajectories, world))
 # the shared functions that other shared functions call, compiled where they are called
 register_jitable(clip_symmetric)
+register_jitable(reaches_duration)
 _kinematics = _jit(kinematics_scalar)
-_clip = _jit(clip_symmetric)
+_held_command = _jit(held_command)
 _joint_torque_command = _jit(joint_torque_command)
 _equivalent_force = _jit(equivalent_force)
 _sensor_sample = _jit(sensor_sample)
 _offset_step = _jit(offset_step)
+_reference_of = _jit(reference_of)
 _reward_terms = _jit(reward_terms)
-_reaches_duration = _jit(reaches_duration)
+_step_outcome = _jit(step_outcome)
 _joint_failure = _jit(joint_failure)
 _pivot_gap_of = _jit(pivot_gap_of)
 _exerted_force = _jit(exerted_force)
@@ -193,14 +200,8 @@ def hold(state, config, active, actions):
         if not active[i]:
             continue
         s, c = state[i], config[i]
-        a0, a1 = actions[i, 0], actions[i, 1]
-        if c.cartesian:
-            f0, f1 = _clip(a0, c.max_force), _clip(a1, c.max_force)
-            s.saturated = f0 != a0 or f1 != a1
-        else:
-            f0, f1 = a0, a1
-            s.saturated = False
-        s.held[0], s.held[1] = f0, f1
+        s.held[0], s.held[1], s.saturated = _held_command(actions[i, 0], actions[i, 1],
+                                                          c.cartesian, c.max_force)
 
 
 @_jit
@@ -318,9 +319,9 @@ def _follow(s, c):
         s.e[0], s.e[1], s.de[0], s.de[1], s.tau_e_measured[0], s.tau_e_measured[1],
         c.inverse_mass, c.damping, c.stiffness, c.dt)
     s.e[0], s.e[1], s.de[0], s.de[1], s.dde[0], s.dde[1] = e0, e1, de0, de1, dde0, dde1
-    s.x_r[0], s.x_r[1] = s.x_d[0] - e0, s.x_d[1] - e1
-    s.xdot_r[0], s.xdot_r[1] = s.xdot_d[0] - de0, s.xdot_d[1] - de1
-    s.xddot_r[0], s.xddot_r[1] = s.xddot_d[0] - dde0, s.xddot_d[1] - dde1
+    (s.x_r[0], s.x_r[1], s.xdot_r[0], s.xdot_r[1], s.xddot_r[0],
+     s.xddot_r[1]) = _reference_of(s.x_d[0], s.x_d[1], s.xdot_d[0], s.xdot_d[1], s.xddot_d[0],
+                                   s.xddot_d[1], e0, e1, de0, de1, dde0, dde1)
 
 
 @_jit
@@ -359,28 +360,22 @@ def score(state, config, active, values, previous, scalars, rewards):
         _cartesian_force(s, c)
         row = values[i]
         _pack(s, row)
-        terminated = s.failure != 0
-        if not terminated:
+        failed = s.failure != 0
+        values_finite = False
+        if not failed:
             total = 0.0
             for k in range(row.shape[0]):
                 total += row[k]
-            if not math.isfinite(total):
-                s.failure = NONFINITE_OBSERVATION
-                terminated = True
-        if terminated:
+            values_finite = math.isfinite(total)
+        if not values_finite:  # diverged or not finite: the last finite observation
             _failed_step_values(row, previous[i])
         tracking, effort = _reward_terms(s.x[0], s.x[1], s.x_r[0], s.x_r[1], s.tau[0],
                                          s.tau[1], c.tracking_weight, c.effort_weight)
-        reward = tracking + effort
-        if not terminated and not math.isfinite(reward):
-            s.failure = NONFINITE_REWARD
-            terminated = True
-        failure_reward = -c.tracking_weight
-        s.reward = failure_reward if terminated else reward
-        s.reward_tracking = tracking if math.isfinite(tracking) else failure_reward
-        s.reward_effort = effort if math.isfinite(effort) else 0.0
-        s.terminated = terminated
-        s.truncated = (not terminated) and _reaches_duration(s.steps * c.dt, c.duration, c.dt)
+        (new_failure, s.reward, s.reward_tracking, s.reward_effort, s.terminated,
+         s.truncated) = _step_outcome(failed, values_finite, tracking, effort,
+                                      c.tracking_weight, s.steps * c.dt, c.duration, c.dt)
+        if new_failure != 0:
+            s.failure = new_failure
         rewards[i] = s.reward
         scalars[i, SCALAR_T] = s.steps * c.dt
         scalars[i, SCALAR_IN_CONTACT] = s.in_contact

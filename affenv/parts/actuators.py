@@ -35,6 +35,17 @@ def clip_symmetric(value: float, bound: float) -> float:
     return value if -bound <= value <= bound else math.copysign(bound, value)
 
 
+def held_command(a0: float, a1: float, cartesian: bool, max_force: float
+                 ) -> tuple[float, float, bool]:
+    """``(u0, u1, saturated)``: the command held over one environment step, a force action
+    clipped to ``+-max_force`` (N) or a torque action (N m) as it is, and whether it was
+    clipped."""
+    if not cartesian:
+        return a0, a1, False
+    f0, f1 = clip_symmetric(a0, max_force), clip_symmetric(a1, max_force)
+    return f0, f1, f0 != a0 or f1 != a1
+
+
 def joint_torque_command(u0: float, u1: float, j11: float, j12: float, j21: float,
                          j22: float, cartesian: bool, limit: float
                          ) -> tuple[float, float, bool]:
@@ -113,14 +124,8 @@ class Actuators:
         return self._unclipped
 
     def hold(self, a0: float, a1: float) -> tuple[float, float]:
-        """The command held over one environment step: a force action clipped to
-        ``+-max_force`` (N), or the torque action (N m) as it is."""
-        if not self.cartesian:
-            self.saturated = False
-            return a0, a1
-        bound = self.max_force
-        f0, f1 = clip_symmetric(a0, bound), clip_symmetric(a1, bound)
-        self.saturated = f0 != a0 or f1 != a1
+        """The command held over one environment step (:func:`held_command`)."""
+        f0, f1, self.saturated = held_command(a0, a1, self.cartesian, self.max_force)
         return f0, f1
 
     def joint_torques(self, u0: float, u1: float,

@@ -13,10 +13,12 @@ Following panda-gym's ``Task`` (reset, goal, reward, episode end), in plain floa
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from affenv.parts.impedance import ImpedanceReference, TargetImpedance
 from affenv.parts.trajectories import Trajectory, make_trajectory
+from affenv.sim.world import NONFINITE_OBSERVATION, NONFINITE_REWARD
 
 Pair = tuple[float, float]
 State = tuple[Pair, Pair, Pair]
@@ -40,6 +42,39 @@ def reaches_duration(t: float, duration: float, dt: float) -> bool:
     """Whether ``t`` s (the time after a step) reaches ``duration`` s, within half a physics
     step ``dt``: the episode's truncation."""
     return t >= duration - 0.5 * dt
+
+
+def step_outcome(failed: bool, values_finite: bool, tracking: float, effort: float,
+                 tracking_weight: float, t: float, duration: float, dt: float
+                 ) -> tuple[int, float, float, float, bool, bool]:
+    """The end of an environment step, after its physics steps: ``(new failure, reward,
+    tracking term, effort term, terminated, truncated)``.
+
+    ``failed``: the plant diverged during the step; ``values_finite``: the step did not
+    fail and every entry of its values row is finite (else the step reports the last
+    finite observation, :func:`affenv.parts.record.failed_step_values`); ``tracking``,
+    ``effort``: :func:`reward_terms` of the step.
+    The new failure is :data:`~affenv.sim.world.NONFINITE_OBSERVATION` (values not finite)
+    or :data:`~affenv.sim.world.NONFINITE_REWARD` (the reward not finite) for a step that
+    had not failed, else 0. A failed step's reward is the finite penalty
+    ``-tracking_weight`` (1 m^2 of tracking error); a non-finite term is reported as that
+    penalty (tracking) or 0 (effort). ``t`` (s) after the step reaching ``duration`` within
+    half a physics step ``dt`` truncates. The single env calls it as it is; the batched
+    vector env compiles it."""
+    new_failure = 0
+    if not failed and not values_finite:
+        new_failure = NONFINITE_OBSERVATION
+    reward = tracking + effort
+    if not failed and new_failure == 0 and not math.isfinite(reward):
+        new_failure = NONFINITE_REWARD
+    terminated = failed or new_failure != 0
+    failure_reward = -tracking_weight
+    if terminated:
+        reward = failure_reward
+    tracking = tracking if math.isfinite(tracking) else failure_reward
+    effort = effort if math.isfinite(effort) else 0.0
+    truncated = (not terminated) and reaches_duration(t, duration, dt)
+    return new_failure, reward, tracking, effort, terminated, truncated
 
 
 class ImpedanceTask:
