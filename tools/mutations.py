@@ -68,7 +68,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "force = [-k1 * (a.x - a.x_r)",
         "PD without its damping term"),
     Mutation(
-        "reward_without_effort", "affenv/envs/arm_env.py",
+        "reward_without_effort", "affenv/parts/task.py",
         "reward = tracking + effort", "reward = tracking",
         "the base env's reward without its effort term"),
     Mutation(
