@@ -55,7 +55,7 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import literal_unroll, njit
 from numba.extending import register_jitable
 
 from affenv.envs.arm_env import PIVOT_CHECK_EVERY, ArmContactEnv
@@ -78,6 +78,7 @@ from affenv.parts.record import (
     SCALAR_SATURATED,
     SCALAR_T,
     STEP_SCALARS,
+    VALUE_KEYS,
     ArmEpisode,
     StepBatch,
     failed_step_values,
@@ -107,15 +108,16 @@ from affenv.util.compiled import drop_stale_machine_code
 
 _FLOAT, _BOOL, _INT = np.float64, np.bool_, np.int64
 #: One arm's state after a step: the plant's true joint and end-effector state (``q``,
-#: ``dq``, ``x``, ``xdot``, the Jacobian ``jac`` of ``q`` with the nominal link lengths), what
+#: ``qdot``, ``x``, ``xdot``, the Jacobian ``jac`` of ``q`` with the nominal link lengths), what
 #: the sensors report (``obs_*``, ``tau_e_measured``), the true force ``tau_e`` the
 #: end-effector exerts, the desired state, the impedance reference's offset (``e``, ``de``,
 #: ``dde``) and reference, the actuators' held command, applied torque and its Cartesian
 #: equivalent, the step's flags, the physics step count, the failure code (0: none;
 #: :data:`affenv.sim.world.FAILURE_REASONS`) and the reward terms.
 STATE = np.dtype([
-    ("q", _FLOAT, 2), ("dq", _FLOAT, 2), ("x", _FLOAT, 2), ("xdot", _FLOAT, 2), ("jac", _FLOAT, 4),
-    ("obs_q", _FLOAT, 2), ("obs_dq", _FLOAT, 2), ("obs_x", _FLOAT, 2), ("obs_xdot", _FLOAT, 2),
+    ("q", _FLOAT, 2), ("qdot", _FLOAT, 2), ("x", _FLOAT, 2), ("xdot", _FLOAT, 2),
+    ("jac", _FLOAT, 4),
+    ("obs_q", _FLOAT, 2), ("obs_qdot", _FLOAT, 2), ("obs_x", _FLOAT, 2), ("obs_xdot", _FLOAT, 2),
     ("tau_e", _FLOAT, 2), ("tau_e_measured", _FLOAT, 2),
     ("x_d", _FLOAT, 2), ("xdot_d", _FLOAT, 2), ("xddot_d", _FLOAT, 2),
     ("e", _FLOAT, 2), ("de", _FLOAT, 2), ("dde", _FLOAT, 2),
@@ -259,7 +261,7 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         s.tau_e[0], s.tau_e[1] = e0, e1
         l1, l2 = c.link_lengths[0], c.link_lengths[1]
         x, y, vx, vy, j11, j12, j21, j22 = _kinematics(q1, q2, dq1, dq2, l1, l2)
-        s.q[0], s.q[1], s.dq[0], s.dq[1] = q1, q2, dq1, dq2
+        s.q[0], s.q[1], s.qdot[0], s.qdot[1] = q1, q2, dq1, dq2
         s.x[0], s.x[1], s.xdot[0], s.xdot[1] = x, y, vx, vy
         s.jac[0], s.jac[1], s.jac[2], s.jac[3] = j11, j12, j21, j22
         t = s.steps * c.dt
@@ -276,7 +278,7 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
         if c.perturbed:
             _measure(s, c, i, noise, samples)
         else:
-            s.obs_q[0], s.obs_q[1], s.obs_dq[0], s.obs_dq[1] = q1, q2, dq1, dq2
+            s.obs_q[0], s.obs_q[1], s.obs_qdot[0], s.obs_qdot[1] = q1, q2, dq1, dq2
             s.obs_x[0], s.obs_x[1], s.obs_xdot[0], s.obs_xdot[1] = x, y, vx, vy
             s.tau_e_measured[0], s.tau_e_measured[1] = e0, e1
         _follow(s, c)
@@ -298,7 +300,7 @@ def _measure(s, c, i, noise, samples):
     count = s.samples
     slot = samples[i, count % size]
     (slot[0], slot[1], slot[2], slot[3], slot[4], slot[5]) = _sensor_sample(
-        s.q[0], s.q[1], s.dq[0], s.dq[1], s.tau_e[0], s.tau_e[1], c.position_noise,
+        s.q[0], s.q[1], s.qdot[0], s.qdot[1], s.tau_e[0], s.tau_e[1], c.position_noise,
         c.velocity_noise, c.force_noise, c.force_bias[0], c.force_bias[1], n)
     count += 1
     s.samples = count
@@ -307,7 +309,7 @@ def _measure(s, c, i, noise, samples):
     q1, q2, dq1, dq2 = observed[0], observed[1], observed[2], observed[3]
     ox, oy, vx, vy, _, _, _, _ = _kinematics(q1, q2, dq1, dq2, c.link_lengths[0],
                                              c.link_lengths[1])
-    s.obs_q[0], s.obs_q[1], s.obs_dq[0], s.obs_dq[1] = q1, q2, dq1, dq2
+    s.obs_q[0], s.obs_q[1], s.obs_qdot[0], s.obs_qdot[1] = q1, q2, dq1, dq2
     s.obs_x[0], s.obs_x[1], s.obs_xdot[0], s.obs_xdot[1] = ox, oy, vx, vy
     s.tau_e_measured[0], s.tau_e_measured[1] = observed[4], observed[5]
 
@@ -398,16 +400,14 @@ def _cartesian_force(s, c):
 
 @_jit
 def _pack(s, row):
-    """:meth:`ArmContactEnv.state_values`' layout (:data:`affenv.parts.record.VALUE_KEYS`)."""
-    fields = (s.obs_x, s.obs_xdot, s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d,
-              s.tau_e_measured, s.obs_q, s.obs_dq,
-              s.x_r, s.xdot_r, s.xddot_r, s.x_d, s.xdot_d, s.xddot_d, s.tau_e_measured,
-              s.tau, s.torque, s.x, s.xdot, s.tau_e, s.q, s.dq)
+    """The values row of :data:`affenv.parts.record.VALUE_KEYS`, each key a field of
+    :data:`STATE` (the layout's one definition; the single env's
+    :meth:`~affenv.parts.record.StepState.values` writes it out by hand, for speed)."""
     k = 0
-    for pair in fields:
+    for key in literal_unroll(VALUE_KEYS):
+        pair = s[key]
         row[k], row[k + 1] = pair[0], pair[1]
         k += 2
-
 
 
 # ---------------------------------------------------------------------------------------
@@ -495,8 +495,8 @@ class BatchedGroup(SubEnvGroup):
         x_r, xdot_r, xddot_r = arm.reference
         state = self.state
         for name, value in (
-                ("q", arm.q), ("dq", arm.dq), ("x", arm.x), ("xdot", arm.xdot),
-                ("jac", arm.jacobian), ("obs_q", arm.obs_q), ("obs_dq", arm.obs_dq),
+                ("q", arm.q), ("qdot", arm.dq), ("x", arm.x), ("xdot", arm.xdot),
+                ("jac", arm.jacobian), ("obs_q", arm.obs_q), ("obs_qdot", arm.obs_dq),
                 ("obs_x", arm.obs_x), ("obs_xdot", arm.obs_xdot), ("tau_e", arm.tau_e),
                 ("tau_e_measured", arm.tau_e_measured), ("x_d", x_d), ("xdot_d", xdot_d),
                 ("xddot_d", xddot_d), ("e", e), ("de", de), ("dde", dde), ("x_r", x_r),
