@@ -74,8 +74,8 @@ def test_arms_in_one_space_step_bit_identically_to_one_world_each():
         assert batch.in_contact.tolist() == [w.in_contact for w in singles], k
         touched |= batch.in_contact
     assert touched[[0, 1, 2, 4]].all()  # every wall was pushed on
-    np.testing.assert_allclose(batch.pivot_gap(), [w.pivot_gap() for w in singles],
-                               rtol=0, atol=1e-12)
+    # one function (affenv.sim.world.links_pivot_gap) for both worlds: equal, not close
+    assert batch.pivot_gap().tolist() == [w.pivot_gap() for w in singles]
 
 
 def test_a_rigid_wall_or_a_mismatched_gravity_is_refused():

@@ -26,7 +26,7 @@ compile (numba, no fast-math, no fused multiply-add, the C library's ``cos``, ``
 the task's
 :func:`~affenv.parts.task.reward_terms` and :func:`~affenv.parts.task.step_outcome`,
 the world's :func:`~affenv.sim.world.exerted_force`, :func:`~affenv.sim.world.joint_failure`
-and :func:`~affenv.sim.world.pivot_gap_of`, and :func:`affenv.sim.model.kinematics_scalar`,
+and :func:`~affenv.sim.world.links_pivot_gap`, and :func:`affenv.sim.model.kinematics_scalar`,
 :func:`affenv.parts.trajectories.circle_state` and
 :func:`~affenv.parts.trajectories.figure_eight_state`. The kernels hold only the loop over
 arms and the per-arm record's plumbing (its delay rings, where the single env keeps deques).
@@ -102,6 +102,7 @@ from affenv.sim.world import (
     exerted_force,
     failure_reason,
     joint_failure,
+    links_pivot_gap,
     pivot_gap_of,
 )
 from affenv.util.compiled import drop_stale_machine_code
@@ -153,6 +154,7 @@ drop_stale_machine_code(__name__, (actuators, impedance, model, record, sensors,
 # the shared functions that other shared functions call, compiled where they are called
 register_jitable(clip_symmetric)
 register_jitable(reaches_duration)
+register_jitable(pivot_gap_of)
 _kinematics = _jit(kinematics_scalar)
 _held_command = _jit(held_command)
 _joint_torque_command = _jit(joint_torque_command)
@@ -163,7 +165,7 @@ _reference_of = _jit(reference_of)
 _reward_terms = _jit(reward_terms)
 _step_outcome = _jit(step_outcome)
 _joint_failure = _jit(joint_failure)
-_pivot_gap_of = _jit(pivot_gap_of)
+_links_pivot_gap = _jit(links_pivot_gap)
 _exerted_force = _jit(exerted_force)
 _circle = _jit(circle_state)
 _figure_eight = _jit(figure_eight_state)
@@ -333,12 +335,9 @@ def _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, l1):
     if code != 0:
         return code
     if pivots:
-        # ArmWorld.pivot_gap: link 1's origin, and link 1's (l1, 0) minus link 2's origin
-        bx, by = bodies[i, 0, BODY_X], bodies[i, 0, BODY_Y]
-        angle = bodies[i, 0, BODY_ANGLE]
-        ex = (math.cos(angle) * l1 + bx) - bodies[i, 1, BODY_X]
-        ey = (math.sin(angle) * l1 + by) - bodies[i, 1, BODY_Y]
-        gap = _pivot_gap_of(bx, by, ex, ey)
+        gap = _links_pivot_gap(bodies[i, 0, BODY_X], bodies[i, 0, BODY_Y],
+                               bodies[i, 0, BODY_ANGLE], l1, bodies[i, 1, BODY_X],
+                               bodies[i, 1, BODY_Y])
         s.gap = gap
         if not gap < MAX_PIVOT_GAP:
             return PIVOT_OPENED

@@ -34,7 +34,13 @@ from numba.extending import register_jitable
 
 from affenv.sim import world
 from affenv.sim.model import ArmParameters
-from affenv.sim.world import ArmBodies, WallParameters, viscous_torques, wall_penalty
+from affenv.sim.world import (
+    ArmBodies,
+    WallParameters,
+    links_pivot_gap,
+    viscous_torques,
+    wall_penalty,
+)
 from affenv.util.compiled import drop_stale_machine_code
 
 _STATE_FIELDS = (pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY
@@ -206,13 +212,10 @@ class BatchArmWorld:
 
     def pivot_gap(self) -> np.ndarray:
         """``(N,)``: the largest opening of each arm's two pivots, in m."""
-        link1, link2 = self._bodies[:, 0], self._bodies[:, 1]
-        p1 = link1[:, [BODY_X, BODY_Y]]
-        cos1, sin1 = np.cos(link1[:, BODY_ANGLE]), np.sin(link1[:, BODY_ANGLE])
-        elbow = p1 + self._l1[:, None] * np.stack([cos1, sin1], axis=1)
-        p2 = link2[:, [BODY_X, BODY_Y]]
-        return np.maximum(np.hypot(p1[:, 0], p1[:, 1]),
-                          np.hypot(*(elbow - p2).T))
+        return np.array([links_pivot_gap(link1[BODY_X], link1[BODY_Y], link1[BODY_ANGLE], l1,
+                                         link2[BODY_X], link2[BODY_Y])
+                         for (link1, link2), l1 in zip(self._bodies.tolist(),
+                                                       self._l1.tolist(), strict=True)])
 
     # ------------------------------------------------------------------ stepping
     def step(self, torques: np.ndarray, tip: np.ndarray,

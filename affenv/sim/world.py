@@ -86,6 +86,17 @@ def pivot_gap_of(base_x: float, base_y: float, elbow_x: float, elbow_y: float) -
                math.sqrt(elbow_x * elbow_x + elbow_y * elbow_y))
 
 
+def links_pivot_gap(base_x: float, base_y: float, angle1: float, link1_length: float,
+                    link2_x: float, link2_y: float) -> float:
+    """:func:`pivot_gap_of` from the links' poses: link 1's origin ``(base_x, base_y)`` (m)
+    and angle (rad), its length (m), and link 2's origin (m); the elbow's opening is link
+    1's tip ``(link1_length, 0)`` (in its frame) off link 2's origin. The single world, the
+    batched world and the batched vector env's kernel compute it here."""
+    elbow_x = (math.cos(angle1) * link1_length + base_x) - link2_x
+    elbow_y = (math.sin(angle1) * link1_length + base_y) - link2_y
+    return pivot_gap_of(base_x, base_y, elbow_x, elbow_y)
+
+
 def exerted_force(contact_x: float, contact_y: float, external_x: float, external_y: float,
                   pushed: bool, wall_contact: bool) -> tuple[float, float, bool]:
     """``(tau_e_x, tau_e_y, in_contact)``: the force (N) the end-effector exerts on its
@@ -307,10 +318,10 @@ class ArmWorld:
 
     def pivot_gap(self) -> float:
         """Largest opening of the two pivots, in m (0 for an ideal chain)."""
-        l1 = self.params.link_lengths[0]
         base_x, base_y = self.link1.position
-        elbow_x, elbow_y = self.link1.local_to_world((l1, 0.0)) - self.link2.position
-        return pivot_gap_of(base_x, base_y, elbow_x, elbow_y)
+        link2_x, link2_y = self.link2.position
+        return links_pivot_gap(base_x, base_y, self.link1.angle, self.params.link_lengths[0],
+                               link2_x, link2_y)
 
     # ------------------------------------------------------------------ stepping
     def step(self, torque1: float, torque2: float,
