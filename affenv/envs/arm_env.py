@@ -60,11 +60,11 @@ from affenv.parts.task import ImpedanceTask, reward_terms, step_outcome
 from affenv.parts.trajectories import Trajectory
 from affenv.sim.model import ArmParameters, inverse_kinematics, kinematics_scalar
 from affenv.sim.world import (
-    MAX_JOINT_SPEED,
     ArmWorld,
     WallParameters,
     exerted_force,
     failure_reason,
+    rates_within_limit,
 )
 from affenv.util.validation import check_choice, check_number
 
@@ -707,8 +707,7 @@ class ArmContactEnv(gym.Env):
         checked for finiteness in :meth:`_score` and the pivots every few steps."""
         dq1, dq2 = state.dq
         pivots = state.steps % PIVOT_CHECK_EVERY == 0
-        if (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
-                and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED and not pivots):
+        if rates_within_limit(dq1, dq2) and not pivots:
             return False
         state.failure = self._world.diverged(*state.q, dq1, dq2, check_pivots=pivots)
         return state.failure is not None

@@ -96,7 +96,6 @@ from affenv.sim import model, world
 from affenv.sim.batch_world import BODY_ANGLE, BODY_W, BODY_X, BODY_Y, BatchArmWorld
 from affenv.sim.model import kinematics_scalar
 from affenv.sim.world import (
-    MAX_JOINT_SPEED,
     MAX_PIVOT_GAP,
     PIVOT_OPENED,
     exerted_force,
@@ -104,6 +103,7 @@ from affenv.sim.world import (
     joint_failure,
     links_pivot_gap,
     pivot_gap_of,
+    rates_within_limit,
 )
 from affenv.util.compiled import drop_stale_machine_code
 
@@ -165,6 +165,7 @@ _reference_of = _jit(reference_of)
 _reward_terms = _jit(reward_terms)
 _step_outcome = _jit(step_outcome)
 _joint_failure = _jit(joint_failure)
+_rates_within_limit = _jit(rates_within_limit)
 _links_pivot_gap = _jit(links_pivot_gap)
 _exerted_force = _jit(exerted_force)
 _circle = _jit(circle_state)
@@ -285,8 +286,7 @@ def sense(state, config, active, bodies, contact_force, world_contact, external,
             s.tau_e_measured[0], s.tau_e_measured[1] = e0, e1
         _follow(s, c)
         pivots = s.steps % c.pivot_every == 0
-        if (not (-MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED
-                 and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED) or pivots):
+        if not _rates_within_limit(dq1, dq2) or pivots:
             s.failure = _diverged(s, bodies, i, q1, q2, dq1, dq2, pivots, plant_l1[i])
             if s.failure != 0:
                 failed += 1

@@ -66,6 +66,12 @@ FAILURE_REASONS = {
 }
 
 
+def rates_within_limit(dq1: float, dq2: float) -> bool:
+    """Whether both joint rates (rad/s) are within ``+-MAX_JOINT_SPEED`` (False for NaN):
+    the test every physics step runs, before the full :func:`joint_failure`."""
+    return -MAX_JOINT_SPEED <= dq1 <= MAX_JOINT_SPEED and -MAX_JOINT_SPEED <= dq2 <= MAX_JOINT_SPEED
+
+
 def joint_failure(q1: float, q2: float, dq1: float, dq2: float) -> int:
     """The failure code of a joint state (rad, rad/s), 0 if it is sound: not finite, or a
     joint faster than :data:`MAX_JOINT_SPEED`. The single env calls it as it is; the batched
