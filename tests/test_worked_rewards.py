@@ -133,3 +133,32 @@ def test_residual_cost_terms_by_hand_through_contact():
         force_costs.append(force / n_inner)
         a_prev = a
     assert max(force_costs) > 0.01  # contact steps with a sizeable impedance residual
+
+
+def test_step_outcome_by_hand():
+    """The step's end, the one function of both paths: the reward and its reported terms,
+    and which failure a step that had not failed gets."""
+    from affenv.parts.task import step_outcome
+    from affenv.sim.world import NONFINITE_OBSERVATION, NONFINITE_REWARD
+
+    # a sound step: the sum, no failure; truncated at the duration within half a step
+    assert step_outcome(False, True, -2.0, -0.5, 100.0, 1.0, 10.0, 1e-3) == (
+        0, -2.5, -2.0, -0.5, False, False)
+    assert step_outcome(False, True, -2.0, -0.5, 100.0, 9.9996, 10.0, 1e-3)[5] is True
+    # the plant diverged: the finite penalty (1 m^2 of tracking error), no new failure
+    assert step_outcome(True, False, -2.0, -0.5, 100.0, 1.0, 10.0, 1e-3) == (
+        0, -100.0, -2.0, -0.5, True, False)
+    # values not finite: that failure; non-finite terms reported finite
+    assert step_outcome(False, False, math.nan, math.inf, 100.0, 1.0, 10.0, 1e-3) == (
+        NONFINITE_OBSERVATION, -100.0, -100.0, 0.0, True, False)
+    # finite values, the reward overflows: the reward's failure, never truncated
+    assert step_outcome(False, True, -1e308, -1e308, 100.0, 10.0, 10.0, 1e-3) == (
+        NONFINITE_REWARD, -100.0, -1e308, -1e308, True, False)
+
+
+def test_held_command_clips_forces_only():
+    from affenv.parts.actuators import held_command
+
+    assert held_command(150.0, -20.0, True, 100.0) == (100.0, -20.0, True)
+    assert held_command(50.0, -20.0, True, 100.0) == (50.0, -20.0, False)
+    assert held_command(150.0, -20.0, False, 100.0) == (150.0, -20.0, False)  # torques
