@@ -695,21 +695,20 @@ class ArmContactEnv(gym.Env):
             self._read_state(state)
             self._measure(state)
             state.reference = self._task.follow(state.tau_e_measured, dt, state.desired)
-            if self._diverged(state):
+            if ((not rates_within_limit(*state.dq) or state.steps % PIVOT_CHECK_EVERY == 0)
+                    and self._diverged(state)):
                 break
         state.tau = actuators.cartesian_force(held)
         state.torque = actuators.torque
         return self._score(state)
 
     def _diverged(self, state: StepState) -> bool:
-        """Whether the plant diverged at this physics step (the reason into ``state``). Only
-        the joint speeds every step (NaN fails the test too); the rest of the state is
-        checked for finiteness in :meth:`_score` and the pivots every few steps."""
-        dq1, dq2 = state.dq
-        pivots = state.steps % PIVOT_CHECK_EVERY == 0
-        if rates_within_limit(dq1, dq2) and not pivots:
-            return False
-        state.failure = self._world.diverged(*state.q, dq1, dq2, check_pivots=pivots)
+        """Whether the plant diverged at this physics step (the reason into ``state``), the
+        full check: the step runs it only where the joint rates are out of bounds (or NaN,
+        :func:`~affenv.sim.world.rates_within_limit`) and every few steps for the pivots;
+        the rest of the state is checked for finiteness in :meth:`_score`."""
+        state.failure = self._world.diverged(
+            *state.q, *state.dq, check_pivots=state.steps % PIVOT_CHECK_EVERY == 0)
         return state.failure is not None
 
     def _score(self, state: StepState) -> tuple[tuple[float, ...] | None, float, bool, bool]:

@@ -323,9 +323,11 @@ def _follow(s, c):
         s.e[0], s.e[1], s.de[0], s.de[1], s.tau_e_measured[0], s.tau_e_measured[1],
         c.inverse_mass, c.damping, c.stiffness, c.dt)
     s.e[0], s.e[1], s.de[0], s.de[1], s.dde[0], s.dde[1] = e0, e1, de0, de1, dde0, dde1
-    (s.x_r[0], s.x_r[1], s.xdot_r[0], s.xdot_r[1], s.xddot_r[0],
-     s.xddot_r[1]) = _reference_of(s.x_d[0], s.x_d[1], s.xdot_d[0], s.xdot_d[1], s.xddot_d[0],
-                                   s.xddot_d[1], e0, e1, de0, de1, dde0, dde1)
+    x_r, xdot_r, xddot_r = _reference_of(s.x_d, s.xdot_d, s.xddot_d, (e0, e1), (de0, de1),
+                                         (dde0, dde1))
+    s.x_r[0], s.x_r[1] = x_r
+    s.xdot_r[0], s.xdot_r[1] = xdot_r
+    s.xddot_r[0], s.xddot_r[1] = xddot_r
 
 
 @_jit

@@ -100,14 +100,13 @@ def offset_step(e0: float, e1: float, de0: float, de1: float, tau0: float, tau1:
     return e0 + dt * de0, e1 + dt * de1, de0, de1, dde0, dde1
 
 
-def reference_of(x_d0: float, x_d1: float, xdot_d0: float, xdot_d1: float, xddot_d0: float,
-                 xddot_d1: float, e0: float, e1: float, de0: float, de1: float, dde0: float,
-                 dde1: float) -> tuple[float, float, float, float, float, float]:
-    """``(x_r, xdot_r, xddot_r)``, x and y each: the desired state (m, m/s, m/s^2) less the
-    offset ``(e, de, dde)``. The single env calls it as it is; the batched vector env
-    compiles it."""
-    return (x_d0 - e0, x_d1 - e1, xdot_d0 - de0, xdot_d1 - de1, xddot_d0 - dde0,
-            xddot_d1 - dde1)
+def reference_of(x_d: Any, xdot_d: Any, xddot_d: Any, e: Any, de: Any, dde: Any
+                 ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """``(x_r, xdot_r, xddot_r)``: the desired state (m, m/s, m/s^2; pairs) less the offset
+    ``(e, de, dde)`` (pairs). The single env calls it as it is (tuples); the batched vector
+    env compiles it (array views)."""
+    return ((x_d[0] - e[0], x_d[1] - e[1]), (xdot_d[0] - de[0], xdot_d[1] - de[1]),
+            (xddot_d[0] - dde[0], xddot_d[1] - dde[1]))
 
 
 class ImpedanceReference:
@@ -154,8 +153,4 @@ class ImpedanceReference:
     def reference(self, x_d, xdot_d, xddot_d):
         """``(x_r, xdot_r, xddot_r)`` from the desired state and the current offset
         (:func:`reference_of`)."""
-        (e0, e1), (de0, de1), (dde0, dde1) = self.e, self.de, self.dde
-        xr0, xr1, vr0, vr1, ar0, ar1 = reference_of(x_d[0], x_d[1], xdot_d[0], xdot_d[1],
-                                                    xddot_d[0], xddot_d[1], e0, e1, de0, de1,
-                                                    dde0, dde1)
-        return (xr0, xr1), (vr0, vr1), (ar0, ar1)
+        return reference_of(x_d, xdot_d, xddot_d, self.e, self.de, self.dde)
