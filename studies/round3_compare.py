@@ -6,7 +6,8 @@ Scores each run folder's final model (``model.zip`` with its ``config.json``; wi
 ``--select geometric`` the checkpoint of least geometric-mean validation cost instead, from
 ``eval/evaluations.npz`` and ``checkpoints/``, copied with the config to ``selected/``; a run
 whose best is its start, the zero-initialised correction, is the constant gains themselves
-and is not scored again) on protocol v2's held-out seeds of the wall's ``train``, ``medium``
+and is not scored again; a run from scratch never keeps its untrained start)
+on protocol v2's held-out seeds of the wall's ``train``, ``medium``
 and ``hard`` and ArmHuman's ``train`` (the presets of the issue's bar) and pairs it, seed by
 seed, with the shipped v2 records of ``ConstantGains-v2``: the geometric-mean cost ratio
 with its 95 % Student-t interval, the mean of each, failures, and the mean of the worst 10 %
@@ -82,6 +83,9 @@ def selected_checkpoint(run: Path) -> Path | None:
     evals = np.load(run / "eval" / "evaluations.npz")
     per_step = -evals["results"] / evals["ep_lengths"]
     geometric = geometric_validation_cost(per_step)
+    if json.loads((run / "config.json").read_text()).get("no_base"):
+        # from scratch, the start is an untrained policy, not the constant gains: never kept
+        geometric[evals["timesteps"] == 0] = np.inf
     step = int(evals["timesteps"][int(np.argmin(geometric))])
     if step == 0:
         return None
