@@ -57,8 +57,18 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--out", type=Path, required=True, help="OUT.png is written")
+    p.add_argument("--log-y", action="store_true", help="logarithmic cost axes")
+    p.add_argument("--prior", type=Path, default=None,
+                   help="a residual run folder whose start (its zero correction: the "
+                        "constant gains) is drawn as a dashed line per task")
     args = p.parse_args(argv)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharey="row")
+    if args.prior is not None:
+        _, prior = task_curves(args.prior)
+        for row, (_task, cost) in enumerate(sorted(prior.items(), reverse=True)):
+            for col in range(2):
+                axes[row, col].axhline(cost[0], color="black", linestyle="--", linewidth=1,
+                                       label="the constant gains (a residual run's start)")
     for run in args.runs:
         steps, curves = task_curves(run)
         rate = json.loads((run / "report.json").read_text())["agent_steps_per_second"]
@@ -69,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     for ax, label in zip(axes[1], ("agent steps", "wall-clock minutes (mean rate)"),
                          strict=True):
         ax.set_xlabel(label)
+    if args.log_y:
+        for ax in axes.ravel():
+            ax.set_yscale("log")
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
