@@ -78,7 +78,8 @@ def step_outcome(failed: bool, values_finite: bool, tracking: float, effort: flo
 
 
 class ImpedanceTask:
-    """Target-impedance tracking: trajectory, reference, reward and truncation.
+    """Target-impedance tracking: trajectory, reference, reward weights and truncation (the
+    reward itself is :func:`reward_terms` and :func:`step_outcome` with these weights).
 
     Args:
         trajectory: a name of :mod:`affenv.parts.trajectories` or a callable
@@ -115,17 +116,6 @@ class ImpedanceTask:
         # The reference yields to the *measured* force, as on a real robot.
         reference.step(tau_e_measured, dt)
         return reference.reference(*desired)
-
-    def reward_terms(self, x: Pair, x_r: Pair, tau: Pair) -> tuple[float, float]:
-        """``(tracking, effort)``: ``-tracking_weight |x - x_r|^2`` and
-        ``-effort_weight |tau|^2``; the reward is their sum (:func:`reward_terms`)."""
-        return reward_terms(x[0], x[1], x_r[0], x_r[1], tau[0], tau[1], self.tracking_weight,
-                            self.effort_weight)
-
-    @property
-    def failure_reward(self) -> float:
-        """The finite penalty of a failed step: 1 m^2 of tracking error."""
-        return -self.tracking_weight
 
     def truncated(self, t: float, dt: float) -> bool:
         """Whether ``t`` s (the time after the step) reaches the duration, within half a
