@@ -1,0 +1,64 @@
+"""studies/headroom_draws.py: a fresh draw keeps the episode's scenario and draws the rest anew,
+and its report reads the result it writes."""
+
+from __future__ import annotations
+
+import importlib
+
+import gymnasium as gym
+import numpy as np
+
+from affenv.benchmark.protocol import V2
+
+draws = importlib.import_module("studies.headroom_draws")
+TASK = "affenv/ArmWall-v0"
+
+
+def test_fresh_draw_keeps_the_scenario_and_redraws_the_noise():
+    seed, fresh_seed = 21007, 21007 + draws.DRAW_STRIDE
+    scenario = draws.scenarios_of(TASK, "hard", [seed])[0]
+    env = gym.make(TASK, **V2.env_kwargs("hard"))
+    try:
+        _, own = env.reset(seed=seed)
+        assert own["scenario"] == scenario
+        # unpinned, the fresh draw's seed would draw another scenario
+        assert env.reset(seed=fresh_seed)[1]["scenario"] != scenario
+    finally:
+        env.close()
+    # the probe env, one row reset at a time as run_episodes does: row 1 the fresh draw
+    venv = draws._probe_env(TASK, "hard", 2)
+    try:
+        for i, (task_seed, pinned) in enumerate(((seed, None), (fresh_seed, scenario))):
+            options = {"task_seed": [task_seed] * 2, "reset_mask": np.arange(2) == i}
+            if pinned is not None:
+                options["scenario"] = pinned
+            _, info = venv.reset(seed=[task_seed] * 2, options=options)
+            for name, value in scenario.items():
+                assert np.all(np.asarray(info["scenario"][name][i]) == np.asarray(value)), name
+            if i == 0:
+                start = np.array(info["x"][0])
+        # the start offset is drawn again: the fresh draw starts elsewhere
+        assert not np.allclose(np.array(info["x"][1]), start)
+        assert np.allclose(np.array(info["x"][1]), start, atol=2e-2)
+    finally:
+        venv.close()
+
+
+def test_report_tables():
+    rng = np.random.default_rng(0)
+    cost = lambda *shape: np.exp(rng.normal(size=shape)).tolist()  # noqa: E731
+    names = ("per-episode gains", "ConstantGains-v2", "AFFTCFIC (zero gains)")
+    ceiling = {"seeds": [1, 2, 3], "draws": 2,
+               "fresh": {n: (np.asarray(cost(3, 2)) * (k + 1)).tolist()
+                         for k, n in enumerate(names)},
+               "own_draw": {n: (np.asarray(cost(3)) * (k + 1)).tolist()
+                            for k, n in enumerate(names)}}
+    result = {"ceiling": {f"{TASK}|hard": ceiling},
+              "lottery": {"hard": {"own_draw": cost(10), "fresh": cost(2, 10),
+                                   "jittered": cost(2, 10)}},
+              "tails": {"preset": "hard", "seeds": list(range(10)),
+                        "costs": {"ConstantGains-v2": cost(3, 10), "x": cost(3, 10)}}}
+    text = draws.report(result)
+    assert text.count("| ArmWall-v0 | hard |") == 1
+    assert "| hard |" in text and "| x |" in text
+    assert "1.000 [1.000, 1.000]" in text  # the constant gains against themselves
