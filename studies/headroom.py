@@ -57,32 +57,57 @@ def action_of(gains: dict[str, Any]) -> np.ndarray:
                            np.asarray(gains["feedforward"]) / 30.0]).astype(np.float32)
 
 
-def probe_costs(task: str, preset: str, seeds: list[int], gains: list[dict[str, Any]]
-                ) -> list[dict[str, Any]]:
-    """The v2 records of one episode per seed, row ``i`` with the constant ``gains[i]``."""
+def probe_env(task: str, preset: str, n: int) -> gym.vector.VectorEnv:
+    """The probe: ``n`` rows of the task's vectorised residual env under protocol v2, in
+    which a constant action (:func:`action_of`) sets a row's gains."""
     from agents.methods import _residual_env
 
     method = Method("probe", lambda env: None,
                     lambda t: _residual_env({"residual": "impedance", "impedance": PROBE}, t))
     env_id, kwargs = episode_environment(method, task, preset, V2)
-    venv = gym.make_vec(env_id, num_envs=len(seeds), vectorization_mode="vector_entry_point",
-                        **kwargs)
-    try:
-        actions = np.stack([action_of(g) for g in gains])
-        venv.reset(seed=list(seeds), options={"task_seed": list(seeds)})
-        done = np.zeros(len(seeds), dtype=bool)
-        rollouts: list[Any] = [None] * len(seeds)
-        while not done.all():
-            _, _, terminated, truncated, _ = venv.step(actions)
-            for i in np.flatnonzero((terminated | truncated) & ~done).tolist():
-                rollouts[i] = venv.unwrapped.physics_rollout(i)
-                done[i] = True
-        impedance = venv.unwrapped.get_attr("target_impedance")[0]
-    finally:
-        venv.close()
-    return [score_rollout(r, impedance, method="per-episode gains", task=task, preset=preset,
-                          seed=s, protocol=V2).as_dict()
-            for r, s in zip(rollouts, seeds, strict=True)]
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def probe_records(task: str, preset: str,
+                  rows: list[tuple[int, dict[str, Any] | None, dict[str, Any]]],
+                  method: str = "probe", batch: int = 20) -> list[dict[str, Any]]:
+    """The v2 records of episodes ``(task_seed, scenario or None, gains)``: the protocol
+    episode of ``task_seed`` (with that scenario pinned, if one is given) under constant
+    ``gains``, ``batch`` episodes at a time as the rows of one probe env."""
+    records: list[dict[str, Any]] = []
+    for start in range(0, len(rows), batch):
+        chunk = rows[start:start + batch]
+        n = len(chunk)
+        venv = probe_env(task, preset, n)
+        try:
+            for i, (seed, scenario, _) in enumerate(chunk):  # a row's own reset options
+                options: dict[str, Any] = {"task_seed": [seed] * n,
+                                           "reset_mask": np.arange(n) == i}
+                if scenario is not None:
+                    options["scenario"] = scenario
+                venv.reset(seed=[seed] * n, options=options)
+            actions = np.stack([action_of(g) for _, _, g in chunk])
+            done = np.zeros(n, dtype=bool)
+            rollouts: list[Any] = [None] * n
+            while not done.all():
+                _, _, terminated, truncated, _ = venv.step(actions)
+                for i in np.flatnonzero((terminated | truncated) & ~done).tolist():
+                    rollouts[i] = venv.unwrapped.physics_rollout(i)
+                    done[i] = True
+            impedance = venv.unwrapped.get_attr("target_impedance")[0]
+        finally:
+            venv.close()
+        records += [score_rollout(r, impedance, method=method, task=task, preset=preset,
+                                  seed=row[0], protocol=V2).as_dict()
+                    for r, row in zip(rollouts, chunk, strict=True)]
+    return records
+
+
+def probe_costs(task: str, preset: str, seeds: list[int], gains: list[dict[str, Any]]
+                ) -> list[dict[str, Any]]:
+    """The v2 records of one episode per seed, row ``i`` with the constant ``gains[i]``."""
+    return probe_records(task, preset, [(s, None, g) for s, g in zip(seeds, gains, strict=True)],
+                         method="per-episode gains", batch=len(seeds))
 
 
 def tune_per_episode(task: str, preset: str, seeds: list[int], trials: int,

@@ -45,9 +45,8 @@ import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from headroom import PROBE, action_of  # noqa: E402
+from headroom import probe_records  # noqa: E402
 
-from affenv.benchmark.methods import Method  # noqa: E402
 from affenv.benchmark.protocol import V2, score_rollout  # noqa: E402
 from affenv.benchmark.scoring import episode_environment  # noqa: E402
 from affenv.util.reporting import jsonable  # noqa: E402
@@ -63,15 +62,6 @@ DRAW_STRIDE = 100_000
 ZERO_GAINS = {"kp": [0.0, 0.0], "kd": [0.0, 0.0], "feedforward": [0.0, 0.0]}
 
 
-def _probe_env(task: str, preset: str, n: int) -> gym.vector.VectorEnv:
-    from agents.methods import _residual_env
-
-    method = Method("probe", lambda env: None,
-                    lambda t: _residual_env({"residual": "impedance", "impedance": PROBE}, t))
-    env_id, kwargs = episode_environment(method, task, preset, V2)
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-
-
 def scenarios_of(task: str, preset: str, seeds: list[int]) -> list[dict[str, Any]]:
     """The scenario (as a dict of parameters) that the protocol episode of each seed draws."""
     from affenv.benchmark.protocol import V2 as protocol
@@ -81,42 +71,6 @@ def scenarios_of(task: str, preset: str, seeds: list[int]) -> list[dict[str, Any
         return [env.reset(seed=int(s))[1]["scenario"] for s in seeds]
     finally:
         env.close()
-
-
-def run_episodes(task: str, preset: str, rows: list[tuple[int, dict[str, Any] | None,
-                                                          dict[str, Any]]],
-                 batch: int = 20) -> list[dict[str, Any]]:
-    """The v2 records of episodes ``(task_seed, scenario or None, gains)``: the episode of
-    ``task_seed`` (its own scenario when ``None``, else that one pinned) with constant
-    gains, ``batch`` at a time as the rows of one probe env."""
-    records: list[dict[str, Any]] = []
-    for start in range(0, len(rows), batch):
-        chunk = rows[start:start + batch]
-        n = len(chunk)
-        venv = _probe_env(task, preset, n)
-        try:
-            for i, (seed, scenario, _) in enumerate(chunk):
-                mask = np.zeros(n, dtype=bool)
-                mask[i] = True
-                options: dict[str, Any] = {"task_seed": [seed] * n, "reset_mask": mask}
-                if scenario is not None:
-                    options["scenario"] = scenario
-                venv.reset(seed=[seed] * n, options=options)
-            actions = np.stack([action_of(g) for _, _, g in chunk])
-            done = np.zeros(n, dtype=bool)
-            rollouts: list[Any] = [None] * n
-            while not done.all():
-                _, _, terminated, truncated, _ = venv.step(actions)
-                for i in np.flatnonzero((terminated | truncated) & ~done).tolist():
-                    rollouts[i] = venv.unwrapped.physics_rollout(i)
-                    done[i] = True
-            impedance = venv.unwrapped.get_attr("target_impedance")[0]
-        finally:
-            venv.close()
-        records += [score_rollout(r, impedance, method="probe", task=task, preset=preset,
-                                  seed=row[0], protocol=V2).as_dict()
-                    for r, row in zip(rollouts, chunk, strict=True)]
-    return records
 
 
 def ceiling_part(tasks: list[str], presets: list[str], draws: int) -> dict[str, Any]:
@@ -138,7 +92,7 @@ def ceiling_part(tasks: list[str], presets: list[str], draws: int) -> dict[str, 
                     for name, gains_list in methods.items()
                     for s, sc, gains in zip(seeds, scenarios, gains_list, strict=True)
                     for k in range(1, draws + 1)]
-            records = run_episodes(task, preset, rows)
+            records = probe_records(task, preset, rows)
             per = len(seeds) * draws
             cost = np.array([r["cost"] for r in records]).reshape(len(methods), len(seeds),
                                                                   draws)
@@ -180,7 +134,7 @@ def lottery_part(presets: list[str], draws: int, jitters: int, jitter: float
         rows += [(s + DRAW_STRIDE * k, sc, gains) for k in range(1, draws + 1)
                  for s, sc in zip(seeds, scenarios, strict=True)]
         rows += [(s, None, g) for g in jittered for s in seeds]
-        cost = np.array([r["cost"] for r in run_episodes(task, preset, rows)])
+        cost = np.array([r["cost"] for r in probe_records(task, preset, rows)])
         n = len(seeds)
         out[preset] = {"seeds": seeds, "own_draw": cost[:n].tolist(),
                        "fresh": cost[n:n * (1 + draws)].reshape(draws, n).tolist(),

@@ -25,8 +25,8 @@ def test_fresh_draw_keeps_the_scenario_and_redraws_the_noise():
         assert env.reset(seed=fresh_seed)[1]["scenario"] != scenario
     finally:
         env.close()
-    # the probe env, one row reset at a time as run_episodes does: row 1 the fresh draw
-    venv = draws._probe_env(TASK, "hard", 2)
+    # the probe env, one row reset at a time as probe_records does: row 1 the fresh draw
+    venv = importlib.import_module("studies.headroom").probe_env(TASK, "hard", 2)
     try:
         for i, (task_seed, pinned) in enumerate(((seed, None), (fresh_seed, scenario))):
             options = {"task_seed": [task_seed] * 2, "reset_mask": np.arange(2) == i}
