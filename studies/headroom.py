@@ -68,6 +68,21 @@ def probe_env(task: str, preset: str, n: int) -> gym.vector.VectorEnv:
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
 
 
+def reset_rows(venv: gym.vector.VectorEnv,
+               rows: list[tuple[int, dict[str, Any] | None, Any]]) -> list[dict[str, Any]]:
+    """Reset row ``i`` of ``venv`` to the protocol episode of ``rows[i] = (task_seed,
+    scenario or None, ...)`` (that scenario pinned, if one is given), one row at a time, so
+    that each row has its own reset options; the reset ``info`` of each."""
+    infos = []
+    n = venv.num_envs
+    for i, (seed, scenario, *_) in enumerate(rows):
+        options: dict[str, Any] = {"task_seed": [seed] * n, "reset_mask": np.arange(n) == i}
+        if scenario is not None:
+            options["scenario"] = scenario
+        infos.append(venv.reset(seed=[seed] * n, options=options)[1])
+    return infos
+
+
 def probe_records(task: str, preset: str,
                   rows: list[tuple[int, dict[str, Any] | None, dict[str, Any]]],
                   method: str = "probe", batch: int = 20) -> list[dict[str, Any]]:
@@ -80,12 +95,7 @@ def probe_records(task: str, preset: str,
         n = len(chunk)
         venv = probe_env(task, preset, n)
         try:
-            for i, (seed, scenario, _) in enumerate(chunk):  # a row's own reset options
-                options: dict[str, Any] = {"task_seed": [seed] * n,
-                                           "reset_mask": np.arange(n) == i}
-                if scenario is not None:
-                    options["scenario"] = scenario
-                venv.reset(seed=[seed] * n, options=options)
+            reset_rows(venv, chunk)
             actions = np.stack([action_of(g) for _, _, g in chunk])
             done = np.zeros(n, dtype=bool)
             rollouts: list[Any] = [None] * n
@@ -148,6 +158,14 @@ def tune_per_episode(task: str, preset: str, seeds: list[int], trials: int,
     return best  # type: ignore[return-value]
 
 
+def ceiling_costs(entry: dict[str, Any]) -> np.ndarray:
+    """Per seed of one task and preset's ``entry``, the per-episode optimum's cost. The
+    global gains are its first trial; through the probe's float32 action they may cost a few
+    1e-5 more than in their own env, so the ceiling takes the lower of the two."""
+    return np.minimum([b["record"]["cost"] for b in entry["optimum"]],
+                      [r["cost"] for r in entry["methods"]["ConstantGains-v2"]])
+
+
 def summarise(episodes: dict[str, Any]) -> list[dict[str, Any]]:
     """Per task and preset: geometric means, ratios and the share of the headroom open."""
     rows = []
@@ -155,10 +173,7 @@ def summarise(episodes: dict[str, Any]) -> list[dict[str, Any]]:
         task, preset = key.split("|")
         cost = {name: np.array([r["cost"] for r in recs])
                 for name, recs in entry["methods"].items()}
-        # the global gains are the first trial; through the probe's float32 action they
-        # may cost a few 1e-5 more than in their own env, so the ceiling takes the lower
-        cost["per-episode gains"] = np.minimum(
-            [b["record"]["cost"] for b in entry["optimum"]], cost["ConstantGains-v2"])
+        cost["per-episode gains"] = ceiling_costs(entry)
         gmean = {name: float(np.exp(np.mean(np.log(v)))) for name, v in cost.items()}
         ceiling = cost["per-episode gains"]
         constant = cost["ConstantGains-v2"]

@@ -8,7 +8,7 @@ episode on that episode itself: its scenario *and* its noise draws (sensor noise
 offset and, on ArmHuman, the human's pushes), which no policy can know. This study keeps each
 episode's scenario (the ``Scenario`` its seed drew, pinned through ``reset(options=
 {"scenario": ...})``) and draws everything else afresh (``task_seed`` = seed + 100000 k,
-k = 1..draws). Two parts:
+k = 1..draws). Three parts:
 
 - ``ceiling``: on the headroom study's 20 seeds per task and preset, the per-episode gains
   (read from ``docs/residual_round3/headroom_episodes.json.gz``), the global
@@ -45,10 +45,9 @@ import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from headroom import probe_records  # noqa: E402
+from headroom import ceiling_costs, probe_records  # noqa: E402
 
-from affenv.benchmark.protocol import V2, score_rollout  # noqa: E402
-from affenv.benchmark.scoring import episode_environment  # noqa: E402
+from affenv.benchmark.protocol import V2  # noqa: E402
 from affenv.util.reporting import jsonable  # noqa: E402
 from affenv.util.statistics import cvar, paired_ratio  # noqa: E402
 
@@ -64,9 +63,7 @@ ZERO_GAINS = {"kp": [0.0, 0.0], "kd": [0.0, 0.0], "feedforward": [0.0, 0.0]}
 
 def scenarios_of(task: str, preset: str, seeds: list[int]) -> list[dict[str, Any]]:
     """The scenario (as a dict of parameters) that the protocol episode of each seed draws."""
-    from affenv.benchmark.protocol import V2 as protocol
-
-    env = gym.make(task, **protocol.env_kwargs(preset))
+    env = gym.make(task, **V2.env_kwargs(preset))
     try:
         return [env.reset(seed=int(s))[1]["scenario"] for s in seeds]
     finally:
@@ -96,10 +93,7 @@ def ceiling_part(tasks: list[str], presets: list[str], draws: int) -> dict[str, 
             per = len(seeds) * draws
             cost = np.array([r["cost"] for r in records]).reshape(len(methods), len(seeds),
                                                                   draws)
-            own = {"per-episode gains": [min(o["record"]["cost"], c["cost"]) for o, c in
-                                         zip(entry["optimum"],
-                                             entry["methods"]["ConstantGains-v2"],
-                                             strict=True)],
+            own = {"per-episode gains": ceiling_costs(entry).tolist(),
                    "ConstantGains-v2": [r["cost"] for r in entry["methods"]["ConstantGains-v2"]],
                    "AFFTCFIC (zero gains)": [r["cost"] for r in entry["methods"]["AFFTCFIC"]]}
             out[f"{task}|{preset}"] = {
@@ -147,21 +141,10 @@ def lottery_part(presets: list[str], draws: int, jitters: int, jitter: float
 def _method_chunk(method: str, task: str, preset: str,
                   rows: list[tuple[int, dict[str, Any] | None]]) -> list[float]:
     """The v2 costs of ``method`` on episodes ``(task_seed, scenario or None)`` (a job)."""
-    from affenv.benchmark.methods import resolve
-    from affenv.benchmark.scoring import run_method_episode
+    from affenv.benchmark.scoring import score_episode
 
-    resolved = resolve(method)
-    env_id, kwargs = episode_environment(resolved, task, preset, V2)
-    costs = []
-    for seed, scenario in rows:
-        options: dict[str, Any] = {} if scenario is None else {"scenario": scenario}
-        if env_id != task:  # an env around the task env replays the task env's episode
-            options["task_seed"] = seed
-        run = run_method_episode(resolved, env_id, kwargs, seed, options or None)
-        costs.append(score_rollout(run.physics, run.impedance, method=resolved.name,
-                                   task=task, preset=preset, seed=seed,
-                                   protocol=V2).cost)
-    return costs
+    return [score_episode(method, task, preset, seed, "v2", scenario=scenario)["cost"]
+            for seed, scenario in rows]
 
 
 def tails_part(methods: list[str], preset: str, draws: int, workers: int) -> dict[str, Any]:

@@ -26,22 +26,19 @@ def test_fresh_draw_keeps_the_scenario_and_redraws_the_noise():
     finally:
         env.close()
     # the probe env, one row reset at a time as probe_records does: row 1 the fresh draw
-    venv = importlib.import_module("studies.headroom").probe_env(TASK, "hard", 2)
+    headroom = importlib.import_module("studies.headroom")
+    venv = headroom.probe_env(TASK, "hard", 2)
     try:
-        for i, (task_seed, pinned) in enumerate(((seed, None), (fresh_seed, scenario))):
-            options = {"task_seed": [task_seed] * 2, "reset_mask": np.arange(2) == i}
-            if pinned is not None:
-                options["scenario"] = pinned
-            _, info = venv.reset(seed=[task_seed] * 2, options=options)
-            for name, value in scenario.items():
-                assert np.all(np.asarray(info["scenario"][name][i]) == np.asarray(value)), name
-            if i == 0:
-                start = np.array(info["x"][0])
-        # the start offset is drawn again: the fresh draw starts elsewhere
-        assert not np.allclose(np.array(info["x"][1]), start)
-        assert np.allclose(np.array(info["x"][1]), start, atol=2e-2)
+        infos = headroom.reset_rows(venv, [(seed, None), (fresh_seed, scenario)])
     finally:
         venv.close()
+    for i, info in enumerate(infos):
+        for name, value in scenario.items():
+            assert np.all(np.asarray(info["scenario"][name][i]) == np.asarray(value)), name
+    # the start offset is drawn again: the fresh draw starts elsewhere
+    start, fresh_start = np.array(infos[0]["x"][0]), np.array(infos[1]["x"][1])
+    assert not np.allclose(fresh_start, start)
+    assert np.allclose(fresh_start, start, atol=2e-2)
 
 
 def test_report_tables():
@@ -62,3 +59,18 @@ def test_report_tables():
     assert text.count("| ArmWall-v0 | hard |") == 1
     assert "| hard |" in text and "| x |" in text
     assert "1.000 [1.000, 1.000]" in text  # the constant gains against themselves
+
+
+def test_score_episode_pins_a_scenario():
+    """score_episode(scenario=...) applies the pinned scenario, in the task env and in an
+    env around it (the residual env of the constant gains), and draws the rest from the
+    seed."""
+    from affenv.benchmark.scoring import score_episode
+
+    heavy = {"payload_mass": 2.0}
+    for method in ("AFFTCFIC", "ConstantGains-v2"):
+        free = score_episode(method, TASK, "nominal", 10_000, "v2")
+        pinned = score_episode(method, TASK, "nominal", 10_000, "v2", scenario=heavy)
+        assert pinned["cost"] > free["cost"], method  # the unknown payload sags the arm
+        again = score_episode(method, TASK, "nominal", 10_000, "v2", scenario=heavy)
+        assert {**again, "wall_seconds": 0} == {**pinned, "wall_seconds": 0}, method

@@ -97,15 +97,21 @@ def run_method_episode(method: Method, env_id: str, kwargs: dict[str, Any], seed
         env.close()
 
 
-def score_episode(method: str, task: str, preset: str, seed: int, protocol: str = "v1"
-                  ) -> dict[str, Any]:
+def score_episode(method: str, task: str, preset: str, seed: int, protocol: str = "v1",
+                  scenario: dict[str, Any] | None = None) -> dict[str, Any]:
     """One episode of the method ``method`` (a spec of :func:`resolve`) on ``task`` under
-    ``preset`` from ``reset(seed)``: its :class:`EpisodeRecord` as a dict (a job)."""
+    ``preset`` from ``reset(seed)``: its :class:`EpisodeRecord` as a dict (a job).
+    ``scenario`` (a dict of scenario parameters, as ``info["scenario"]``) pins the episode's
+    scenario instead of drawing it from ``preset``; the rest of the episode (noise, start,
+    human pushes) is still drawn from ``seed``. The protocol never pins one; studies of
+    one scenario under fresh draws do."""
     spec = get_protocol(protocol)
     resolved = resolve(method)
     env_id, kwargs = episode_environment(resolved, task, preset, spec)
-    # an env around the task env replays the task env's episode of this seed
-    options = None if env_id == task else {"task_seed": seed}
+    options: dict[str, Any] = {} if scenario is None else {"scenario": scenario}
+    if env_id != task:  # an env around the task env replays the task env's episode
+        options["task_seed"] = seed
+    options = options or None
     try:
         run = run_method_episode(resolved, env_id, kwargs, seed, options)
     except PolicyDiverged as err:  # the policy's own state diverged
