@@ -115,12 +115,42 @@ def versions() -> dict[str, str]:
                              "pymunk"), with_platform=True)
 
 
+#: hyperparameters that may be a schedule over training (SB3 takes a callable of the
+#: progress remaining, 1 at the start and 0 at the end)
+SCHEDULED = ("learning_rate", "clip_range")
+
+
+def schedule(name: str, value: Any) -> Any:
+    """``value`` as SB3 takes it: a number stays a number, and the rl-baselines3-zoo string
+    ``"lin_<start>"`` becomes :class:`stable_baselines3.common.utils.LinearSchedule` from
+    ``start`` at the first agent step to 0 at the last (of the run's ``total_timesteps``; a
+    resumed run goes on along the same line, since SB3 computes the progress from its step
+    count)."""
+    if not isinstance(value, str):
+        return value
+    from stable_baselines3.common.utils import LinearSchedule
+
+    prefix, _, start = value.partition("_")
+    try:
+        start_value = float(start)
+    except ValueError:
+        start_value = float("nan")
+    if prefix != "lin" or not start_value > 0:
+        raise ValueError(f"{name}: expected a positive number or 'lin_<start>' (linear "
+                         f"from a positive start to 0 over the run), got {value!r}")
+    return LinearSchedule(start_value, 0.0, 1.0)
+
+
 def make_model(algo: str, env: Any, hyperparams: dict[str, Any], seed: int,
                tensorboard_log: str | None = None, verbose: int = 0) -> Any:
-    """An :data:`agents.algorithms.ALGORITHMS` model with the file's hyperparameters."""
+    """An :data:`agents.algorithms.ALGORITHMS` model with the file's hyperparameters
+    (``learning_rate`` and ``clip_range`` may be :func:`schedule` strings)."""
     from agents.algorithms import ALGORITHMS
 
     kwargs = dict(hyperparams["algorithm"])
+    for name in SCHEDULED:
+        if name in kwargs:
+            kwargs[name] = schedule(name, kwargs[name])
     if algo == "td3":
         from stable_baselines3.common.noise import NormalActionNoise
 

@@ -628,6 +628,30 @@ def test_hyperparameter_files_build_every_algorithm():
             list(getattr(model.policy, "net_arch", [64, 64])) == [64, 64]
 
 
+def test_a_linear_schedule_reaches_the_optimiser_and_bad_strings_name_the_parameter():
+    """``learning_rate: lin_<start>`` (rl-baselines3-zoo's spelling): the optimiser's rate
+    falls linearly from ``start`` to 0 with SB3's progress; a string that is not that
+    spelling is a ValueError naming the hyperparameter."""
+    from stable_baselines3.common.logger import configure as configure_logger
+
+    from agents.train import load_hyperparams, make_model
+
+    env = gym.make("affenv/ArmWallResidual-v0", **SHORT)
+    hp = load_hyperparams("ppo")
+    hp["algorithm"].update(learning_rate="lin_2e-4", clip_range="lin_0.2")
+    model = make_model("ppo", env, hp, seed=0)
+    model.set_logger(configure_logger(None, []))
+    for remaining, rate in ((1.0, 2e-4), (0.25, 5e-5)):
+        model._current_progress_remaining = remaining
+        model._update_learning_rate(model.policy.optimizer)
+        assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(rate)
+        assert model.clip_range(remaining) == pytest.approx(0.2 * remaining)
+    for bad in ("lin_fast", "cos_1e-4", "lin_-1e-4"):
+        hp["algorithm"]["learning_rate"] = bad
+        with pytest.raises(ValueError, match=r"learning_rate: expected .*lin_<start>"):
+            make_model("ppo", env, hp, seed=0)
+
+
 @pytest.mark.slow  # a short training run; no mutation is killed only here
 def test_train_on_a_mixture_of_tasks_validates_and_tests_on_each(tmp_path):
     """``run.tasks: [wall, human]``: the training envs alternate the tasks in one vectorised
