@@ -1058,7 +1058,9 @@ def test_an_interrupted_run_resumes_to_the_unbroken_runs_result(tmp_path, monkey
                      tasks=["wall", "human"], async_validation=asynchronous,
                      selection="geometric")
     if algo == "ppo":
-        hp["algorithm"].update(n_steps=10, batch_size=20, n_epochs=2)
+        # a linear schedule: the resumed run must go on along the unbroken run's line
+        hp["algorithm"].update(n_steps=10, batch_size=20, n_epochs=2,
+                               learning_rate="lin_3e-4")
     else:
         hp["algorithm"].update(learning_starts=20, actor_burn_in=20, batch_size=16,
                                buffer_size=1000, train_freq=1, gradient_steps=2)
