@@ -112,10 +112,10 @@ def lottery_part(presets: list[str], draws: int, jitters: int, jitter: float
     """Per wall preset: the constant gains on LOTTERY_SEEDS, their own draw and ``draws``
     fresh ones, and ``jitters`` copies of the gains jittered by +-``jitter`` (relative,
     each gain its own uniform factor) on the own draw."""
-    from agents.constant_gain import GAINS_FILE_V2, load_constant_gains
+    from agents.constant_gain import GAINS_FILE_V2, constant_gain_env_kwargs, load_constant_gains
 
     task = "affenv/ArmWall-v0"
-    gains = {k: list(load_constant_gains(GAINS_FILE_V2)[k]) for k in ("kp", "kd", "feedforward")}
+    gains = constant_gain_env_kwargs(load_constant_gains(GAINS_FILE_V2))["impedance"]
     rng = np.random.default_rng(0)
     out: dict[str, Any] = {}
     seeds = list(LOTTERY_SEEDS)
