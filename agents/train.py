@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import resource
@@ -132,12 +133,12 @@ def schedule(name: str, value: Any) -> Any:
 
     prefix, _, start = value.partition("_")
     try:
-        start_value = float(start)
+        start_value = float(start) if prefix == "lin" else 0.0
     except ValueError:
-        start_value = float("nan")
-    if prefix != "lin" or not start_value > 0:
+        start_value = 0.0
+    if not (math.isfinite(start_value) and start_value > 0):
         raise ValueError(f"{name}: expected a positive number or 'lin_<start>' (linear "
-                         f"from a positive start to 0 over the run), got {value!r}")
+                         f"from a positive, finite start to 0 over the run), got {value!r}")
     return LinearSchedule(start_value, 0.0, 1.0)
 
 

@@ -646,7 +646,7 @@ def test_a_linear_schedule_reaches_the_optimiser_and_bad_strings_name_the_parame
         model._update_learning_rate(model.policy.optimizer)
         assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(rate)
         assert model.clip_range(remaining) == pytest.approx(0.2 * remaining)
-    for bad in ("lin_fast", "cos_1e-4", "lin_-1e-4"):
+    for bad in ("lin_fast", "cos_1e-4", "lin_-1e-4", "lin_inf", "lin_nan"):
         hp["algorithm"]["learning_rate"] = bad
         with pytest.raises(ValueError, match=r"learning_rate: expected .*lin_<start>"):
             make_model("ppo", env, hp, seed=0)
