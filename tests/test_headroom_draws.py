@@ -56,7 +56,13 @@ def test_report_tables():
               "tails": {"preset": "hard", "seeds": list(range(10)),
                         "costs": {"ConstantGains-v2": cost(3, 10), "x": cost(3, 10)}}}
     text = draws.report(result)
-    assert text.count("| ArmWall-v0 | hard |") == 1
+    assert text.count("| ArmWall-v0 | hard |") == 2  # the geometric means, then the tails
+    # the tail table: each method's worst 10 % and the ceiling's share of the constant gains'
+    own = ceiling["own_draw"]
+    tail = draws.cvar(own["per-episode gains"]) / draws.cvar(own["ConstantGains-v2"])
+    start = f"| ArmWall-v0 | hard | {draws.cvar(own['ConstantGains-v2']):.3f} |"
+    row = next(line for line in text.splitlines() if line.startswith(start))
+    assert f"| {tail:.3f} |" in row
     assert "| hard |" in text and "| x |" in text
     assert "1.000 [1.000, 1.000]" in text  # the constant gains against themselves
 
