@@ -183,6 +183,13 @@ def report(result: dict[str, Any]) -> str:
                   "per-episode gains, fresh draws | constant / ceiling, own draw [95 %] | "
                   "constant / ceiling, fresh draws [95 %] | gap open, own / fresh |",
                   "|" + "---|" * 9]
+        # The bar's tail statistic: how far below the constant gains' worst 10 % could gains
+        # that know the episode bring it? (On 20 seeds the worst 10 % is two episodes.)
+        tails = ["| task | preset | worst 10 %: constant gains, own draw | per-episode gains, "
+                 "own draw | ceiling / constant | constant gains, fresh draws (each) | "
+                 "per-episode gains, fresh draws (each) | ceiling / constant, fresh draws "
+                 "(each) |",
+                 "|" + "---|" * 8]
         for key, entry in result["ceiling"].items():
             task, preset = key.split("|")
             fresh = {k: np.asarray(v) for k, v in entry["fresh"].items()}
@@ -207,27 +214,16 @@ def report(result: dict[str, Any]) -> str:
                 f"[{r_own['low']:.3f}, {r_own['high']:.3f}] | {r_fresh['ratio']:.3f} "
                 f"[{r_fresh['low']:.3f}, {r_fresh['high']:.3f}] | "
                 f"{share(g_own):.1f} % / {share(g_fresh):.1f} % |")
-        lines.append("")
-        # The bar's tail statistic: how far below the constant gains' worst 10 % could gains
-        # that know the episode bring it? (On 20 seeds the worst 10 % is two episodes.)
-        lines += ["| task | preset | worst 10 %: constant gains, own draw | per-episode gains, "
-                  "own draw | ceiling / constant | constant gains, fresh draws (each) | "
-                  "per-episode gains, fresh draws (each) | ceiling / constant, fresh draws "
-                  "(each) |",
-                  "|" + "---|" * 8]
-        for key, entry in result["ceiling"].items():
-            task, preset = key.split("|")
-            const_own = cvar(entry["own_draw"]["ConstantGains-v2"])
-            ceil_own = cvar(entry["own_draw"]["per-episode gains"])
-            const_fresh = [cvar(c) for c in np.asarray(entry["fresh"]["ConstantGains-v2"]).T]
-            ceil_fresh = [cvar(c) for c in np.asarray(entry["fresh"]["per-episode gains"]).T]
+            const_own, ceil_own = (cvar(own[k]) for k in ("ConstantGains-v2", "per-episode gains"))
+            const_fresh = [cvar(c) for c in fresh["ConstantGains-v2"].T]
+            ceil_fresh = [cvar(c) for c in fresh["per-episode gains"].T]
             shares = [p / c for p, c in zip(ceil_fresh, const_fresh, strict=True)]
-            lines.append(
+            tails.append(
                 f"| {task.split('/')[-1]} | {preset} | {const_own:.3f} | {ceil_own:.3f} | "
                 f"{ceil_own / const_own:.3f} | {', '.join(f'{c:.3f}' for c in const_fresh)} | "
                 f"{', '.join(f'{c:.3f}' for c in ceil_fresh)} | "
                 f"{', '.join(f'{s:.3f}' for s in shares)} |")
-        lines.append("")
+        lines += ["", *tails, ""]
     if "lottery" in result:
         lines += ["| wall preset | worst 10 %: own draw | fresh draws (each) | "
                   "gains jittered +-1 % (each) | geometric mean: own draw | fresh draws | "
