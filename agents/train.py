@@ -303,7 +303,10 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
 
     train_env = training_env(kwargs, n_envs, seed, tasks)
     val_seeds = VALIDATION_SEEDS[:n_val]
-    eval_envs = [gym.make(TASK_ENV_IDS[task], **kwargs) for task in tasks]
+    # model selection validates on run.validation_scenario (default: the training one), so a
+    # run may train on a reweighted mixture and still be selected on the judged distribution
+    val_kwargs = {**kwargs, "scenario": run_cfg.get("validation_scenario", kwargs["scenario"])}
+    eval_envs = [gym.make(TASK_ENV_IDS[task], **val_kwargs) for task in tasks]
     if resuming:
         model, log, state = saved.restore(run_dir, ALGORITHMS[algo], train_env)
     else:
@@ -317,7 +320,9 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
             "env_kwargs": kwargs, "no_base": no_base, "hyperparams": hp, "run": run_cfg,
             "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
                                f"{seed}..{seed + n_envs - 1} then continuing streams",
-            "validation_seeds": list(val_seeds), "torch_threads": torch.get_num_threads(),
+            "validation_seeds": list(val_seeds),
+            "validation_scenario": val_kwargs["scenario"],
+            "torch_threads": torch.get_num_threads(),
             "env_config": train_env.env_method("config", indices=0)[0]}
         (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
         (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")

@@ -74,6 +74,7 @@ def ship(run: Path, name: str) -> dict:
         "validation_cost": float(cost[best]),
         "selection": selection, "tasks": config.get("tasks", ["wall"]),
         "validation_seeds": config.get("validation_seeds"),
+        "train_scenario": config["env_kwargs"].get("scenario", "train"),
         "versions": json.loads((run / "versions.json").read_text()),
     }
     (folder / "config.json").write_text(json.dumps(entry, indent=1) + "\n")

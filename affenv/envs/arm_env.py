@@ -27,6 +27,7 @@ import pickle
 import warnings
 from array import array
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -150,8 +151,9 @@ class ArmContactEnv(gym.Env):
         ee_radius: radius of the end-effector's contact circle in m (rigid wall).
         scenario: ``None`` (nominal), a preset name (``"nominal"``, ``"easy"``,
             ``"medium"``, ``"hard"``), ``"train"`` (the residual agents' training mixture
-            of the three graded presets, :data:`affenv.parts.scenarios.TRAINING`) or a
-            :class:`affenv.parts.scenarios.ScenarioDistribution`:
+            of the three graded presets, :data:`affenv.parts.scenarios.TRAINING`), a list
+            of preset names (a mixture picking one uniformly at every reset; repeat a name
+            to weight it) or a :class:`affenv.parts.scenarios.ScenarioDistribution`:
             perturbations of plant, sensors, actuators and contact drawn at every reset
             from the seed (``reset(options={"scenario": {...}})`` pins one exactly).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``. ``metadata["render_fps"]``
@@ -197,7 +199,7 @@ class ArmContactEnv(gym.Env):
         elbow_sign: int = -1,
         start_noise: float = 0.0,
         ee_radius: float = 0.02,
-        scenario: str | ScenarioDistribution | ScenarioMixture | None = None,
+        scenario: str | Sequence[str] | ScenarioDistribution | ScenarioMixture | None = None,
         render_mode: str | None = None,
     ) -> None:
         super().__init__()

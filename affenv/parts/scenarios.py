@@ -19,6 +19,7 @@ Usage::
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
@@ -253,16 +254,24 @@ TRAINING = ScenarioMixture("train", (PRESETS["easy"], PRESETS["medium"], PRESETS
 DISTRIBUTIONS: dict[str, ScenarioDistribution | ScenarioMixture] = {**PRESETS, "train": TRAINING}
 
 
-def make_distribution(spec: str | ScenarioDistribution | ScenarioMixture | None
-                      ) -> ScenarioDistribution | ScenarioMixture:
-    """A named distribution (:data:`DISTRIBUTIONS`), a ready one, or ``None`` for the
-    nominal one."""
+def make_distribution(spec: str | Sequence[str] | ScenarioDistribution | ScenarioMixture
+                      | None) -> ScenarioDistribution | ScenarioMixture:
+    """A named distribution (:data:`DISTRIBUTIONS`), a ready one, ``None`` for the nominal
+    one, or a sequence of preset names: the :class:`ScenarioMixture` that picks one of them
+    uniformly at every reset (repeat a name to weight it: ``["easy", "medium", "hard",
+    "hard"]`` draws ``hard`` half of the time)."""
     if spec is None:
         return PRESETS["nominal"]
     if isinstance(spec, (ScenarioDistribution, ScenarioMixture)):
         return spec
+    if isinstance(spec, (list, tuple)):
+        if not spec or any(not isinstance(n, str) or n not in PRESETS for n in spec):
+            raise ValueError(f"scenario: a mixture is a non-empty sequence of preset names "
+                             f"of {sorted(PRESETS)} (repeat one to weight it), got {spec!r}")
+        return ScenarioMixture(",".join(spec), tuple(PRESETS[n] for n in spec))
     try:
         return DISTRIBUTIONS[spec]
     except (KeyError, TypeError):
-        raise ValueError(f"scenario must be one of {sorted(DISTRIBUTIONS)}, a "
-                         f"ScenarioDistribution or None, got {spec!r}") from None
+        raise ValueError(f"scenario must be one of {sorted(DISTRIBUTIONS)}, a list of preset "
+                         f"names (a mixture), a ScenarioDistribution or None, got "
+                         f"{spec!r}") from None
