@@ -282,7 +282,6 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
     A run folder that already holds files is refused unless ``overwrite`` (then emptied
     first), so that two runs never mix in one folder; ``resume`` continues one from its
     saved training state (:mod:`agents.resume`) to the unbroken run's result."""
-    import gymnasium as gym
     import torch
 
     import affenv  # noqa: F401  (registers the IDs)
@@ -303,10 +302,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
 
     train_env = training_env(kwargs, n_envs, seed, tasks)
     val_seeds = VALIDATION_SEEDS[:n_val]
-    # model selection validates on run.validation_scenario (default: the training one), so a
-    # run may train on a reweighted mixture and still be selected on the judged distribution
-    val_kwargs = {**kwargs, "scenario": run_cfg.get("validation_scenario", kwargs["scenario"])}
-    eval_envs = [gym.make(TASK_ENV_IDS[task], **val_kwargs) for task in tasks]
+    eval_envs, val_scenario = _validation_envs(kwargs, run_cfg, tasks)
     if resuming:
         model, log, state = saved.restore(run_dir, ALGORITHMS[algo], train_env)
     else:
@@ -320,8 +316,7 @@ def train(algo: str = "sac", *, seed: int = 0, out: str | Path = "runs",
             "env_kwargs": kwargs, "no_base": no_base, "hyperparams": hp, "run": run_cfg,
             "train_scenarios": f"scenario={kwargs['scenario']!r}, reset seeds "
                                f"{seed}..{seed + n_envs - 1} then continuing streams",
-            "validation_seeds": list(val_seeds),
-            "validation_scenario": val_kwargs["scenario"],
+            "validation_seeds": list(val_seeds), "validation_scenario": val_scenario,
             "torch_threads": torch.get_num_threads(),
             "env_config": train_env.env_method("config", indices=0)[0]}
         (run_dir / "config.json").write_text(json.dumps(jsonable(config), indent=2) + "\n")
@@ -373,6 +368,18 @@ def _open_run_folder(run_dir: Path, resume: bool, overwrite: bool) -> bool:
             f"stopped before its first); pass --overwrite to start it again")
     prepare_run_dir(run_dir, overwrite)
     return False
+
+
+def _validation_envs(kwargs: dict[str, Any], run_cfg: dict[str, Any],
+                     tasks: tuple[str, ...]) -> tuple[list[Any], Any]:
+    """One validation env per task, and the scenario they draw: ``run.validation_scenario``
+    (default: the training one), so that a run may train on a reweighted mixture and still
+    be selected on the distribution it is judged on."""
+    import gymnasium as gym
+
+    scenario = run_cfg.get("validation_scenario", kwargs["scenario"])
+    envs = [gym.make(TASK_ENV_IDS[task], **{**kwargs, "scenario": scenario}) for task in tasks]
+    return envs, scenario
 
 
 def _callbacks(run_cfg: dict[str, Any], n_envs: int, eval_envs: list[Any], val_seeds: Any,

@@ -490,6 +490,24 @@ def test_validation_callback_scores_the_evaluation_cost_on_fixed_seeds(tmp_path)
     assert (tmp_path / "best_model.zip").exists()
 
 
+def test_validation_side_by_side_gives_each_episodes_own_cost():
+    """The validation's episodes run side by side in the vectorised residual env, the
+    policy asked row by row: every seed's summed cost bit-equal to its single episode's
+    (an untrained SAC's nonzero actions, the ``hard`` preset)."""
+    from agents.callbacks import episode_cost, validation_costs
+
+    env = gym.make("affenv/ArmWallResidual-v0", scenario="hard", duration=0.4)
+    model = short_sac(learning_starts=20)
+    seeds = [20_000, 20_001, 20_002]
+    alone = [episode_cost(env, model, s)[0] for s in seeds]
+    assert validation_costs(env, model, seeds) == alone
+    assert validation_costs(env, model, seeds) == alone  # the kept vector env, again
+    assert len(set(alone)) == 3 and all(c > 0 for c in alone)
+    unmade = ArmResidualEnv(scenario="hard", duration=0.4)  # not made by gym.make: no spec
+    assert validation_costs(unmade, model, seeds) == [episode_cost(unmade, model, s)[0]
+                                                      for s in seeds]
+
+
 @pytest.mark.slow  # a short training run; no mutation is killed only here
 def test_asynchronous_validation_matches_the_synchronous_one(tmp_path):
     from agents.callbacks import ValidationCostCallback
@@ -677,6 +695,19 @@ def test_train_on_a_mixture_of_tasks_validates_and_tests_on_each(tmp_path):
     wall, human = -evals["results"][0, :2], -evals["results"][0, 2:]
     assert not np.array_equal(wall, human)  # each task's own episodes
     assert (tmp_path / "mix" / "best" / "best_model.zip").exists()
+    # run.validation_scenario: selection validates on it, not on the training scenario
+    starts = {}
+    for name, validation in (("same", None), ("nominal", "nominal"), ("hard", "hard")):
+        run = {**hp["run"], **({} if validation is None else
+                               {"validation_scenario": validation})}
+        train("ppo", out=tmp_path, name=name, hyperparams={**hp, "run": run},
+              total_timesteps=40, env_kwargs={"duration": 0.4, "scenario": ["nominal"]},
+              progress_bar=False, n_test=1)
+        starts[name] = np.load(tmp_path / name / "eval" / "evaluations.npz")["results"][0]
+        config = json.loads((tmp_path / name / "config.json").read_text())
+        assert config["validation_scenario"] == (validation or ["nominal"])
+    np.testing.assert_array_equal(starts["same"], starts["nominal"])
+    assert not np.array_equal(starts["same"], starts["hard"])
     for bad, match in ((dict(tasks=["wall", "wall"]), "distinct"),
                        (dict(tasks=["sea"]), "distinct"),
                        (dict(tasks=["wall", "human"], n_envs=1), "n_envs >= 2"),
@@ -870,6 +901,9 @@ def test_shipped_agent_info_says_what_each_agent_is():
         assert 0 < i.selected_at_step <= i.agent_steps == cfg["total_timesteps"]
         assert set(i.tasks) <= {"wall", "human"} and i.selection in ("mean", "geometric")
         assert i.validation_cost > 0
+        spec = cfg.get("train_scenario", "train")  # agents shipped before it: "train"
+        assert i.train_scenario == (tuple(spec) if isinstance(spec, list) else spec)
+        assert isinstance(i.train_scenario, (str, tuple))
     with pytest.raises(ValueError, match="no shipped agent"):
         pretrained.info("no-such-agent")
 

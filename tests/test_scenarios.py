@@ -206,6 +206,21 @@ def test_unknown_scenario_and_preset_rejected():
         gym.make(WALL, scenario="brutal")
 
 
+def test_a_list_of_preset_names_is_a_mixture_weighted_by_repetition():
+    from affenv.parts.scenarios import ScenarioMixture, make_distribution
+
+    mixture = make_distribution(["nominal", "hard", "hard"])
+    assert isinstance(mixture, ScenarioMixture) and mixture.name == "nominal,hard,hard"
+    assert mixture.components == (PRESETS["nominal"], PRESETS["hard"], PRESETS["hard"])
+    env = gym.make(WALL, scenario=("nominal", "hard", "hard"))
+    payloads = [env.reset(seed=s)[1]["scenario"]["payload_mass"] for s in range(600)]
+    nominal_share = np.mean(np.array(payloads) == 0.0)  # hard draws a payload > 0
+    assert abs(nominal_share - 1 / 3) < 0.06  # 3.1 standard errors of 600 draws
+    for bad in ([], ["train"], ["brutal"], [1], ["hard", None]):
+        with pytest.raises(ValueError, match="a mixture is a non-empty sequence of preset"):
+            gym.make(WALL, scenario=bad)
+
+
 def test_every_scenario_field_is_validated_and_documented():
     doc = Scenario.__doc__
     for f in dataclasses.fields(Scenario):

@@ -198,8 +198,11 @@ class ScenarioDistribution:
         values["wall_x"] = None if nominal_wall_x is None or self.wall_x_offset == (0.0, 0.0) \
             else nominal_wall_x + offset
         if self.wall_stiffness is not None:
-            lo, hi = np.log(self.wall_stiffness[0]), np.log(self.wall_stiffness[1])
-            values["wall_stiffness"] = float(np.exp(rng.uniform(lo, hi)))
+            # the C library's log and exp, not numpy's: numpy's float64 exp runs its own SIMD
+            # code on AVX-512 CPUs, 1 ulp off for about 3 % of these draws, which moved the
+            # pinned scenarios (tests/data/pinned_scenarios.json) on such a machine
+            lo, hi = math.log(self.wall_stiffness[0]), math.log(self.wall_stiffness[1])
+            values["wall_stiffness"] = math.exp(rng.uniform(lo, hi))
         return Scenario(**values)
 
 

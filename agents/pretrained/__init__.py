@@ -90,6 +90,9 @@ class AgentInfo:
     selection: str
     #: whether :func:`recommended` names it
     recommended: bool
+    #: the scenario distribution it trained on (``"train"``, or a list of preset names: a
+    #: mixture, a name repeated to weight it)
+    train_scenario: str | tuple[str, ...] = "train"
 
 
 def info(name: str) -> AgentInfo:
@@ -108,7 +111,12 @@ def info(name: str) -> AgentInfo:
         agent_steps=int(cfg["total_timesteps"]), selected_at_step=int(cfg["selected_at_step"]),
         training_seed=int(cfg["training_seed"]), validation_cost=float(cfg["validation_cost"]),
         tasks=tuple(cfg.get("tasks", ("wall",))), selection=str(cfg.get("selection", "mean")),
-        recommended=name == _index().get("recommended"))
+        recommended=name == _index().get("recommended"),
+        train_scenario=_scenario_name(cfg.get("train_scenario", "train")))
+
+
+def _scenario_name(spec: Any) -> str | tuple[str, ...]:
+    return tuple(spec) if isinstance(spec, list) else str(spec)
 
 
 def env_maker(env_kwargs: dict[str, Any]) -> Callable[..., gym.Env]:
