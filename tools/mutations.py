@@ -217,7 +217,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the Oracle without its gravity term"),
     Mutation(
         "scenario_stiffness_drawn_uniformly", "affenv/parts/scenarios.py",
-        "values[\"wall_stiffness\"] = float(np.exp(rng.uniform(lo, hi)))",
+        "values[\"wall_stiffness\"] = math.exp(rng.uniform(lo, hi))",
         "values[\"wall_stiffness\"] = float(rng.uniform(*self.wall_stiffness))",
         "a preset's wall stiffness drawn uniformly instead of log-uniformly (same range)"),
     Mutation(
