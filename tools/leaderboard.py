@@ -103,6 +103,9 @@ def main() -> int:
                         help="with --import: the methods to add and their shipped names")
     args = parser.parse_args()
     args.out = args.out or ROOT / "results" / f"leaderboard_{args.protocol}"
+    # the figures are drawn there last: a missing folder failed an import after its records
+    # were written (a fresh clone has no results/)
+    args.out.mkdir(parents=True, exist_ok=True)
     runs_path = runs_log(args.protocol)
     if args.import_path is not None:
         if not args.rename or args.methods or args.no_run:
