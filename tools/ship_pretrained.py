@@ -129,17 +129,23 @@ def main(argv: list[str] | None = None) -> int:
     known = {} if args.measure_again else index.get("recommendation_scores", {})
     best, scores = recommend(sorted(index["agents"]), known)
     runner_up = sorted(scores, key=scores.__getitem__)[1:2]
+    # as many significant digits as tell the best from the runner-up (4 at least): a near
+    # tie must not read as "0.0576 (... 0.0576)"
+    digits = 4
+    while runner_up and digits < 8 and (f"{scores[best]:.{digits}g}"
+                                        == f"{scores[runner_up[0]]:.{digits}g}"):
+        digits += 1
     index.update(
         recommended=best, recommendation_scores=scores,
         why=f"the least geometric-mean protocol-v2 cost on validation seeds "
             f"{RECOMMENDATION_SEEDS[0]}-{RECOMMENDATION_SEEDS[-1]} of both tasks' train "
             f"preset ({2 * len(RECOMMENDATION_SEEDS)} episodes; tools/ship_pretrained.py "
-            f"validation_score) among the shipped agents: {scores[best]:.4f}"
-            + "".join(f" ({a} {scores[a]:.4f})" for a in runner_up)
+            f"validation_score) among the shipped agents: {scores[best]:.{digits}g}"
+            + "".join(f" ({a} {scores[a]:.{digits}g})" for a in runner_up)
             + "; the protocol's seeds play no part in the choice")
     index_path.write_text(json.dumps(index, indent=1) + "\n")
     for e in shipped:
-        print(f"{e['name']}: validation cost {e['validation_cost']:.3f} at step "
+        print(f"{e['name']}: training's validation cost {e['validation_cost']:.3f} at step "
               f"{e['selected_at_step']}")
     print(f"recommended: {best}")
     return 0

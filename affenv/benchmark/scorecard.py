@@ -310,15 +310,20 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
     taus = np.geomspace(max(positive.min(), 1e-3), costs.max() * 1.01, 200)
     profile = performance_profile(records, taus)
     colors = {m: f"C{i}" for i, m in enumerate(profile)}  # one colour per method, both figures
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained")
-    for method, share in profile.items():
-        ax.step(taus, share, where="post", label=method, color=colors[method])
+    # ten colours repeat, so every ten methods change the line style; the legend sits beside
+    # the axes in columns of at most 20, which a leaderboard of dozens of methods needs
+    line_styles = ["-", "--", "-.", ":"]
+    columns = -(-len(profile) // 20)
+    fig, ax = plt.subplots(figsize=(7.5 + 2.6 * columns, 4.5), layout="constrained")
+    for i, (method, share) in enumerate(profile.items()):
+        ax.step(taus, share, where="post", label=method, color=colors[method],
+                linestyle=line_styles[(i // 10) % len(line_styles)])
     ax.set_xscale("log")
     ax.set_xlabel("episode cost tau")
     ax.set_ylabel("share of episodes with cost < tau")
     ax.set_title("Performance profile (all tasks, presets, seeds)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), ncols=columns)
     paths = [out / "performance_profile.png"]
     fig.savefig(paths[0], dpi=110)
     plt.close(fig)
@@ -327,7 +332,9 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
     tasks = list(dict.fromkeys(task for task, _ in stats))
     presets = list(dict.fromkeys(preset for _, preset in stats))
     methods = [m for m in colors if m != reference]
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks) + 2.2, 4.5),
+    markers = ["o", "s", "^", "D"]  # as the line styles above: the colours repeat every ten
+    columns = -(-len(methods) // 20)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks) + 2.6 * columns, 5.0),
                              sharey=True, squeeze=False, layout="constrained")
     for ax, task in zip(axes[0], tasks, strict=True):
         for j, method in enumerate(methods):
@@ -339,12 +346,15 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
                 r = row["ratio"]
                 ax.errorbar(r["ratio"], i + offset,
                             xerr=[[r["ratio"] - r["low"]], [r["high"] - r["ratio"]]],
-                            fmt="o", ms=4, color=colors[method],
+                            fmt=markers[(j // 10) % len(markers)], ms=4, color=colors[method],
                             label=method if i == 0 else None)
         ax.axvline(1.0, color="0.4", lw=1)
         ax.set_xscale("log")
         low, high = ax.get_xlim()
-        ticks = [v for v in (0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20) if low <= v <= high]
+        # labelled ticks that do not run into each other over a range of many decades
+        steps = ((0.001, 0.01, 0.1, 1, 10, 100) if high / low > 1000 else
+                 (0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20))
+        ticks = [v for v in steps if low <= v <= high]
         ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_title(task.split("/")[-1], fontsize=10)
@@ -353,7 +363,8 @@ def write_figures(out: Path, records: list[EpisodeRecord], reference: str = BASE
     axes[0, 0].set_yticks(range(len(presets)), presets)
     axes[0, 0].invert_yaxis()
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right upper", fontsize=8, frameon=False)
+    fig.legend(handles, labels, loc="outside right lower", fontsize=7, frameon=False,
+               ncols=columns)
     fig.suptitle(f"Geometric-mean cost ratio to {reference} per preset (95 % interval; "
                  f"< 1 is better)", fontsize=10)
     paths.append(out / "ratios.png")
