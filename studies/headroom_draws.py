@@ -274,7 +274,11 @@ def figure(result: dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     panels = [k for k in ("lottery", "tails") if k in result]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4), squeeze=False)
+    # the tails panel widens with its methods (0.35 in each), so that their names stay legible
+    widths = [5.5 if k == "lottery" else max(5.5, 0.35 * len(result["tails"]["costs"]))
+              for k in panels]
+    fig, axes = plt.subplots(1, len(panels), figsize=(sum(widths), 4.8), squeeze=False,
+                             width_ratios=widths)
     for ax, panel in zip(axes[0], panels, strict=True):
         if panel == "lottery":
             groups = {f"CG, {preset}": (np.vstack([[e["own_draw"]], e["fresh"]]),
@@ -294,7 +298,8 @@ def figure(result: dict[str, Any], path: Path) -> None:
                         color="tab:orange")
             if panel == "tails":
                 ax.hlines(cvar(per_draw.ravel()), k - 0.3, k + 0.3, color="black")
-        ax.set_xticks(range(len(groups)), list(groups), rotation=20, ha="right", fontsize=8)
+        ax.set_xticks(range(len(groups)), list(groups), rotation=20 if len(groups) < 8 else 50,
+                      ha="right", rotation_mode="anchor", fontsize=8)
         ax.set_yscale("log")
         ax.set_ylabel("mean of the worst 10 % of v2 episode costs")
         ax.set_title(title, fontsize=9)
