@@ -146,8 +146,9 @@ def main(argv: list[str] | None = None) -> int:
     index_path.write_text(json.dumps(index, indent=1) + "\n")
     for e in shipped:
         print(f"{e['name']}: training's validation cost {e['validation_cost']:.3f} at step "
-              f"{e['selected_at_step']}")
-    print(f"recommended: {best}")
+              f"{e['selected_at_step']}; recommendation score (validation_score) "
+              f"{scores[e['name']]:.{digits}g}")
+    print(f"recommended: {best} ({scores[best]:.{digits}g})")
     return 0
 
 
