@@ -6,7 +6,9 @@ Scores each run folder's final model (``model.zip`` with its ``config.json``; wi
 ``--select geometric`` the checkpoint of least geometric-mean validation cost instead, from
 ``eval/evaluations.npz`` and ``checkpoints/``, copied with the config to ``selected/``; a run
 whose best is its start, the zero-initialised correction, is the constant gains themselves
-and is not scored again; a run from scratch never keeps its untrained start)
+and is not scored again; a run from scratch never keeps its untrained start; with
+``--select bar`` the checkpoint ``studies/round3_reselect.py`` chose on validation seeds of
+the bar's four presets, ``selected_bar/``)
 on protocol v2's held-out seeds of the wall's ``train``, ``medium``
 and ``hard`` and ArmHuman's ``train`` (the presets of the issue's bar) and pairs it, seed by
 seed, with the shipped v2 records of ``ConstantGains-v2``: the geometric-mean cost ratio
@@ -41,9 +43,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("results/round3"))
-    p.add_argument("--select", choices=["final", "geometric"], default="final",
-                   help="the final model, or the checkpoint of least geometric-mean "
-                        "validation cost")
+    p.add_argument("--select", choices=["final", "geometric", "bar"], default="final",
+                   help="the final model, the checkpoint of least geometric-mean "
+                        "validation cost, or the one studies/round3_reselect.py chose on the "
+                        "bar's presets (RUN/selected_bar/)")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     reference = {(r.task, r.preset, r.seed): r for r in shipped("v2") if r.method == REFERENCE}
@@ -53,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
           "worst 10 % (run / CG) | failures (run / CG) |")
     print("|---|---|---|---|---|---|---|")
     for run in args.runs:
-        scored = run if args.select == "final" else selected_checkpoint(run)
+        scored = {"final": lambda r: r, "geometric": selected_checkpoint,
+                  "bar": bar_checkpoint}[args.select](run)
         if scored is None:
             print(f"| {run.name} | - | - | its start (the constant gains) is its best: "
                   f"ratio 1 by construction | - | - | - |", flush=True)
@@ -73,6 +77,15 @@ def main(argv: list[str] | None = None) -> int:
                   f"{ref.mean():.3f} | {cvar(cost):.3f} / {cvar(ref):.3f} | "
                   f"{fails[0]} / {fails[1]} |", flush=True)
     return 0
+
+
+def bar_checkpoint(run: Path) -> Path:
+    """``run/selected_bar/``, the checkpoint ``studies/round3_reselect.py`` chose."""
+    folder = run / "selected_bar"
+    if not (folder / "model.zip").is_file():
+        raise SystemExit(f"{run}: no selected_bar/model.zip; run studies/round3_reselect.py "
+                         f"{run} first")
+    return folder
 
 
 def selected_checkpoint(run: Path) -> Path | None:
