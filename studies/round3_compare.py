@@ -31,7 +31,6 @@ from affenv.benchmark.scoring import score
 from affenv.util.execution import Execution
 from affenv.util.reporting import jsonable
 from affenv.util.statistics import cvar, paired_ratio
-from agents.callbacks import geometric_validation_cost
 
 PRESETS = (("affenv/ArmWall-v0", "train"), ("affenv/ArmWall-v0", "medium"),
            ("affenv/ArmWall-v0", "hard"), ("affenv/ArmHuman-v0", "train"))
@@ -91,7 +90,7 @@ def bar_checkpoint(run: Path) -> Path:
 def selected_checkpoint(run: Path) -> Path | None:
     """``run/selected/`` (the checkpoint of least geometric-mean validation cost and the
     run's config), or ``None`` if that is the start, before any update."""
-    import shutil
+    from agents.callbacks import geometric_validation_cost  # torch: only when selecting
 
     evals = np.load(run / "eval" / "evaluations.npz")
     per_step = -evals["results"] / evals["ep_lengths"]
@@ -106,12 +105,21 @@ def selected_checkpoint(run: Path) -> Path | None:
     if not checkpoint.is_file():
         raise SystemExit(f"{run}: validation's best is step {step}, and {checkpoint} is "
                          f"missing (checkpoint_freq must be a multiple of eval_freq)")
-    folder = run / "selected"
-    folder.mkdir(exist_ok=True)
+    return method_folder(run, checkpoint, run / "selected",
+                         f"step {step}, geometric-mean validation cost "
+                         f"{geometric.min():.5f} per agent step")
+
+
+def method_folder(run: Path, checkpoint: Path, folder: Path, why: str | None = None) -> Path:
+    """``folder`` made a method of the protocol: ``checkpoint`` as its ``model.zip`` beside
+    ``run``'s ``config.json`` (and ``why`` it was chosen in ``selected.txt``)."""
+    import shutil
+
+    folder.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(checkpoint, folder / "model.zip")
     shutil.copyfile(run / "config.json", folder / "config.json")
-    (folder / "selected.txt").write_text(f"step {step}, geometric-mean validation cost "
-                                         f"{geometric.min():.5f} per agent step\n")
+    if why is not None:
+        (folder / "selected.txt").write_text(why + "\n")
     return folder
 
 

@@ -18,30 +18,25 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
-import shutil
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from affenv.benchmark.protocol import V2
-from affenv.benchmark.scoring import score
-from affenv.util.execution import Execution
-from affenv.util.reporting import jsonable
-from affenv.util.statistics import paired_ratio
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from round3_compare import PRESETS, REFERENCE, method_folder  # noqa: E402
 
-PRESETS = (("affenv/ArmWall-v0", "train"), ("affenv/ArmWall-v0", "medium"),
-           ("affenv/ArmWall-v0", "hard"), ("affenv/ArmHuman-v0", "train"))
-REFERENCE = "ConstantGains-v2"
+from affenv.benchmark.protocol import V2  # noqa: E402
+from affenv.benchmark.scoring import score  # noqa: E402
+from affenv.util.execution import Execution  # noqa: E402
+from affenv.util.reporting import jsonable, parse_seeds  # noqa: E402
+from affenv.util.statistics import paired_ratio  # noqa: E402
 
 
-def seed_range(text: str) -> list[int]:
-    """``"20000-20049"`` -> [20000, ..., 20049]; validation seeds are never the protocol's."""
-    match = re.fullmatch(r"(\d+)-(\d+)", text)
-    if match is None or int(match[1]) > int(match[2]):
-        raise argparse.ArgumentTypeError(f"--seeds must read FIRST-LAST, got {text!r}")
-    seeds = list(range(int(match[1]), int(match[2]) + 1))
+def validation_seeds(text: str) -> list[int]:
+    """:func:`~affenv.util.reporting.parse_seeds`, refusing any of the protocol's seeds."""
+    seeds = parse_seeds(text)
     protocol_seeds = {s for _, preset in PRESETS for s in V2.seeds_of(preset)}
     if protocol_seeds.intersection(seeds):
         raise argparse.ArgumentTypeError(
@@ -56,11 +51,7 @@ def checkpoints(run: Path, out: Path) -> dict[int, Path]:
     found = {}
     for zip_path in (run / "checkpoints").glob("model_*_steps.zip"):
         step = int(zip_path.stem.split("_")[1])
-        folder = out / run.name / f"step_{step}"
-        folder.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(zip_path, folder / "model.zip")
-        shutil.copyfile(run / "config.json", folder / "config.json")
-        found[step] = folder
+        found[step] = method_folder(run, zip_path, out / run.name / f"step_{step}")
     if not found:
         raise SystemExit(f"{run}: no checkpoints/model_*_steps.zip to select among")
     return dict(sorted(found.items()))
@@ -69,7 +60,7 @@ def checkpoints(run: Path, out: Path) -> dict[int, Path]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", type=Path)
-    p.add_argument("--seeds", type=seed_range, default=seed_range("20000-20049"))
+    p.add_argument("--seeds", type=validation_seeds, default=validation_seeds("20000-20049"))
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("results/round3_reselect"))
     args = p.parse_args(argv)
@@ -97,14 +88,10 @@ def main(argv: list[str] | None = None) -> int:
             mark = " (least)" if step == best else ""
             print(f"| {run.name} | {step}{mark} | "
                   + " | ".join(f"{x:.3f}" for x in row["ratios"]) + f" | {row['bar']:.4f} |")
-        selected = run / "selected_bar"
-        selected.mkdir(exist_ok=True)
-        shutil.copyfile(steps[best] / "model.zip", selected / "model.zip")
-        shutil.copyfile(run / "config.json", selected / "config.json")
-        (selected / "selected.txt").write_text(
-            f"step {best}, bar statistic {rows[best]['bar']:.5f} (geometric mean over the "
-            f"bar's four presets of the ratio to {REFERENCE}, validation seeds "
-            f"{args.seeds[0]}-{args.seeds[-1]})\n")
+        method_folder(run, steps[best] / "model.zip", run / "selected_bar",
+                      f"step {best}, bar statistic {rows[best]['bar']:.5f} (geometric mean "
+                      f"over the bar's four presets of the ratio to {REFERENCE}, validation "
+                      f"seeds {args.seeds[0]}-{args.seeds[-1]})")
         result["runs"][run.name] = {"selected": best, "rows": rows}
     result["costs"] = {f"{m}|{t}|{p}": c for (m, t, p), c in cost.items()}
     result["seconds"] = time.perf_counter() - start
